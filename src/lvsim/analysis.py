@@ -1,0 +1,135 @@
+"""Indicators and study statistics (seed Eq. 5, 6; MODEL.md section 7).
+
+Plain functions on arrays, shared by simulated results, sweeps and measured
+records.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = [
+    "correlation_summary",
+    "pearson_r",
+    "rod_indicators",
+    "rod_angles_deg",
+    "window_mean",
+    "pressure_differences",
+]
+
+
+def rod_angles_deg(rods_mm: Sequence[float], lever_length: float) -> np.ndarray:
+    """Rod offsets as lever angles theta_i = e_i / L_lever [deg].
+
+    Parameters
+    ----------
+    rods_mm : sequence of 4 float
+        Rod-length offsets e_1..e_4 as lever-tip displacement [mm].
+    lever_length : float
+        Lever length [m].
+    """
+    rods = np.asarray(rods_mm, dtype=float) * 1e-3
+    return np.degrees(rods / lever_length)
+
+
+def rod_indicators(angles_deg: Sequence[float]) -> tuple[float, float]:
+    """Left/right and diagonal difference of the LV rod angles (seed Eq. 5, 6) [deg].
+
+    e_LR   = (theta_1 + theta_3)/2 - (theta_2 + theta_4)/2
+    e_diag = (theta_1 + theta_4)/2 - (theta_2 + theta_3)/2
+
+    Positions: 1 bogie 1 left, 2 bogie 1 right, 3 bogie 2 left, 4 bogie 2 right.
+    """
+    th = np.asarray(angles_deg, dtype=float)
+    if th.shape[-1] != 4:
+        raise ValueError(f"need 4 lever angles, got {th.shape[-1]}")
+    e_lr = 0.5 * (th[..., 0] + th[..., 2]) - 0.5 * (th[..., 1] + th[..., 3])
+    e_diag = 0.5 * (th[..., 0] + th[..., 3]) - 0.5 * (th[..., 1] + th[..., 2])
+    return e_lr, e_diag
+
+
+def pressure_differences(p_gauge: np.ndarray) -> np.ndarray:
+    """Left minus right air spring pressure per bogie, dP_1 = p_1 - p_2, dP_2 = p_3 - p_4 [Pa].
+
+    ``p_gauge`` has the four springs along its last axis.
+    """
+    p = np.asarray(p_gauge, dtype=float)
+    return np.stack([p[..., 0] - p[..., 1], p[..., 2] - p[..., 3]], axis=-1)
+
+
+def window_mean(t: np.ndarray, values: np.ndarray, t_start: float, t_stop: float) -> np.ndarray:
+    """Time average of ``values`` over [t_start, t_stop] (trapezoid on the samples).
+
+    Works along axis 0; a window holding a single sample returns that sample.
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(values, dtype=float)
+    mask = (t >= t_start - 1e-9) & (t <= t_stop + 1e-9)
+    if not mask.any():
+        raise ValueError(f"no samples in the window [{t_start:g}, {t_stop:g}] s")
+    tw = t[mask]
+    vw = v[mask]
+    if tw.size == 1 or tw[-1] - tw[0] <= 0.0:
+        return vw.mean(axis=0)
+    return np.trapezoid(vw, tw, axis=0) / (tw[-1] - tw[0])
+
+
+def pearson_r(x: Sequence[float], y: Sequence[float]) -> float:
+    """Pearson correlation coefficient; NaN where either input has no spread."""
+    xa = np.asarray(x, dtype=float)
+    ya = np.asarray(y, dtype=float)
+    ok = np.isfinite(xa) & np.isfinite(ya)
+    xa, ya = xa[ok], ya[ok]
+    if xa.size < 2:
+        return math.nan
+    dx = xa - xa.mean()
+    dy = ya - ya.mean()
+    denom = math.sqrt(float(dx @ dx) * float(dy @ dy))
+    if denom == 0.0:
+        return math.nan
+    return float(dx @ dy) / denom
+
+
+def _slope(x: np.ndarray, y: np.ndarray) -> float:
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if x.size < 2 or np.ptp(x) == 0.0:
+        return math.nan
+    dx = x - x.mean()
+    return float(dx @ (y - y.mean())) / float(dx @ dx)
+
+
+def correlation_summary(e_lr_deg: Sequence[float], e_diag_deg: Sequence[float],
+                        variation_pa_1: Sequence[float],
+                        variation_pa_2: Sequence[float]) -> dict:
+    """Correlation of the variation amount with the rod indicators, per bogie.
+
+    Returns the ``correlation.json`` schema shared by ``lvsim sweep`` and
+    ``lvsim analyze``::
+
+        {"bogie_1": {"r_e_diag": .., "r_e_lr": .., "slope_pa_per_deg": .., "n_cases": ..},
+         "bogie_2": {...}}
+
+    where ``slope_pa_per_deg`` is the least-squares slope of the variation
+    against e_diag [Pa/deg]. Cases with a non-finite value are left out.
+    """
+    e_lr = np.asarray(e_lr_deg, dtype=float)
+    e_diag = np.asarray(e_diag_deg, dtype=float)
+    out = {}
+    for b, var in ((1, variation_pa_1), (2, variation_pa_2)):
+        v = np.asarray(var, dtype=float)
+        ok = np.isfinite(v) & np.isfinite(e_lr) & np.isfinite(e_diag)
+        out[f"bogie_{b}"] = {
+            "r_e_diag": _nan_to_none(pearson_r(e_diag[ok], v[ok])),
+            "r_e_lr": _nan_to_none(pearson_r(e_lr[ok], v[ok])),
+            "slope_pa_per_deg": _nan_to_none(_slope(e_diag[ok], v[ok])),
+            "n_cases": int(ok.sum()),
+        }
+    return out
+
+
+def _nan_to_none(x: float) -> float | None:
+    return None if not math.isfinite(x) else float(x)

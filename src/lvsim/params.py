@@ -1,0 +1,323 @@
+"""Vehicle parameters: typed, validated, SI units (MODEL.md section 8).
+
+A :class:`Vehicle` groups one section per physical part. Every field carries
+its unit in its description and its allowed range in its constraints; unknown
+keys, non-finite numbers and values out of range are rejected when the vehicle
+is built, with the field's dotted name and the offending value in the message.
+
+The built-in default vehicle (:meth:`Vehicle.default`) is an *assumed* one:
+the seed paper's Tables 1 and 2 are not available, so MODEL.md section 8 fills
+them in. Every value is configurable.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = [
+    "AirSpring",
+    "CarBody",
+    "LateralStopper",
+    "LevelingValve",
+    "Pneumatics",
+    "ShearSpring",
+    "SubTank",
+    "Vehicle",
+    "VehicleError",
+]
+
+
+class VehicleError(ValueError):
+    """Invalid vehicle data; the message names the field and the value."""
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
+                              validate_default=True)
+
+
+class CarBody(_Section):
+    """Rigid car body (seed Table 1, assumed values)."""
+
+    mass: float = Field(21750.0, gt=0.0, le=1e6, description="car body mass m [kg]")
+    roll_inertia: float = Field(30000.0, gt=0.0, le=1e8, description="roll inertia Ixx [kg m^2]")
+    pitch_inertia: float = Field(650000.0, gt=0.0, le=1e9,
+                                 description="pitch inertia Iyy [kg m^2]")
+    yaw_inertia: float = Field(620000.0, gt=0.0, le=1e9, description="yaw inertia Izz [kg m^2]")
+    bogie_half_spacing: float = Field(6.9, gt=0.0, le=50.0,
+                                      description="a, half the bogie centre distance [m]")
+    spring_half_spacing: float = Field(0.975, gt=0.0, le=5.0,
+                                       description="b, half the lateral air spring spacing [m]")
+    cg_height: float = Field(0.70, ge=0.0, le=5.0,
+                             description="h_g, CG height above the air spring tops [m]")
+
+
+class AirSpring(_Section):
+    """Air spring (cylinder model) with laminated rubber in series (seed Eq. 1)."""
+
+    effective_area: float = Field(0.20, gt=0.0, le=5.0,
+                                  description="A0, pressurised (effective) area [m^2]")
+    air_column_height: float = Field(0.20, gt=0.0, le=5.0,
+                                     description="h1_ref, air column height at reference [m]")
+    rubber_stiffness: float = Field(2.0e6, gt=0.0, le=1e10,
+                                    description="k, laminated rubber vertical stiffness [N/m]")
+    rubber_damping: float = Field(2.0e4, gt=0.0, le=1e9,
+                                  description="c, laminated rubber damping [N s/m]")
+    rubber_free_height: float = Field(0.05, gt=0.0, le=5.0,
+                                      description="h02, laminated rubber free height [m]")
+
+
+class SubTank(_Section):
+    """Auxiliary (sub) air tank of each air spring, behind an orifice."""
+
+    volume: float = Field(0.040, gt=0.0, le=10.0, description="V_sub, volume per spring [m^3]")
+    orifice_area: float = Field(1.0e-4, gt=0.0, le=1.0,
+                                description="alpha_sub, effective orifice area [m^2]")
+
+
+class Pneumatics(_Section):
+    """Air supply and gas properties (seed Eq. 2, 3)."""
+
+    main_tank_pressure: float = Field(780e3, gt=0.0, le=5e6,
+                                      description="main tank pressure, gauge, constant [Pa]")
+    atmospheric_pressure: float = Field(101325.0, gt=0.0, le=2e5,
+                                        description="P0, atmospheric pressure [Pa]")
+    temperature: float = Field(293.15, gt=0.0, le=500.0, description="T0, air temperature [K]")
+    gas_constant: float = Field(287.05, gt=0.0, le=1e4,
+                                description="R, specific gas constant of air [J/(kg K)]")
+    kappa: float = Field(1.4, gt=1.0, le=2.0, description="ratio of specific heats [-]")
+    linear_band: float = Field(1e-5, gt=0.0, le=1e-2,
+                               description="nozzle flow linearised for 1 - P2/P1 below this [-]")
+
+
+class LevelingValve(_Section):
+    """Leveling valve with lever, dead zone and on-delay (MODEL.md section 4)."""
+
+    lever_length: float = Field(0.150, gt=0.0, le=2.0, description="L_lever, lever length [m]")
+    dead_zone_deg: float = Field(1.91, gt=0.0, le=30.0,
+                                 description="lambda_dz, half width of the dead zone [deg]")
+    dead_time: float = Field(3.0, ge=0.0, le=600.0,
+                             description="T_d, on-delay before the valve opens [s]")
+    inlet_area: float = Field(2.0e-6, gt=0.0, le=1e-2,
+                              description="alpha_in, effective inlet area [m^2]")
+    exhaust_area: float = Field(2.0e-6, gt=0.0, le=1e-2,
+                                description="alpha_ex, effective exhaust area [m^2]")
+
+    @property
+    def dead_zone(self) -> float:
+        """Dead-zone half width [rad]."""
+        return math.radians(self.dead_zone_deg)
+
+    @property
+    def dead_zone_tip(self) -> float:
+        """Dead-zone half width as lever-tip displacement [m]."""
+        return self.lever_length * self.dead_zone
+
+
+class ShearSpring(_Section):
+    """Horizontal (shear) restoring force of each air spring (seed Eq. 4)."""
+
+    stiffness: float = Field(1.5e5, gt=0.0, le=1e9, description="k0, shear stiffness [N/m]")
+    nonlinearity: float = Field(1000.0, ge=0.0, le=1e8, description="a, softening [1/m^2]")
+
+
+class LateralStopper(_Section):
+    """Lateral stopper rubber at each bogie centre (seed Eq. 4)."""
+
+    force_scale: float = Field(4000.0, gt=0.0, le=1e8, description="a1 [N]")
+    displacement_scale: float = Field(0.0137, gt=0.0, le=1.0, description="a2 [m]")
+    gap: float = Field(0.010, ge=0.0, le=1.0, description="gap to the centre pin [m]")
+    depth_below_cg: float = Field(1.00, ge=-5.0, le=5.0,
+                                  description="h_st, stopper contact below the CG [m]")
+
+
+_SECTIONS: dict[str, type[_Section]] = {
+    "car_body": CarBody,
+    "air_spring": AirSpring,
+    "sub_tank": SubTank,
+    "pneumatics": Pneumatics,
+    "leveling_valve": LevelingValve,
+    "shear_spring": ShearSpring,
+    "lateral_stopper": LateralStopper,
+}
+
+
+class Vehicle(BaseModel):
+    """All data of one car: car body, air springs, sub tanks, pneumatics, LVs, stoppers.
+
+    Build it from keyword sections, from a TOML file (:meth:`from_toml`) or as
+    the default (:meth:`default`). Change values with :meth:`with_values`,
+    which takes dotted names such as ``"leveling_valve.inlet_area"``.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
+                              validate_default=True)
+
+    name: str = Field("default (assumed, MODEL.md section 8)", description="label")
+    gravity: float = Field(9.80665, gt=0.0, le=100.0, description="g [m/s^2]")
+    car_body: CarBody = CarBody()
+    air_spring: AirSpring = AirSpring()
+    sub_tank: SubTank = SubTank()
+    pneumatics: Pneumatics = Pneumatics()
+    leveling_valve: LevelingValve = LevelingValve()
+    shear_spring: ShearSpring = ShearSpring()
+    lateral_stopper: LateralStopper = LateralStopper()
+
+    @model_validator(mode="after")
+    def _check_consistency(self) -> Vehicle:
+        weight = self.car_body.mass * self.gravity / 4.0
+        rubber_height = self.air_spring.rubber_free_height - weight / self.air_spring.rubber_stiffness
+        if rubber_height <= 0.0:
+            raise ValueError(
+                f"air_spring.rubber_stiffness = {self.air_spring.rubber_stiffness:g} N/m is too "
+                f"soft: the static load {weight:.0f} N compresses the laminated rubber below zero "
+                f"height (rubber_free_height = {self.air_spring.rubber_free_height:g} m)"
+            )
+        p_static = weight / self.air_spring.effective_area
+        if p_static >= self.pneumatics.main_tank_pressure:
+            raise ValueError(
+                f"pneumatics.main_tank_pressure = {self.pneumatics.main_tank_pressure:g} Pa is "
+                f"below the static air spring pressure {p_static:.0f} Pa: the valves could not "
+                "level the car"
+            )
+        return self
+
+    # -- construction -------------------------------------------------------------
+    @classmethod
+    def default(cls) -> Vehicle:
+        """The built-in default (assumed) vehicle of MODEL.md section 8."""
+        return cls()
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Vehicle:
+        """Build and validate from a nested mapping; raise :class:`VehicleError`."""
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            raise VehicleError(_describe(exc, data)) from None
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Vehicle:
+        """Read a vehicle from a TOML file (missing keys take the default)."""
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise VehicleError(f"vehicle file not found: {path}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise VehicleError(f"vehicle file {path} is not valid TOML: {exc}") from None
+        try:
+            return cls.from_dict(data)
+        except VehicleError as exc:
+            raise VehicleError(f"{path}: {exc}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        return self.model_dump()
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """TOML text of this vehicle, with units as comments; written to ``path`` if given."""
+        lines = [
+            "# lvsim vehicle file. SI units; each value's unit is in its comment.",
+            f"name = {tomli_w.dumps({'n': self.name})[4:].strip()}",
+            f"gravity = {self.gravity!r}  # g [m/s^2]",
+        ]
+        for section, model in _SECTIONS.items():
+            lines.append("")
+            lines.append(f"[{section}]")
+            values = getattr(self, section)
+            for field_name, info in model.model_fields.items():
+                lines.append(f"{field_name} = {getattr(values, field_name)!r}  # {info.description}")
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            Path(path).write_text(text, encoding="utf-8")
+        return text
+
+    # -- access by dotted names ----------------------------------------------------
+    @staticmethod
+    def numeric_fields() -> dict[str, tuple[float | None, float | None, str]]:
+        """Every numeric parameter as ``dotted name -> (lower, upper, description)``.
+
+        Bounds are the allowed range (exclusive or inclusive as the field says).
+        """
+        out: dict[str, tuple[float | None, float | None, str]] = {}
+        out["gravity"] = _bounds(Vehicle.model_fields["gravity"])
+        for section, model in _SECTIONS.items():
+            for field_name, info in model.model_fields.items():
+                out[f"{section}.{field_name}"] = _bounds(info)
+        return out
+
+    def value(self, dotted: str) -> float:
+        """Value of a parameter by dotted name, e.g. ``"sub_tank.volume"``."""
+        _check_name(dotted)
+        if "." not in dotted:
+            return float(getattr(self, dotted))
+        section, field_name = dotted.split(".", 1)
+        return float(getattr(getattr(self, section), field_name))
+
+    def with_values(self, values: dict[str, float]) -> Vehicle:
+        """A copy with parameters changed by dotted name; validated like any vehicle."""
+        data = self.model_dump()
+        for dotted, val in values.items():
+            _check_name(dotted)
+            if "." in dotted:
+                section, field_name = dotted.split(".", 1)
+                data[section][field_name] = val
+            else:
+                data[dotted] = val
+        return Vehicle.from_dict(data)
+
+
+def _bounds(info: Any) -> tuple[float | None, float | None, str]:
+    lower = upper = None
+    for meta in info.metadata:
+        for attr in ("gt", "ge"):
+            if getattr(meta, attr, None) is not None:
+                lower = float(getattr(meta, attr))
+        for attr in ("lt", "le"):
+            if getattr(meta, attr, None) is not None:
+                upper = float(getattr(meta, attr))
+    return lower, upper, info.description or ""
+
+
+def _check_name(dotted: str) -> None:
+    known = Vehicle.numeric_fields()
+    if dotted not in known:
+        raise VehicleError(
+            f"unknown vehicle parameter {dotted!r}; known: " + ", ".join(sorted(known))
+        )
+
+
+def _lookup(data: Any, loc: tuple[Any, ...]) -> Any:
+    for key in loc:
+        if isinstance(data, dict) and key in data:
+            data = data[key]
+        else:
+            return None
+    return data
+
+
+def _describe(exc: ValidationError, data: dict[str, Any]) -> str:
+    """One readable line per problem: dotted field, given value, what is allowed."""
+    parts = []
+    for err in exc.errors():
+        loc = tuple(err.get("loc", ()))
+        name = ".".join(str(x) for x in loc) or "vehicle"
+        kind = err.get("type", "")
+        if kind == "extra_forbidden":
+            section = loc[0] if len(loc) > 1 else None
+            model = _SECTIONS.get(str(section)) if section else Vehicle
+            allowed = ", ".join(model.model_fields) if model else ""
+            parts.append(f"unknown key {name!r} (allowed: {allowed})")
+            continue
+        if kind == "value_error" and not loc:
+            parts.append(str(err.get("msg", "")).removeprefix("Value error, "))
+            continue
+        value = err.get("input", _lookup(data, loc))
+        parts.append(f"{name} = {value!r}: {err.get('msg', 'invalid')}")
+    return "; ".join(parts)

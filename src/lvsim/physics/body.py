@@ -1,0 +1,51 @@
+"""Lateral restoring forces on the car body (seed Eq. 4)."""
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def shear_spring_force(qx: float, qy: float, stiffness: float, nonlinearity: float):
+    """Air spring shear force F = -k0 q / sqrt(1 + a |q|^2) [N] (seed Eq. 4).
+
+    Parameters
+    ----------
+    qx, qy : float
+        Horizontal deformation of the spring top relative to the bogie [m].
+    stiffness : float
+        Small-deflection shear stiffness k0 [N/m].
+    nonlinearity : float
+        Softening coefficient a [1/m^2].
+
+    Returns
+    -------
+    (fx, fy) : tuple of float
+        Force on the car body [N].
+    """
+    scale = -stiffness / math.sqrt(1.0 + nonlinearity * (qx * qx + qy * qy))
+    return scale * qx, scale * qy
+
+
+@njit(cache=True)
+def stopper_limit(displacement_scale: float, gap: float) -> float:
+    """Lateral displacement |d| [m] at which the stopper law tan(q/a2) diverges: gap + a2 pi/2."""
+    return gap + 0.5 * math.pi * displacement_scale
+
+
+@njit(cache=True)
+def stopper_force(displacement: float, force_scale: float, displacement_scale: float,
+                  gap: float) -> float:
+    """Lateral stopper rubber force F = -sign(d) a1 tan(q/a2), q = |d| - gap (seed Eq. 4) [N].
+
+    Zero inside the gap. Raises ValueError where q reaches the tan singularity
+    q = a2 pi/2: there is no finite force (the body would have gone through the
+    stopper), and a silent inf must never reach a result.
+    """
+    q = abs(displacement) - gap
+    if q <= 0.0:
+        return 0.0
+    if q >= 0.5 * math.pi * displacement_scale:
+        raise ValueError("lateral stopper deflection reached the tan singularity q = a2*pi/2")
+    force = force_scale * math.tan(q / displacement_scale)
+    return -force if displacement > 0.0 else force

@@ -1,0 +1,44 @@
+"""Leveling valve lever and dead zone (MODEL.md section 4).
+
+The lever of length L turns with the air spring's total height change; the
+rod-length offset e (displacement at the lever tip, e > 0 for a longer rod)
+adds to it, so that a longer rod makes the valve see the corner as higher and
+hold it lower.
+"""
+
+from numba import njit
+
+INLET = 1
+CLOSED = 0
+EXHAUST = -1
+
+
+@njit(cache=True)
+def lever_angle(height_change: float, rod_offset: float, lever_length: float) -> float:
+    """Lever angle lambda = (dH + e) / L [rad] (small angles).
+
+    Parameters
+    ----------
+    height_change : float
+        Change of the air spring's total height from the reference, body
+        corner minus bogie [m].
+    rod_offset : float
+        Rod-length offset from nominal as lever-tip displacement e [m].
+    lever_length : float
+        Lever length L [m].
+    """
+    return (height_change + rod_offset) / lever_length
+
+
+@njit(cache=True)
+def requested_valve_state(angle: float, dead_zone: float) -> int:
+    """Valve state requested by the lever: +1 inlet, 0 closed, -1 exhaust.
+
+    Inside the dead zone |lambda| <= lambda_dz nothing is requested; a corner
+    below it (lambda < -lambda_dz) asks for air, above it for exhaust.
+    """
+    if angle < -dead_zone:
+        return INLET
+    if angle > dead_zone:
+        return EXHAUST
+    return CLOSED

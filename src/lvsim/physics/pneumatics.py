@@ -1,0 +1,97 @@
+"""Compressible nozzle flow through valves and orifices (seed Eq. 2).
+
+The seed paper prints Eq. 2 as ``(P2/P1)^(2/k) {1 - P2/P1}^((k-1)/k)``. That is
+a typesetting slip; the Saint-Venant-Wantzel relation used here is
+
+    mdot = alpha * sqrt( 2 kappa/(kappa-1) * P1 rho1 * (r^(2/kappa) - r^((kappa+1)/kappa)) )
+
+with r = max(P2/P1, p_cr) and rho1 = P1/(R T0) (isothermal supply at T0).
+"""
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def critical_pressure_ratio(kappa: float) -> float:
+    """Critical (choking) pressure ratio p_cr = (2/(kappa+1))^(kappa/(kappa-1)) [-].
+
+    0.5283 for air (kappa = 1.4).
+    """
+    return (2.0 / (kappa + 1.0)) ** (kappa / (kappa - 1.0))
+
+
+@njit(cache=True)
+def _flow_function(r: float, kappa: float) -> float:
+    """psi(r) = r^(2/kappa) - r^((kappa+1)/kappa), computed with one power."""
+    t = r ** (1.0 / kappa)
+    return t * t - r * t
+
+
+@njit(cache=True)
+def _nozzle_flow_forward(
+    p_up: float,
+    p_down: float,
+    area: float,
+    temperature: float,
+    gas_constant: float,
+    kappa: float,
+    linear_band: float,
+) -> float:
+    """Mass flow [kg/s] from p_up to p_down for p_up >= p_down (both absolute [Pa])."""
+    if p_up <= 0.0 or area <= 0.0:
+        return 0.0
+    r = p_down / p_up
+    if r >= 1.0:
+        return 0.0
+    r_cr = critical_pressure_ratio(kappa)
+    coeff = area * p_up * math.sqrt(2.0 * kappa / ((kappa - 1.0) * gas_constant * temperature))
+    r_lin = 1.0 - linear_band
+    if r > r_lin:
+        # d(mdot)/dr is unbounded at r = 1: inside the tiny band the flow is the
+        # straight line from the band edge to zero flow at equal pressures.
+        return coeff * math.sqrt(_flow_function(r_lin, kappa)) * (1.0 - r) / linear_band
+    if r < r_cr:
+        r = r_cr
+    return coeff * math.sqrt(_flow_function(r, kappa))
+
+
+@njit(cache=True)
+def orifice_mass_flow(
+    p_a: float,
+    p_b: float,
+    area: float,
+    temperature: float,
+    gas_constant: float,
+    kappa: float,
+    linear_band: float,
+) -> float:
+    """Signed nozzle mass flow from side a to side b (seed Eq. 2, corrected) [kg/s].
+
+    Parameters
+    ----------
+    p_a, p_b : float
+        Absolute pressures on the two sides [Pa]. The upstream side is whichever
+        is higher; the result is positive when air flows from a to b.
+    area : float
+        Effective flow area alpha [m^2].
+    temperature : float
+        Upstream air temperature T0 [K] (isothermal model).
+    gas_constant : float
+        Specific gas constant of air R [J/(kg K)].
+    kappa : float
+        Ratio of specific heats [-] (1.4).
+    linear_band : float
+        Width of the band 1 - r below which the flow is linearised to zero at
+        equal pressures [-] (1e-5 by default; see MODEL.md section 3).
+
+    Returns
+    -------
+    float
+        mdot = alpha * P1 * sqrt(2 kappa/((kappa-1) R T0) * (r^(2/kappa) - r^((kappa+1)/kappa)))
+        with r = max(P2/P1, p_cr); choked (independent of P2) below p_cr.
+    """
+    if p_a >= p_b:
+        return _nozzle_flow_forward(p_a, p_b, area, temperature, gas_constant, kappa, linear_band)
+    return -_nozzle_flow_forward(p_b, p_a, area, temperature, gas_constant, kappa, linear_band)

@@ -1,0 +1,684 @@
+"""State layout, right-hand side and the compiled integrator (one source of truth).
+
+State vector ``y`` (SI units), 32 entries:
+
+====  =========================================  ======
+idx   meaning                                    unit
+====  =========================================  ======
+0-5   body x, y, z, roll phi, pitch theta, yaw psi  m, rad
+6-11  their rates                                m/s, rad/s
+12-15 laminated rubber height h2 of springs 1-4  m
+16-19 no-load air column height h01, springs 1-4 m (air mass)
+20-23 sub tank absolute pressure, springs 1-4    Pa
+24-27 air drawn from the main tank, per LV       kg
+28-31 air exhausted to atmosphere, per LV        kg
+====  =========================================  ======
+
+Entries 0-23 are the dynamic states; 24-31 are quadratures (they feed nothing
+back). The leveling valves' discrete states (lever region, request, valve
+state, pending opening time) live beside ``y`` in the integrator.
+
+Integration method
+------------------
+ROS2, the two-stage L-stable Rosenbrock method of Verwer, Spee, Blom and
+Hundsdorfer (1999), gamma = 1 + 1/sqrt(2), second order with an embedded first
+order solution for step control. It is linearly implicit, so the stiff parts
+(the laminated rubber, time constant about c/k = 10 ms, and the sub tank
+orifice, whose linearised band makes time constants near 1.5 ms) cost one LU
+decomposition per step and never limit the step size. The Jacobian of the 24
+dynamic states is formed by forward differences at every step.
+
+Valve timing: the leveling valve logic is event-exact. After each accepted
+step the lever angles are checked at the step end and at interior points of the
+cubic Hermite dense output; a crossing of a dead-zone boundary is located on the
+dense output by bisection to ``event_tol`` seconds, the step is cut there and
+the request changes at that instant. Steps end exactly on pending valve
+openings (request time + dead time) and on the breakpoints of the force
+pattern. Linear invariants (corner air mass minus the integrated valve flows)
+are kept to round-off by the method and by the dense output.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
+from lvsim.physics.body import shear_spring_force
+from lvsim.physics.leveling_valve import lever_angle
+from lvsim.physics.pneumatics import orifice_mass_flow
+
+# ---------------------------------------------------------------- state layout
+N_DYN = 24
+N_STATE = 32
+IX, IY, IZ, IROLL, IPITCH, IYAW = 0, 1, 2, 3, 4, 5
+IVEL = 6
+IH2 = 12
+IH01 = 16
+IPSUB = 20
+IAIRIN = 24
+IAIROUT = 28
+
+STATE_NAMES = (
+    ["x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad",
+     "vx_mps", "vy_mps", "vz_mps", "roll_rate_radps", "pitch_rate_radps", "yaw_rate_radps"]
+    + [f"rubber_height{i}_m" for i in range(1, 5)]
+    + [f"no_load_height{i}_m" for i in range(1, 5)]
+    + [f"psub{i}_abs_pa" for i in range(1, 5)]
+    + [f"air_in{i}_kg" for i in range(1, 5)]
+    + [f"air_out{i}_kg" for i in range(1, 5)]
+)
+
+# ------------------------------------------------------------ parameter layout
+(P_MASS, P_IXX, P_IYY, P_IZZ, P_A, P_B, P_HG, P_AREA, P_K, P_C, P_H02, P_VSUB, P_ASUB,
+ P_PMT, P_P0, P_T0, P_R, P_KAPPA, P_LINBAND, P_LEVER, P_DZ, P_TD, P_AIN, P_AEX, P_K0,
+ P_ASHEAR, P_A1, P_A2, P_GAP, P_HST, P_G, P_HREF, P_FORCE_HEIGHT,
+ P_E1, P_E2, P_E3, P_E4) = range(37)
+N_PAR = 37
+
+# Status codes of the integrator
+OK = 0
+FAIL_STOPPER = 1
+FAIL_NONFINITE = 2
+FAIL_STEP = 3
+FAIL_MAXSTEPS = 4
+FAIL_COLUMN = 5
+STATUS_MESSAGES = {
+    OK: "ok",
+    FAIL_STOPPER: "the lateral stopper reached its tan singularity (q = a2*pi/2): the lateral "
+                  "force is more than the stoppers can hold",
+    FAIL_NONFINITE: "a state became non-finite",
+    FAIL_STEP: "the step size fell below the minimum step",
+    FAIL_MAXSTEPS: "the maximum number of steps was reached",
+    FAIL_COLUMN: "an air spring's air column height reached zero",
+}
+
+# RHS flags
+_RHS_OK = 0
+_RHS_STOPPER = 1
+_RHS_COLUMN = 2
+
+
+@njit(cache=True)
+def corner_x(par: np.ndarray, i: int) -> float:
+    """Longitudinal position of air spring i (0-based) relative to the CG [m]."""
+    return par[P_A] if i < 2 else -par[P_A]
+
+
+@njit(cache=True)
+def corner_y(par: np.ndarray, i: int) -> float:
+    """Lateral position of air spring i (0-based) relative to the CG [m] (1, 3 left)."""
+    return par[P_B] if i % 2 == 0 else -par[P_B]
+
+
+@njit(cache=True)
+def corner_height_change(y: np.ndarray, par: np.ndarray, i: int) -> float:
+    """Vertical displacement of the body at spring i: z + y_i phi - x_i theta [m]."""
+    return y[IZ] + corner_y(par, i) * y[IROLL] - corner_x(par, i) * y[IPITCH]
+
+
+@njit(cache=True)
+def lever_angles(y: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
+    """Lever angle of each LV [rad] into ``out`` (bogies fixed)."""
+    for i in range(4):
+        out[i] = lever_angle(corner_height_change(y, par, i), par[P_E1 + i], par[P_LEVER])
+
+
+@njit(cache=True)
+def _add_force_moment(rx, ry, rz, fx, fy, fz, phi, theta, psi, acc):
+    """Add force (fx, fy, fz) at body point r0 (displaced to first order) to acc[0:6]."""
+    # displaced lever arm r = r0 + w x r0 (first order)
+    dx = theta * rz - psi * ry
+    dy = psi * rx - phi * rz
+    dz = phi * ry - theta * rx
+    rx += dx
+    ry += dy
+    rz += dz
+    acc[0] += fx
+    acc[1] += fy
+    acc[2] += fz
+    acc[3] += ry * fz - rz * fy
+    acc[4] += rz * fx - rx * fz
+    acc[5] += rx * fy - ry * fx
+
+
+@njit(cache=True)
+def rhs(t: float, y: np.ndarray, par: np.ndarray, valve: np.ndarray, force: float,
+        dydt: np.ndarray, work: np.ndarray) -> int:
+    """Right-hand side dy/dt of the full model (MODEL.md sections 1-5).
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (the model is autonomous but for ``force``).
+    y : ndarray (32,)
+        State, layout in this module's docstring.
+    par : ndarray (N_PAR,)
+        Flat parameters (see :func:`lvsim.solver.pack_parameters`).
+    valve : ndarray (4,) of int
+        Valve states s_i: +1 inlet, 0 closed, -1 exhaust.
+    force : float
+        External lateral force at the CG, +y to the left [N].
+    dydt : ndarray (32,)
+        Output.
+    work : ndarray (6,)
+        Scratch for the body force and moment sums.
+
+    Returns
+    -------
+    int
+        0 if the state is admissible, 1 if a stopper reached its tan singularity,
+        2 if an air column height is not positive.
+    """
+    phi = y[IROLL]
+    theta = y[IPITCH]
+    psi = y[IYAW]
+    mass = par[P_MASS]
+    area = par[P_AREA]
+    p0 = par[P_P0]
+    temp = par[P_T0]
+    gas = par[P_R]
+    kappa = par[P_KAPPA]
+    band = par[P_LINBAND]
+    hg = par[P_HG]
+    for k in range(6):
+        work[k] = 0.0
+    rt_over_a0p0 = gas * temp / (area * p0)
+    rt_over_vsub = gas * temp / par[P_VSUB]
+    for i in range(4):
+        xi = corner_x(par, i)
+        yi = corner_y(par, i)
+        height = par[P_HREF] + y[IZ] + yi * phi - xi * theta
+        h2 = y[IH2 + i]
+        h1 = height - h2
+        if h1 <= 0.0:
+            return _RHS_COLUMN
+        h01 = y[IH01 + i]
+        p_spring = p0 * h01 / h1
+        f_vert = air_spring_force(h01, h1, area, p0)
+        dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
+        m_sub = orifice_mass_flow(y[IPSUB + i], p_spring, par[P_ASUB], temp, gas, kappa, band)
+        m_lv = 0.0
+        dydt[IAIRIN + i] = 0.0
+        dydt[IAIROUT + i] = 0.0
+        if valve[i] > 0:
+            m_lv = orifice_mass_flow(par[P_PMT], p_spring, par[P_AIN], temp, gas, kappa, band)
+            if m_lv < 0.0:  # check valve: no back flow into the main tank
+                m_lv = 0.0
+            dydt[IAIRIN + i] = m_lv
+        elif valve[i] < 0:
+            m_lv = -orifice_mass_flow(p_spring, p0, par[P_AEX], temp, gas, kappa, band)
+            if m_lv > 0.0:
+                m_lv = 0.0
+            dydt[IAIROUT + i] = -m_lv
+        dydt[IH01 + i] = rt_over_a0p0 * (m_lv + m_sub)
+        dydt[IPSUB + i] = -rt_over_vsub * m_sub
+        # shear deformation of the spring top relative to the (fixed) bogie
+        qx = y[IX] - theta * hg - psi * yi
+        qy = y[IY] + psi * xi + phi * hg
+        fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
+        _add_force_moment(xi, yi, -hg, fx, fy, f_vert, phi, theta, psi, work)
+    # lateral stoppers at the bogie centres
+    hst = par[P_HST]
+    q_limit = 0.5 * math.pi * par[P_A2]
+    for b in range(2):
+        xb = par[P_A] if b == 0 else -par[P_A]
+        d = y[IY] + psi * xb + phi * hst
+        q = abs(d) - par[P_GAP]
+        if q > 0.0:
+            if q >= q_limit:
+                return _RHS_STOPPER
+            fst = par[P_A1] * math.tan(q / par[P_A2])
+            if d > 0.0:
+                fst = -fst
+            _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi, theta, psi, work)
+    # external lateral force (at the CG, optionally raised) and gravity
+    _add_force_moment(0.0, 0.0, par[P_FORCE_HEIGHT], 0.0, force, 0.0, phi, theta, psi, work)
+    work[2] -= mass * par[P_G]
+    for k in range(6):
+        dydt[k] = y[IVEL + k]
+    dydt[IVEL + 0] = work[0] / mass
+    dydt[IVEL + 1] = work[1] / mass
+    dydt[IVEL + 2] = work[2] / mass
+    dydt[IVEL + 3] = work[3] / par[P_IXX]
+    dydt[IVEL + 4] = work[4] / par[P_IYY]
+    dydt[IVEL + 5] = work[5] / par[P_IZZ]
+    return _RHS_OK
+
+
+# ------------------------------------------------------------------ linear algebra
+@njit(cache=True)
+def _lu_factor(a: np.ndarray, piv: np.ndarray, n: int) -> bool:
+    """In-place LU with partial pivoting of a[:n, :n]; False if singular."""
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            v = abs(a[i, k])
+            if v > big:
+                big = v
+                p = i
+        if big == 0.0:
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            lik = a[i, k]
+            if lik != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= lik * a[k, j]
+    return True
+
+
+@njit(cache=True)
+def _lu_solve(a: np.ndarray, piv: np.ndarray, b: np.ndarray, n: int) -> None:
+    """Solve in place with the factors of :func:`_lu_factor`."""
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= a[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * b[j]
+        b[i] = s / a[i, i]
+
+
+# ------------------------------------------------------------------ force pattern
+@njit(cache=True)
+def _segment(pt: np.ndarray, t: float) -> int:
+    """Index k of the pattern segment [pt[k], pt[k+1]) containing t (-1 before, n-1 after)."""
+    n = pt.shape[0]
+    if t < pt[0]:
+        return -1
+    lo = 0
+    hi = n - 1
+    if t >= pt[hi]:
+        return hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if pt[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def pattern_force(pt: np.ndarray, pf: np.ndarray, t: float) -> float:
+    """Lateral force of a piecewise-linear pattern at t [N] (constant outside)."""
+    k = _segment(pt, t)
+    if k < 0:
+        return pf[0]
+    if k >= pt.shape[0] - 1:
+        return pf[pt.shape[0] - 1]
+    w = (t - pt[k]) / (pt[k + 1] - pt[k])
+    return pf[k] + w * (pf[k + 1] - pf[k])
+
+
+@njit(cache=True)
+def _pattern_slope(pt: np.ndarray, pf: np.ndarray, t: float) -> float:
+    k = _segment(pt, t)
+    if k < 0 or k >= pt.shape[0] - 1:
+        return 0.0
+    return (pf[k + 1] - pf[k]) / (pt[k + 1] - pt[k])
+
+
+@njit(cache=True)
+def _next_breakpoint(pt: np.ndarray, t: float, tol: float) -> float:
+    for k in range(pt.shape[0]):
+        if pt[k] > t + tol:
+            return pt[k]
+    return np.inf
+
+
+# ------------------------------------------------------------------ dense output
+@njit(cache=True)
+def _hermite(y0, f0, y1, f1, h, s, j):
+    """Cubic Hermite value of component j at fraction s of a step of size h."""
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
+    h10 = s3 - 2.0 * s2 + s
+    h01 = -2.0 * s3 + 3.0 * s2
+    h11 = s3 - s2
+    return h00 * y0[j] + h10 * h * f0[j] + h01 * y1[j] + h11 * h * f1[j]
+
+
+@njit(cache=True)
+def _lever_at(y0, f0, y1, f1, h, s, par, i):
+    z = _hermite(y0, f0, y1, f1, h, s, IZ)
+    roll = _hermite(y0, f0, y1, f1, h, s, IROLL)
+    pitch = _hermite(y0, f0, y1, f1, h, s, IPITCH)
+    dz = z + corner_y(par, i) * roll - corner_x(par, i) * pitch
+    return lever_angle(dz, par[P_E1 + i], par[P_LEVER])
+
+
+@njit(cache=True)
+def _region(angle: float, dead_zone: float) -> int:
+    """-1 below the dead zone (corner low), 0 inside, +1 above (corner high)."""
+    if angle < -dead_zone:
+        return -1
+    if angle > dead_zone:
+        return 1
+    return 0
+
+
+# ------------------------------------------------------------------ integrator
+@njit(cache=True)
+def integrate(y_init: np.ndarray, par: np.ndarray, pt: np.ndarray, pf: np.ndarray,
+              t_end: float, out_times: np.ndarray, rtol: float, atol: np.ndarray,
+              h_init: float, h_max: float, event_tol: float, max_steps: int,
+              valves_enabled: bool):
+    """Integrate the model from t = 0 to ``t_end`` with event-exact valve logic.
+
+    Returns
+    -------
+    status : int
+        0 on success, else a code of ``STATUS_MESSAGES``.
+    t_stop : float
+        Time reached [s].
+    y_out : ndarray (len(out_times), 32)
+        States at the output times (rows past ``t_stop`` are NaN on failure).
+    valve_out : ndarray (len(out_times), 4) of int8
+        Valve states during the step containing each output time.
+    n_out : int
+        Number of output rows filled.
+    events : ndarray (n_events, 3)
+        Valve state changes: time [s], valve index 0-3, new state.
+    n_events : int
+    stats : ndarray (5,) of int64
+        accepted steps, rejected steps, rhs evaluations, Jacobians, lever crossings.
+    """
+    n = N_DYN
+    ns = N_STATE
+    gamma = 1.0 + 1.0 / math.sqrt(2.0)
+    n_out_total = out_times.shape[0]
+    y_out = np.full((n_out_total, ns), np.nan)
+    valve_out = np.zeros((n_out_total, 4), dtype=np.int8)
+    max_events = 4096
+    events = np.zeros((max_events, 3))
+    n_events = 0
+    stats = np.zeros(5, dtype=np.int64)
+
+    y = y_init.copy()
+    y1 = np.empty(ns)
+    ytmp = np.empty(ns)
+    f0 = np.empty(ns)
+    f1 = np.empty(ns)
+    fp = np.empty(ns)
+    k1 = np.empty(ns)
+    k2 = np.empty(ns)
+    jac = np.empty((ns, n))
+    mat = np.empty((n, n))
+    piv = np.zeros(n, dtype=np.int64)
+    work = np.empty(6)
+    ft = np.zeros(ns)
+    lever = np.empty(4)
+
+    valve = np.zeros(4, dtype=np.int64)
+    request = np.zeros(4, dtype=np.int64)
+    region = np.zeros(4, dtype=np.int64)
+    pending = np.full(4, np.inf)  # time at which a requested valve opens
+    dead_zone = par[P_DZ]
+    dead_time = par[P_TD]
+
+    t = 0.0
+    lever_angles(y, par, lever)
+    for i in range(4):
+        region[i] = _region(lever[i], dead_zone)
+        request[i] = -region[i] if valves_enabled else 0
+        if request[i] != 0:
+            pending[i] = dead_time
+    i_out = 0
+    # outputs at t = 0
+    while i_out < n_out_total and out_times[i_out] <= 0.0:
+        for j in range(ns):
+            y_out[i_out, j] = y[j]
+        i_out += 1
+
+    flag = rhs(t, y, par, valve, pattern_force(pt, pf, t), f0, work)
+    stats[2] += 1
+    if flag != _RHS_OK:
+        return (FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN), t, y_out, valve_out, \
+            i_out, events[:n_events], n_events, stats
+    h_prop = h_init
+    h_min = 1e-12 * max(1.0, t_end)
+    last_fail = OK
+    while t < t_end - 1e-12:
+        if stats[0] + stats[1] >= max_steps:
+            return FAIL_MAXSTEPS, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
+        # step end clamped to the pattern breakpoints, pending openings and t_end
+        t_target = t_end
+        tb = _next_breakpoint(pt, t, 1e-12)
+        if tb < t_target:
+            t_target = tb
+        for i in range(4):
+            if pending[i] < t_target and pending[i] > t + 1e-12:
+                t_target = pending[i]
+        h_prop = min(h_prop, h_max)
+        h = h_prop
+        if t + h >= t_target - 1e-12:
+            h = t_target - t
+        if h < h_min:
+            if last_fail != OK:
+                return last_fail, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
+            return FAIL_STEP, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
+
+        # Jacobian of the dynamic states by forward differences
+        force0 = pattern_force(pt, pf, t)
+        bad = False
+        for j in range(n):
+            yj = y[j]
+            delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
+            y[j] = yj + delta
+            flag = rhs(t, y, par, valve, force0, fp, work)
+            stats[2] += 1
+            y[j] = yj
+            if flag != _RHS_OK:
+                bad = True
+                last_fail = FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
+                break
+            inv = 1.0 / delta
+            for r in range(ns):
+                jac[r, j] = (fp[r] - f0[r]) * inv
+        stats[3] += 1
+        if bad:
+            h_prop = 0.25 * h
+            stats[1] += 1
+            continue
+        # time derivative of f: only the external force depends on t
+        slope = _pattern_slope(pt, pf, t + 0.5 * h)
+        ft[IVEL + 1] = slope / par[P_MASS]
+        ft[IVEL + 3] = -par[P_FORCE_HEIGHT] * slope / par[P_IXX]
+
+        # W = I - gamma h J (dynamic block)
+        gh = gamma * h
+        for r in range(n):
+            for c in range(n):
+                mat[r, c] = -gh * jac[r, c]
+            mat[r, r] += 1.0
+        if not _lu_factor(mat, piv, n):
+            h_prop = 0.25 * h
+            stats[1] += 1
+            continue
+        # stage 1: W k1 = f0 + gamma h f_t
+        for r in range(ns):
+            k1[r] = f0[r] + gh * ft[r]
+        _lu_solve(mat, piv, k1, n)
+        for r in range(n, ns):
+            acc = 0.0
+            for c in range(n):
+                acc += jac[r, c] * k1[c]
+            k1[r] += gh * acc
+        # stage 2: W k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t
+        for r in range(ns):
+            ytmp[r] = y[r] + h * k1[r]
+        flag = rhs(t + h, ytmp, par, valve, pattern_force(pt, pf, t + h), k2, work)
+        stats[2] += 1
+        if flag != _RHS_OK:
+            last_fail = FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
+            h_prop = 0.25 * h
+            stats[1] += 1
+            continue
+        for r in range(ns):
+            k2[r] = k2[r] - 2.0 * k1[r] - gh * ft[r]
+        _lu_solve(mat, piv, k2, n)
+        for r in range(n, ns):
+            acc = 0.0
+            for c in range(n):
+                acc += jac[r, c] * k2[c]
+            k2[r] += gh * acc
+        # solution, error estimate (y1 - (y + h k1) = h/2 (k2 + k1))
+        err = 0.0
+        finite = True
+        for r in range(ns):
+            y1[r] = y[r] + h * (1.5 * k1[r] + 0.5 * k2[r])
+            if not math.isfinite(y1[r]):
+                finite = False
+        if not finite:
+            last_fail = FAIL_NONFINITE
+            h_prop = 0.25 * h
+            stats[1] += 1
+            continue
+        for r in range(n):
+            sc = atol[r] + rtol * max(abs(y[r]), abs(y1[r]))
+            e = 0.5 * h * (k1[r] + k2[r]) / sc
+            err += e * e
+        err = math.sqrt(err / n)
+        if err > 1.0:
+            h_prop = h * max(0.2, 0.9 / math.sqrt(err))
+            stats[1] += 1
+            continue
+        flag = rhs(t + h, y1, par, valve, pattern_force(pt, pf, t + h), f1, work)
+        stats[2] += 1
+        if flag != _RHS_OK:
+            last_fail = FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
+            h_prop = 0.25 * h
+            stats[1] += 1
+            continue
+        last_fail = OK
+        stats[0] += 1
+
+        # ---- lever crossings inside the accepted step (dense output)
+        s_cut = 2.0
+        i_cut = -1
+        if valves_enabled:
+            for i in range(4):
+                crossed = False
+                s_lo = 0.0
+                s_hi = 1.0
+                n_probe = 4
+                for m in range(1, n_probe + 1):
+                    s = m / n_probe
+                    if _region(_lever_at(y, f0, y1, f1, h, s, par, i), dead_zone) != region[i]:
+                        crossed = True
+                        s_hi = s
+                        s_lo = (m - 1) / n_probe
+                        break
+                if not crossed:
+                    continue
+                # bisection: s_lo keeps the old region, s_hi does not
+                while (s_hi - s_lo) * h > event_tol:
+                    s_mid = 0.5 * (s_lo + s_hi)
+                    if _region(_lever_at(y, f0, y1, f1, h, s_mid, par, i),
+                               dead_zone) == region[i]:
+                        s_lo = s_mid
+                    else:
+                        s_hi = s_mid
+                if s_hi < s_cut:
+                    s_cut = s_hi
+                    i_cut = i
+        if i_cut >= 0 and s_cut < 1.0:
+            # cut the step at the crossing: interpolate the state there
+            h_cut = s_cut * h
+            for r in range(ns):
+                ytmp[r] = _hermite(y, f0, y1, f1, h, s_cut, r)
+            t_new = t + h_cut
+        else:
+            h_cut = h
+            for r in range(ns):
+                ytmp[r] = y1[r]
+            t_new = t + h
+        # outputs inside (t, t_new]
+        while i_out < n_out_total and out_times[i_out] <= t_new + 1e-12:
+            s = (out_times[i_out] - t) / h
+            if s > 1.0:
+                s = 1.0
+            for r in range(ns):
+                y_out[i_out, r] = _hermite(y, f0, y1, f1, h, s, r)
+            for i in range(4):
+                valve_out[i_out, i] = valve[i]
+            i_out += 1
+        t = t_new
+        for r in range(ns):
+            y[r] = ytmp[r]
+        changed = False
+        if valves_enabled:
+            # region changes (at the crossing, or at the step end)
+            lever_angles(y, par, lever)
+            for i in range(4):
+                new_region = _region(lever[i], dead_zone)
+                if new_region != region[i]:
+                    stats[4] += 1
+                    region[i] = new_region
+                    new_request = -new_region
+                    if new_request != request[i]:
+                        request[i] = new_request
+                        if valve[i] != 0:
+                            valve[i] = 0
+                            changed = True
+                            if n_events < max_events:
+                                events[n_events, 0] = t
+                                events[n_events, 1] = i
+                                events[n_events, 2] = 0
+                                n_events += 1
+                        if new_request != 0:
+                            pending[i] = t + dead_time
+                        else:
+                            pending[i] = np.inf
+            # pending openings due now
+            for i in range(4):
+                if request[i] != 0 and valve[i] == 0 and pending[i] <= t + 1e-9:
+                    valve[i] = request[i]
+                    pending[i] = np.inf
+                    changed = True
+                    if n_events < max_events:
+                        events[n_events, 0] = t
+                        events[n_events, 1] = i
+                        events[n_events, 2] = valve[i]
+                        n_events += 1
+        if changed or h_cut < h:
+            flag = rhs(t, y, par, valve, pattern_force(pt, pf, t), f0, work)
+            stats[2] += 1
+            if flag != _RHS_OK:
+                return (FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN), t, y_out, \
+                    valve_out, i_out, events[:n_events], n_events, stats
+        else:
+            for r in range(ns):
+                f0[r] = f1[r]
+        # next step size
+        if err < 1e-10:
+            fac = 5.0
+        else:
+            fac = min(5.0, max(0.2, 0.9 / math.sqrt(err)))
+        # a step shortened by a breakpoint or an event does not shrink the next one
+        h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
+    if last_fail != OK:
+        return last_fail, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
+    return OK, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
