@@ -102,9 +102,12 @@ def _slope(x: np.ndarray, y: np.ndarray) -> float:
     return float(dx @ (y - y.mean())) / float(dx @ dx)
 
 
-def correlation_summary(e_lr_deg: Sequence[float], e_diag_deg: Sequence[float],
-                        variation_pa_1: Sequence[float],
-                        variation_pa_2: Sequence[float]) -> dict:
+def correlation_summary(
+    e_lr_deg: Sequence[float],
+    e_diag_deg: Sequence[float],
+    variation_pa_1: Sequence[float],
+    variation_pa_2: Sequence[float],
+) -> dict:
     """Correlation of the variation amount with the rod indicators, per bogie.
 
     Returns the ``correlation.json`` schema shared by ``lvsim sweep`` and

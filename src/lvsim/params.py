@@ -38,8 +38,9 @@ class VehicleError(ValueError):
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
-                              validate_default=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True
+    )
 
 
 class CarBody(_Section):
@@ -47,67 +48,83 @@ class CarBody(_Section):
 
     mass: float = Field(21750.0, gt=0.0, le=1e6, description="car body mass m [kg]")
     roll_inertia: float = Field(30000.0, gt=0.0, le=1e8, description="roll inertia Ixx [kg m^2]")
-    pitch_inertia: float = Field(650000.0, gt=0.0, le=1e9,
-                                 description="pitch inertia Iyy [kg m^2]")
+    pitch_inertia: float = Field(650000.0, gt=0.0, le=1e9, description="pitch inertia Iyy [kg m^2]")
     yaw_inertia: float = Field(620000.0, gt=0.0, le=1e9, description="yaw inertia Izz [kg m^2]")
-    bogie_half_spacing: float = Field(6.9, gt=0.0, le=50.0,
-                                      description="a, half the bogie centre distance [m]")
-    spring_half_spacing: float = Field(0.975, gt=0.0, le=5.0,
-                                       description="b, half the lateral air spring spacing [m]")
-    cg_height: float = Field(0.70, ge=0.0, le=5.0,
-                             description="h_g, CG height above the air spring tops [m]")
+    bogie_half_spacing: float = Field(
+        6.9, gt=0.0, le=50.0, description="a, half the bogie centre distance [m]"
+    )
+    spring_half_spacing: float = Field(
+        0.975, gt=0.0, le=5.0, description="b, half the lateral air spring spacing [m]"
+    )
+    cg_height: float = Field(
+        0.70, ge=0.0, le=5.0, description="h_g, CG height above the air spring tops [m]"
+    )
 
 
 class AirSpring(_Section):
     """Air spring (cylinder model) with laminated rubber in series (seed Eq. 1)."""
 
-    effective_area: float = Field(0.20, gt=0.0, le=5.0,
-                                  description="A0, pressurised (effective) area [m^2]")
-    air_column_height: float = Field(0.20, gt=0.0, le=5.0,
-                                     description="h1_ref, air column height at reference [m]")
-    rubber_stiffness: float = Field(2.0e6, gt=0.0, le=1e10,
-                                    description="k, laminated rubber vertical stiffness [N/m]")
-    rubber_damping: float = Field(2.0e4, gt=0.0, le=1e9,
-                                  description="c, laminated rubber damping [N s/m]")
-    rubber_free_height: float = Field(0.05, gt=0.0, le=5.0,
-                                      description="h02, laminated rubber free height [m]")
+    effective_area: float = Field(
+        0.20, gt=0.0, le=5.0, description="A0, pressurised (effective) area [m^2]"
+    )
+    air_column_height: float = Field(
+        0.20, gt=0.0, le=5.0, description="h1_ref, air column height at reference [m]"
+    )
+    rubber_stiffness: float = Field(
+        2.0e6, gt=0.0, le=1e10, description="k, laminated rubber vertical stiffness [N/m]"
+    )
+    rubber_damping: float = Field(
+        2.0e4, gt=0.0, le=1e9, description="c, laminated rubber damping [N s/m]"
+    )
+    rubber_free_height: float = Field(
+        0.05, gt=0.0, le=5.0, description="h02, laminated rubber free height [m]"
+    )
 
 
 class SubTank(_Section):
     """Auxiliary (sub) air tank of each air spring, behind an orifice."""
 
     volume: float = Field(0.040, gt=0.0, le=10.0, description="V_sub, volume per spring [m^3]")
-    orifice_area: float = Field(1.0e-4, gt=0.0, le=1.0,
-                                description="alpha_sub, effective orifice area [m^2]")
+    orifice_area: float = Field(
+        1.0e-4, gt=0.0, le=1.0, description="alpha_sub, effective orifice area [m^2]"
+    )
 
 
 class Pneumatics(_Section):
     """Air supply and gas properties (seed Eq. 2, 3)."""
 
-    main_tank_pressure: float = Field(780e3, gt=0.0, le=5e6,
-                                      description="main tank pressure, gauge, constant [Pa]")
-    atmospheric_pressure: float = Field(101325.0, gt=0.0, le=2e5,
-                                        description="P0, atmospheric pressure [Pa]")
+    main_tank_pressure: float = Field(
+        780e3, gt=0.0, le=5e6, description="main tank pressure, gauge, constant [Pa]"
+    )
+    atmospheric_pressure: float = Field(
+        101325.0, gt=0.0, le=2e5, description="P0, atmospheric pressure [Pa]"
+    )
     temperature: float = Field(293.15, gt=0.0, le=500.0, description="T0, air temperature [K]")
-    gas_constant: float = Field(287.05, gt=0.0, le=1e4,
-                                description="R, specific gas constant of air [J/(kg K)]")
+    gas_constant: float = Field(
+        287.05, gt=0.0, le=1e4, description="R, specific gas constant of air [J/(kg K)]"
+    )
     kappa: float = Field(1.4, gt=1.0, le=2.0, description="ratio of specific heats [-]")
-    linear_band: float = Field(1e-5, gt=0.0, le=1e-2,
-                               description="nozzle flow linearised for 1 - P2/P1 below this [-]")
+    linear_band: float = Field(
+        1e-5, gt=0.0, le=1e-2, description="nozzle flow linearised for 1 - P2/P1 below this [-]"
+    )
 
 
 class LevelingValve(_Section):
     """Leveling valve with lever, dead zone and on-delay (MODEL.md section 4)."""
 
     lever_length: float = Field(0.150, gt=0.0, le=2.0, description="L_lever, lever length [m]")
-    dead_zone_deg: float = Field(1.91, gt=0.0, le=30.0,
-                                 description="lambda_dz, half width of the dead zone [deg]")
-    dead_time: float = Field(3.0, ge=0.0, le=600.0,
-                             description="T_d, on-delay before the valve opens [s]")
-    inlet_area: float = Field(2.0e-6, gt=0.0, le=1e-2,
-                              description="alpha_in, effective inlet area [m^2]")
-    exhaust_area: float = Field(2.0e-6, gt=0.0, le=1e-2,
-                                description="alpha_ex, effective exhaust area [m^2]")
+    dead_zone_deg: float = Field(
+        1.91, gt=0.0, le=30.0, description="lambda_dz, half width of the dead zone [deg]"
+    )
+    dead_time: float = Field(
+        3.0, ge=0.0, le=600.0, description="T_d, on-delay before the valve opens [s]"
+    )
+    inlet_area: float = Field(
+        2.0e-6, gt=0.0, le=1e-2, description="alpha_in, effective inlet area [m^2]"
+    )
+    exhaust_area: float = Field(
+        2.0e-6, gt=0.0, le=1e-2, description="alpha_ex, effective exhaust area [m^2]"
+    )
 
     @property
     def dead_zone(self) -> float:
@@ -133,8 +150,9 @@ class LateralStopper(_Section):
     force_scale: float = Field(4000.0, gt=0.0, le=1e8, description="a1 [N]")
     displacement_scale: float = Field(0.0137, gt=0.0, le=1.0, description="a2 [m]")
     gap: float = Field(0.010, ge=0.0, le=1.0, description="gap to the centre pin [m]")
-    depth_below_cg: float = Field(1.00, ge=-5.0, le=5.0,
-                                  description="h_st, stopper contact below the CG [m]")
+    depth_below_cg: float = Field(
+        1.00, ge=-5.0, le=5.0, description="h_st, stopper contact below the CG [m]"
+    )
 
 
 _SECTIONS: dict[str, type[_Section]] = {
@@ -156,8 +174,9 @@ class Vehicle(BaseModel):
     which takes dotted names such as ``"leveling_valve.inlet_area"``.
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False,
-                              validate_default=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True
+    )
 
     name: str = Field("default (assumed, MODEL.md section 8)", description="label")
     gravity: float = Field(9.80665, gt=0.0, le=100.0, description="g [m/s^2]")
@@ -172,7 +191,9 @@ class Vehicle(BaseModel):
     @model_validator(mode="after")
     def _check_consistency(self) -> Vehicle:
         weight = self.car_body.mass * self.gravity / 4.0
-        rubber_height = self.air_spring.rubber_free_height - weight / self.air_spring.rubber_stiffness
+        rubber_height = (
+            self.air_spring.rubber_free_height - weight / self.air_spring.rubber_stiffness
+        )
         if rubber_height <= 0.0:
             raise ValueError(
                 f"air_spring.rubber_stiffness = {self.air_spring.rubber_stiffness:g} N/m is too "
@@ -232,7 +253,9 @@ class Vehicle(BaseModel):
             lines.append(f"[{section}]")
             values = getattr(self, section)
             for field_name, info in model.model_fields.items():
-                lines.append(f"{field_name} = {getattr(values, field_name)!r}  # {info.description}")
+                lines.append(
+                    f"{field_name} = {getattr(values, field_name)!r}  # {info.description}"
+                )
         text = "\n".join(lines) + "\n"
         if path is not None:
             Path(path).write_text(text, encoding="utf-8")

@@ -62,8 +62,20 @@ IAIRIN = 24
 IAIROUT = 28
 
 STATE_NAMES = (
-    ["x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad",
-     "vx_mps", "vy_mps", "vz_mps", "roll_rate_radps", "pitch_rate_radps", "yaw_rate_radps"]
+    [
+        "x_m",
+        "y_m",
+        "z_m",
+        "roll_rad",
+        "pitch_rad",
+        "yaw_rad",
+        "vx_mps",
+        "vy_mps",
+        "vz_mps",
+        "roll_rate_radps",
+        "pitch_rate_radps",
+        "yaw_rate_radps",
+    ]
     + [f"rubber_height{i}_m" for i in range(1, 5)]
     + [f"no_load_height{i}_m" for i in range(1, 5)]
     + [f"psub{i}_abs_pa" for i in range(1, 5)]
@@ -72,10 +84,45 @@ STATE_NAMES = (
 )
 
 # ------------------------------------------------------------ parameter layout
-(P_MASS, P_IXX, P_IYY, P_IZZ, P_A, P_B, P_HG, P_AREA, P_K, P_C, P_H02, P_VSUB, P_ASUB,
- P_PMT, P_P0, P_T0, P_R, P_KAPPA, P_LINBAND, P_LEVER, P_DZ, P_TD, P_AIN, P_AEX, P_K0,
- P_ASHEAR, P_A1, P_A2, P_GAP, P_HST, P_G, P_HREF, P_FORCE_HEIGHT,
- P_E1, P_E2, P_E3, P_E4) = range(37)
+(
+    P_MASS,
+    P_IXX,
+    P_IYY,
+    P_IZZ,
+    P_A,
+    P_B,
+    P_HG,
+    P_AREA,
+    P_K,
+    P_C,
+    P_H02,
+    P_VSUB,
+    P_ASUB,
+    P_PMT,
+    P_P0,
+    P_T0,
+    P_R,
+    P_KAPPA,
+    P_LINBAND,
+    P_LEVER,
+    P_DZ,
+    P_TD,
+    P_AIN,
+    P_AEX,
+    P_K0,
+    P_ASHEAR,
+    P_A1,
+    P_A2,
+    P_GAP,
+    P_HST,
+    P_G,
+    P_HREF,
+    P_FORCE_HEIGHT,
+    P_E1,
+    P_E2,
+    P_E3,
+    P_E4,
+) = range(37)
 N_PAR = 37
 
 # Status codes of the integrator
@@ -88,7 +135,7 @@ FAIL_COLUMN = 5
 STATUS_MESSAGES = {
     OK: "ok",
     FAIL_STOPPER: "the lateral stopper reached its tan singularity (q = a2*pi/2): the lateral "
-                  "force is more than the stoppers can hold",
+    "force is more than the stoppers can hold",
     FAIL_NONFINITE: "a state became non-finite",
     FAIL_STEP: "the step size fell below the minimum step",
     FAIL_MAXSTEPS: "the maximum number of steps was reached",
@@ -145,8 +192,15 @@ def _add_force_moment(rx, ry, rz, fx, fy, fz, phi, theta, psi, acc):
 
 
 @njit(cache=True)
-def rhs(t: float, y: np.ndarray, par: np.ndarray, valve: np.ndarray, force: float,
-        dydt: np.ndarray, work: np.ndarray) -> int:
+def rhs(
+    t: float,
+    y: np.ndarray,
+    par: np.ndarray,
+    valve: np.ndarray,
+    force: float,
+    dydt: np.ndarray,
+    work: np.ndarray,
+) -> int:
     """Right-hand side dy/dt of the full model (MODEL.md sections 1-5).
 
     Parameters
@@ -379,74 +433,174 @@ def _region(angle: float, dead_zone: float) -> int:
     return 0
 
 
+# ------------------------------------------------------------------ method tableau
+# ROS34PW2, the Rosenbrock-W method of Rang and Angermann (2005, BIT 45, 761-787):
+# 4 stages, order 3 with an embedded order-2 solution, L-stable, and of order 3
+# for *any* approximation of the Jacobian (a W-method). Coefficients in the
+# (alpha_ij, gamma_ij) form of Hairer and Wanner (1996), IV.7.
+_GAMMA = 4.3586652150845900e-01
+_ALPHA_IJ = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0],
+        [8.7173304301691801e-01, 0.0, 0.0, 0.0],
+        [8.4457060015369423e-01, -1.1299064236484185e-01, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+    ]
+)
+_GAMMA_IJ = np.array(
+    [
+        [_GAMMA, 0.0, 0.0, 0.0],
+        [-8.7173304301691801e-01, _GAMMA, 0.0, 0.0],
+        [-9.0338057013044082e-01, 5.4180672388095326e-02, _GAMMA, 0.0],
+        [2.4212380706095346e-01, -1.2232505839045147e00, 5.4526025533510214e-01, _GAMMA],
+    ]
+)
+_B = np.array(
+    [2.4212380706095346e-01, -1.2232505839045147e00, 1.5452602553351020e00, 4.3586652150845900e-01]
+)
+_B_EMBEDDED = np.array(
+    [3.7810903145819369e-01, -9.6042292212423178e-02, 0.5, 2.1793326075422950e-01]
+)
+# Transformed form (u_i = sum_j gamma_ij k_j): no Jacobian-vector products needed.
+#   (I/(h gamma) - J) u_i = f(t + c_i h, y + sum_j a_ij u_j) + sum_j (c_ij / h) u_j + g_i h f_t
+_GINV = np.linalg.inv(_GAMMA_IJ)
+STAGE_A = _ALPHA_IJ @ _GINV
+STAGE_C = -(_GINV - np.diag(np.diag(_GINV)))
+STAGE_TIME = _ALPHA_IJ.sum(axis=1)
+STAGE_GSUM = _GAMMA_IJ.sum(axis=1)
+SOLUTION_M = _B @ _GINV
+ERROR_E = (_B - _B_EMBEDDED) @ _GINV
+N_STAGES = 4
+METHOD_ORDER = 3
+
+
+@njit(cache=True)
+def _solve_stage(mat, piv, jac, hg, rhs_v, u):
+    """u = (I/hg - J)^-1 rhs; the quadrature rows (J columns zero) by substitution."""
+    n = N_DYN
+    for r in range(N_STATE):
+        u[r] = rhs_v[r]
+    _lu_solve(mat, piv, u, n)
+    for r in range(n, N_STATE):
+        acc = rhs_v[r]
+        for c in range(n):
+            acc += jac[r, c] * u[c]
+        u[r] = hg * acc
+
+
+@njit(cache=True)
+def _fail_code(flag):
+    return FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
+
+
+@njit(cache=True)
+def _log_event(events, n_events, t, i, state):
+    if n_events < events.shape[0]:
+        events[n_events, 0] = t
+        events[n_events, 1] = i
+        events[n_events, 2] = state
+        return n_events + 1
+    return n_events
+
+
 # ------------------------------------------------------------------ integrator
 @njit(cache=True)
-def integrate(y_init: np.ndarray, par: np.ndarray, pt: np.ndarray, pf: np.ndarray,
-              t_end: float, out_times: np.ndarray, rtol: float, atol: np.ndarray,
-              h_init: float, h_max: float, event_tol: float, max_steps: int,
-              valves_enabled: bool):
+def integrate(
+    y_init: np.ndarray,
+    par: np.ndarray,
+    pt: np.ndarray,
+    pf: np.ndarray,
+    t_end: float,
+    out_times: np.ndarray,
+    rtol: float,
+    atol: np.ndarray,
+    h_init: float,
+    h_max: float,
+    event_tol: float,
+    max_steps: int,
+    valves_enabled: bool,
+    jac_every: int,
+):
     """Integrate the model from t = 0 to ``t_end`` with event-exact valve logic.
+
+    Parameters
+    ----------
+    y_init : ndarray (32,)
+        Initial state.
+    par : ndarray (N_PAR,)
+        Flat parameters (:func:`pack_parameters`).
+    pt, pf : ndarray
+        Breakpoints [s] and forces [N] of the piecewise-linear lateral force.
+    t_end : float
+        End time [s].
+    out_times : ndarray
+        Sorted output times [s] (dense output).
+    rtol : float
+        Relative tolerance; ``atol`` (24,) absolute tolerances of the dynamic states.
+    h_init, h_max : float
+        First and largest step [s].
+    event_tol : float
+        Resolution of the located lever crossings [s].
+    max_steps : int
+        Limit on accepted plus rejected steps.
+    valves_enabled : bool
+        False keeps every valve closed.
+    jac_every : int
+        The forward-difference Jacobian of the 24 dynamic states is kept for up
+        to this many accepted steps (1: new at every step); it is renewed at once
+        after a rejected step or a valve switch. The W-method keeps its order
+        with an aged Jacobian.
 
     Returns
     -------
-    status : int
-        0 on success, else a code of ``STATUS_MESSAGES``.
-    t_stop : float
-        Time reached [s].
-    y_out : ndarray (len(out_times), 32)
-        States at the output times (rows past ``t_stop`` are NaN on failure).
-    valve_out : ndarray (len(out_times), 4) of int8
-        Valve states during the step containing each output time.
-    n_out : int
-        Number of output rows filled.
-    events : ndarray (n_events, 3)
-        Valve state changes: time [s], valve index 0-3, new state.
-    n_events : int
-    stats : ndarray (5,) of int64
-        accepted steps, rejected steps, rhs evaluations, Jacobians, lever crossings.
+    status, t_stop, y_out, valve_out, n_out, events, n_events, stats
+        ``stats``: accepted steps, rejected steps, rhs evaluations, Jacobians,
+        lever crossings.
     """
     n = N_DYN
     ns = N_STATE
-    gamma = 1.0 + 1.0 / math.sqrt(2.0)
     n_out_total = out_times.shape[0]
     y_out = np.full((n_out_total, ns), np.nan)
     valve_out = np.zeros((n_out_total, 4), dtype=np.int8)
-    max_events = 4096
-    events = np.zeros((max_events, 3))
+    events = np.zeros((8192, 3))
     n_events = 0
     stats = np.zeros(5, dtype=np.int64)
 
     y = y_init.copy()
     y1 = np.empty(ns)
     ytmp = np.empty(ns)
+    ycut = np.empty(ns)
     f0 = np.empty(ns)
     f1 = np.empty(ns)
-    fp = np.empty(ns)
-    k1 = np.empty(ns)
-    k2 = np.empty(ns)
-    jac = np.empty((ns, n))
-    mat = np.empty((n, n))
-    piv = np.zeros(n, dtype=np.int64)
+    fst = np.empty(ns)
+    rv = np.empty(ns)
+    u = np.zeros((N_STAGES, ns))
     work = np.empty(6)
     ft = np.zeros(ns)
     lever = np.empty(4)
+    jac = np.zeros((ns, n))
+    mat = np.empty((n, n))
+    piv = np.zeros(n, dtype=np.int64)
 
     valve = np.zeros(4, dtype=np.int64)
     request = np.zeros(4, dtype=np.int64)
     region = np.zeros(4, dtype=np.int64)
-    pending = np.full(4, np.inf)  # time at which a requested valve opens
+    pending = np.full(4, np.inf)
     dead_zone = par[P_DZ]
     dead_time = par[P_TD]
+    expo = 1.0 / (METHOD_ORDER)
+    jac_age = -1
+    h_lu = -1.0
 
     t = 0.0
     lever_angles(y, par, lever)
     for i in range(4):
         region[i] = _region(lever[i], dead_zone)
-        request[i] = -region[i] if valves_enabled else 0
-        if request[i] != 0:
-            pending[i] = dead_time
+        if valves_enabled:
+            request[i] = -region[i]
+            if request[i] != 0:
+                pending[i] = dead_time
     i_out = 0
-    # outputs at t = 0
     while i_out < n_out_total and out_times[i_out] <= 0.0:
         for j in range(ns):
             y_out[i_out, j] = y[j]
@@ -455,21 +609,20 @@ def integrate(y_init: np.ndarray, par: np.ndarray, pt: np.ndarray, pf: np.ndarra
     flag = rhs(t, y, par, valve, pattern_force(pt, pf, t), f0, work)
     stats[2] += 1
     if flag != _RHS_OK:
-        return (FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN), t, y_out, valve_out, \
-            i_out, events[:n_events], n_events, stats
+        return _fail_code(flag), t, y_out, valve_out, i_out, events[:n_events], n_events, stats
     h_prop = h_init
     h_min = 1e-12 * max(1.0, t_end)
     last_fail = OK
     while t < t_end - 1e-12:
         if stats[0] + stats[1] >= max_steps:
             return FAIL_MAXSTEPS, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
-        # step end clamped to the pattern breakpoints, pending openings and t_end
+        # the step ends on the next pattern breakpoint, pending opening or t_end
         t_target = t_end
         tb = _next_breakpoint(pt, t, 1e-12)
         if tb < t_target:
             t_target = tb
         for i in range(4):
-            if pending[i] < t_target and pending[i] > t + 1e-12:
+            if t + 1e-12 < pending[i] < t_target:
                 t_target = pending[i]
         h_prop = min(h_prop, h_max)
         h = h_prop
@@ -479,77 +632,83 @@ def integrate(y_init: np.ndarray, par: np.ndarray, pt: np.ndarray, pf: np.ndarra
             if last_fail != OK:
                 return last_fail, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
             return FAIL_STEP, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
+        hg = _GAMMA * h
 
-        # Jacobian of the dynamic states by forward differences
-        force0 = pattern_force(pt, pf, t)
-        bad = False
-        for j in range(n):
-            yj = y[j]
-            delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
-            y[j] = yj + delta
-            flag = rhs(t, y, par, valve, force0, fp, work)
-            stats[2] += 1
-            y[j] = yj
-            if flag != _RHS_OK:
-                bad = True
-                last_fail = FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
-                break
-            inv = 1.0 / delta
-            for r in range(ns):
-                jac[r, j] = (fp[r] - f0[r]) * inv
-        stats[3] += 1
-        if bad:
+        # ---- Jacobian approximation and the stage matrix
+        ok = True
+        if jac_age >= jac_every or jac_age < 0:
+            force0 = pattern_force(pt, pf, t)
+            for j in range(n):
+                yj = y[j]
+                delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
+                y[j] = yj + delta
+                flag = rhs(t, y, par, valve, force0, fst, work)
+                stats[2] += 1
+                y[j] = yj
+                if flag != _RHS_OK:
+                    ok = False
+                    last_fail = _fail_code(flag)
+                    break
+                inv = 1.0 / delta
+                for r in range(ns):
+                    jac[r, j] = (fst[r] - f0[r]) * inv
+            stats[3] += 1
+            jac_age = 0
+            h_lu = -1.0
+        if ok and h != h_lu:
+            for r in range(n):
+                for c in range(n):
+                    mat[r, c] = -jac[r, c]
+                mat[r, r] += 1.0 / hg
+            ok = _lu_factor(mat, piv, n)
+            h_lu = h
+        if not ok:
             h_prop = 0.25 * h
             stats[1] += 1
+            jac_age = -1
             continue
         # time derivative of f: only the external force depends on t
         slope = _pattern_slope(pt, pf, t + 0.5 * h)
         ft[IVEL + 1] = slope / par[P_MASS]
         ft[IVEL + 3] = -par[P_FORCE_HEIGHT] * slope / par[P_IXX]
 
-        # W = I - gamma h J (dynamic block)
-        gh = gamma * h
-        for r in range(n):
-            for c in range(n):
-                mat[r, c] = -gh * jac[r, c]
-            mat[r, r] += 1.0
-        if not _lu_factor(mat, piv, n):
+        # ---- stages
+        for st in range(N_STAGES):
+            if st == 0:
+                for r in range(ns):
+                    fst[r] = f0[r]
+            else:
+                for r in range(ns):
+                    acc = y[r]
+                    for j in range(st):
+                        acc += STAGE_A[st, j] * u[j, r]
+                    ytmp[r] = acc
+                ts = t + STAGE_TIME[st] * h
+                flag = rhs(ts, ytmp, par, valve, pattern_force(pt, pf, ts), fst, work)
+                stats[2] += 1
+                if flag != _RHS_OK:
+                    ok = False
+                    last_fail = _fail_code(flag)
+                    break
+            for r in range(ns):
+                acc = fst[r] + STAGE_GSUM[st] * h * ft[r]
+                for j in range(st):
+                    acc += STAGE_C[st, j] / h * u[j, r]
+                rv[r] = acc
+            _solve_stage(mat, piv, jac, hg, rv, u[st])
+        if not ok:
             h_prop = 0.25 * h
             stats[1] += 1
             continue
-        # stage 1: W k1 = f0 + gamma h f_t
-        for r in range(ns):
-            k1[r] = f0[r] + gh * ft[r]
-        _lu_solve(mat, piv, k1, n)
-        for r in range(n, ns):
-            acc = 0.0
-            for c in range(n):
-                acc += jac[r, c] * k1[c]
-            k1[r] += gh * acc
-        # stage 2: W k2 = f(t + h, y + h k1) - 2 k1 - gamma h f_t
-        for r in range(ns):
-            ytmp[r] = y[r] + h * k1[r]
-        flag = rhs(t + h, ytmp, par, valve, pattern_force(pt, pf, t + h), k2, work)
-        stats[2] += 1
-        if flag != _RHS_OK:
-            last_fail = FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
-            h_prop = 0.25 * h
-            stats[1] += 1
-            continue
-        for r in range(ns):
-            k2[r] = k2[r] - 2.0 * k1[r] - gh * ft[r]
-        _lu_solve(mat, piv, k2, n)
-        for r in range(n, ns):
-            acc = 0.0
-            for c in range(n):
-                acc += jac[r, c] * k2[c]
-            k2[r] += gh * acc
-        # solution, error estimate (y1 - (y + h k1) = h/2 (k2 + k1))
+        # ---- solution and error estimate
         err = 0.0
         finite = True
         for r in range(ns):
-            y1[r] = y[r] + h * (1.5 * k1[r] + 0.5 * k2[r])
-            if not math.isfinite(y1[r]):
+            acc = y[r]
+            for j in range(N_STAGES):
+                acc += SOLUTION_M[j] * u[j, r]
+            y1[r] = acc
+            if not math.isfinite(acc):
                 finite = False
         if not finite:
             last_fail = FAIL_NONFINITE
@@ -557,25 +716,30 @@ def integrate(y_init: np.ndarray, par: np.ndarray, pt: np.ndarray, pf: np.ndarra
             stats[1] += 1
             continue
         for r in range(n):
+            e = 0.0
+            for j in range(N_STAGES):
+                e += ERROR_E[j] * u[j, r]
             sc = atol[r] + rtol * max(abs(y[r]), abs(y1[r]))
-            e = 0.5 * h * (k1[r] + k2[r]) / sc
+            e /= sc
             err += e * e
         err = math.sqrt(err / n)
         if err > 1.0:
-            h_prop = h * max(0.2, 0.9 / math.sqrt(err))
+            h_prop = h * max(0.2, 0.9 * err ** (-expo))
             stats[1] += 1
+            jac_age = -1
             continue
         flag = rhs(t + h, y1, par, valve, pattern_force(pt, pf, t + h), f1, work)
         stats[2] += 1
         if flag != _RHS_OK:
-            last_fail = FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
+            last_fail = _fail_code(flag)
             h_prop = 0.25 * h
             stats[1] += 1
             continue
         last_fail = OK
         stats[0] += 1
+        jac_age += 1
 
-        # ---- lever crossings inside the accepted step (dense output)
+        # ---- lever crossings inside the accepted step (on the dense output)
         s_cut = 2.0
         i_cut = -1
         if valves_enabled:
@@ -593,29 +757,25 @@ def integrate(y_init: np.ndarray, par: np.ndarray, pt: np.ndarray, pf: np.ndarra
                         break
                 if not crossed:
                     continue
-                # bisection: s_lo keeps the old region, s_hi does not
+                # bisection: s_lo keeps the old region, s_hi is past the boundary
                 while (s_hi - s_lo) * h > event_tol:
                     s_mid = 0.5 * (s_lo + s_hi)
-                    if _region(_lever_at(y, f0, y1, f1, h, s_mid, par, i),
-                               dead_zone) == region[i]:
+                    if _region(_lever_at(y, f0, y1, f1, h, s_mid, par, i), dead_zone) == region[i]:
                         s_lo = s_mid
                     else:
                         s_hi = s_mid
                 if s_hi < s_cut:
                     s_cut = s_hi
                     i_cut = i
-        if i_cut >= 0 and s_cut < 1.0:
-            # cut the step at the crossing: interpolate the state there
-            h_cut = s_cut * h
+        cut = i_cut >= 0 and s_cut < 1.0
+        if cut:
             for r in range(ns):
-                ytmp[r] = _hermite(y, f0, y1, f1, h, s_cut, r)
-            t_new = t + h_cut
+                ycut[r] = _hermite(y, f0, y1, f1, h, s_cut, r)
+            t_new = t + s_cut * h
         else:
-            h_cut = h
             for r in range(ns):
-                ytmp[r] = y1[r]
+                ycut[r] = y1[r]
             t_new = t + h
-        # outputs inside (t, t_new]
         while i_out < n_out_total and out_times[i_out] <= t_new + 1e-12:
             s = (out_times[i_out] - t) / h
             if s > 1.0:
@@ -627,58 +787,153 @@ def integrate(y_init: np.ndarray, par: np.ndarray, pt: np.ndarray, pf: np.ndarra
             i_out += 1
         t = t_new
         for r in range(ns):
-            y[r] = ytmp[r]
+            y[r] = ycut[r]
         changed = False
         if valves_enabled:
-            # region changes (at the crossing, or at the step end)
             lever_angles(y, par, lever)
             for i in range(4):
                 new_region = _region(lever[i], dead_zone)
-                if new_region != region[i]:
-                    stats[4] += 1
-                    region[i] = new_region
-                    new_request = -new_region
-                    if new_request != request[i]:
-                        request[i] = new_request
-                        if valve[i] != 0:
-                            valve[i] = 0
-                            changed = True
-                            if n_events < max_events:
-                                events[n_events, 0] = t
-                                events[n_events, 1] = i
-                                events[n_events, 2] = 0
-                                n_events += 1
-                        if new_request != 0:
-                            pending[i] = t + dead_time
-                        else:
-                            pending[i] = np.inf
-            # pending openings due now
-            for i in range(4):
+                if new_region == region[i]:
+                    continue
+                stats[4] += 1
+                region[i] = new_region
+                new_request = -new_region
+                if new_request == request[i]:
+                    continue
+                request[i] = new_request
+                if valve[i] != 0:  # closes at once when the request changes
+                    valve[i] = 0
+                    changed = True
+                    n_events = _log_event(events, n_events, t, i, 0)
+                pending[i] = t + dead_time if new_request != 0 else np.inf
+            for i in range(4):  # openings due now
                 if request[i] != 0 and valve[i] == 0 and pending[i] <= t + 1e-9:
                     valve[i] = request[i]
                     pending[i] = np.inf
                     changed = True
-                    if n_events < max_events:
-                        events[n_events, 0] = t
-                        events[n_events, 1] = i
-                        events[n_events, 2] = valve[i]
-                        n_events += 1
-        if changed or h_cut < h:
+                    n_events = _log_event(events, n_events, t, i, valve[i])
+        if changed:
+            jac_age = -1
+        if changed or cut:
             flag = rhs(t, y, par, valve, pattern_force(pt, pf, t), f0, work)
             stats[2] += 1
             if flag != _RHS_OK:
-                return (FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN), t, y_out, \
-                    valve_out, i_out, events[:n_events], n_events, stats
+                return (
+                    _fail_code(flag),
+                    t,
+                    y_out,
+                    valve_out,
+                    i_out,
+                    events[:n_events],
+                    n_events,
+                    stats,
+                )
         else:
             for r in range(ns):
                 f0[r] = f1[r]
-        # next step size
-        if err < 1e-10:
-            fac = 5.0
-        else:
-            fac = min(5.0, max(0.2, 0.9 / math.sqrt(err)))
+        fac = 5.0 if err < 1e-12 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
+        if 1.0 <= fac < 1.2:
+            fac = 1.0  # keep the step (and the factorised stage matrix)
         # a step shortened by a breakpoint or an event does not shrink the next one
         h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
-    if last_fail != OK:
-        return last_fail, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
-    return OK, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
+    return last_fail, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
+
+
+# ------------------------------------------------------------ Python-side set-up
+def static_corner_load(vehicle) -> float:
+    """Static gauge force of each air spring, W = m g / 4 (centred CG) [N]."""
+    return vehicle.car_body.mass * vehicle.gravity / 4.0
+
+
+def reference_height(vehicle) -> float:
+    """Total air spring height at the reference pose, H_ref = h1_ref + h02 - W/k [m]."""
+    spring = vehicle.air_spring
+    return (
+        spring.air_column_height
+        + spring.rubber_free_height
+        - (static_corner_load(vehicle) / spring.rubber_stiffness)
+    )
+
+
+def pack_parameters(vehicle, rods_m=(0.0, 0.0, 0.0, 0.0), force_height: float = 0.0) -> np.ndarray:
+    """Flat parameter vector of the compiled core (layout: the ``P_*`` constants).
+
+    Parameters
+    ----------
+    vehicle : lvsim.Vehicle
+    rods_m : sequence of 4 float
+        Rod offsets e_1..e_4 as lever-tip displacement [m].
+    force_height : float
+        Height of the external lateral force above the CG [m].
+    """
+    cb, sp, st = vehicle.car_body, vehicle.air_spring, vehicle.sub_tank
+    pn, lv, sh, ls = (
+        vehicle.pneumatics,
+        vehicle.leveling_valve,
+        vehicle.shear_spring,
+        vehicle.lateral_stopper,
+    )
+    par = np.zeros(N_PAR)
+    par[P_MASS] = cb.mass
+    par[P_IXX] = cb.roll_inertia
+    par[P_IYY] = cb.pitch_inertia
+    par[P_IZZ] = cb.yaw_inertia
+    par[P_A] = cb.bogie_half_spacing
+    par[P_B] = cb.spring_half_spacing
+    par[P_HG] = cb.cg_height
+    par[P_AREA] = sp.effective_area
+    par[P_K] = sp.rubber_stiffness
+    par[P_C] = sp.rubber_damping
+    par[P_H02] = sp.rubber_free_height
+    par[P_VSUB] = st.volume
+    par[P_ASUB] = st.orifice_area
+    par[P_PMT] = pn.main_tank_pressure + pn.atmospheric_pressure
+    par[P_P0] = pn.atmospheric_pressure
+    par[P_T0] = pn.temperature
+    par[P_R] = pn.gas_constant
+    par[P_KAPPA] = pn.kappa
+    par[P_LINBAND] = pn.linear_band
+    par[P_LEVER] = lv.lever_length
+    par[P_DZ] = lv.dead_zone
+    par[P_TD] = lv.dead_time
+    par[P_AIN] = lv.inlet_area
+    par[P_AEX] = lv.exhaust_area
+    par[P_K0] = sh.stiffness
+    par[P_ASHEAR] = sh.nonlinearity
+    par[P_A1] = ls.force_scale
+    par[P_A2] = ls.displacement_scale
+    par[P_GAP] = ls.gap
+    par[P_HST] = ls.depth_below_cg
+    par[P_G] = vehicle.gravity
+    par[P_HREF] = reference_height(vehicle)
+    par[P_FORCE_HEIGHT] = force_height
+    par[P_E1 : P_E4 + 1] = np.asarray(rods_m, dtype=float)
+    return par
+
+
+def static_state(vehicle) -> np.ndarray:
+    """Static equilibrium at the reference pose (MODEL.md section 6).
+
+    Each spring carries W = m g / 4: h2 = h02 - W/k, p = P0 + W/A0, h1 = h1_ref,
+    h01 = p h1 / P0, Psub = p; body at rest; no air exchanged yet.
+    """
+    sp = vehicle.air_spring
+    p0 = vehicle.pneumatics.atmospheric_pressure
+    load = static_corner_load(vehicle)
+    y = np.zeros(N_STATE)
+    p_abs = p0 + load / sp.effective_area
+    y[IH2 : IH2 + 4] = sp.rubber_free_height - load / sp.rubber_stiffness
+    y[IH01 : IH01 + 4] = p_abs * sp.air_column_height / p0
+    y[IPSUB : IPSUB + 4] = p_abs
+    return y
+
+
+def tolerance_scales(vehicle) -> np.ndarray:
+    """Typical magnitude of each dynamic state, atol_i = rtol * scale_i (SI units)."""
+    scale = np.empty(N_DYN)
+    scale[0:6] = 1e-2  # 10 mm, 10 mrad
+    scale[6:12] = 1e-2  # 10 mm/s, 10 mrad/s
+    scale[IH2 : IH2 + 4] = 1e-2
+    scale[IH01 : IH01 + 4] = vehicle.air_spring.air_column_height
+    scale[IPSUB : IPSUB + 4] = vehicle.pneumatics.atmospheric_pressure
+    return scale

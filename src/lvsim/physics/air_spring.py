@@ -50,7 +50,8 @@ def rubber_height_rate(
 
 
 @njit(cache=True)
-def air_mass(no_load_height: float, area: float, p_atm: float, temperature: float,
-             gas_constant: float) -> float:
+def air_mass(
+    no_load_height: float, area: float, p_atm: float, temperature: float, gas_constant: float
+) -> float:
     """Air mass in the air spring m = P0 A0 h01 / (R T0) [kg]."""
     return p_atm * area * no_load_height / (gas_constant * temperature)

@@ -34,8 +34,9 @@ def stopper_limit(displacement_scale: float, gap: float) -> float:
 
 
 @njit(cache=True)
-def stopper_force(displacement: float, force_scale: float, displacement_scale: float,
-                  gap: float) -> float:
+def stopper_force(
+    displacement: float, force_scale: float, displacement_scale: float, gap: float
+) -> float:
     """Lateral stopper rubber force F = -sign(d) a1 tan(q/a2), q = |d| - gap (seed Eq. 4) [N].
 
     Zero inside the gap. Raises ValueError where q reaches the tan singularity

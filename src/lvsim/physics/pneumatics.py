@@ -95,3 +95,50 @@ def orifice_mass_flow(
     if p_a >= p_b:
         return _nozzle_flow_forward(p_a, p_b, area, temperature, gas_constant, kappa, linear_band)
     return -_nozzle_flow_forward(p_b, p_a, area, temperature, gas_constant, kappa, linear_band)
+
+
+@njit(cache=True)
+def _forward_flow_and_slopes(p_up, p_down, area, temperature, gas_constant, kappa, linear_band):
+    """Forward flow [kg/s] and its partial derivatives w.r.t. p_up and p_down [kg/(s Pa)]."""
+    if p_up <= 0.0 or area <= 0.0:
+        return 0.0, 0.0, 0.0
+    r = p_down / p_up
+    coeff = area * math.sqrt(2.0 * kappa / ((kappa - 1.0) * gas_constant * temperature))
+    r_lin = 1.0 - linear_band
+    if r > r_lin:
+        g = coeff * math.sqrt(_flow_function(r_lin, kappa)) / linear_band
+        return g * (p_up - p_down), g, -g
+    r_cr = critical_pressure_ratio(kappa)
+    if r < r_cr:
+        root = math.sqrt(_flow_function(r_cr, kappa))
+        return coeff * p_up * root, coeff * root, 0.0
+    root = math.sqrt(_flow_function(r, kappa))
+    t = r ** (1.0 / kappa)
+    dpsi = (2.0 / kappa) * t * t / r - ((kappa + 1.0) / kappa) * t
+    slope_r = coeff * dpsi / (2.0 * root)  # d mdot / d p_down
+    return coeff * p_up * root, coeff * root - r * slope_r, slope_r
+
+
+@njit(cache=True)
+def orifice_mass_flow_slopes(
+    p_a: float,
+    p_b: float,
+    area: float,
+    temperature: float,
+    gas_constant: float,
+    kappa: float,
+    linear_band: float,
+):
+    """Signed flow from a to b and its derivatives, (mdot, d mdot/d p_a, d mdot/d p_b).
+
+    Same law as :func:`orifice_mass_flow` [kg/s]; the derivatives [kg/(s Pa)]
+    are analytic (used for the integrator's Jacobian).
+    """
+    if p_a >= p_b:
+        return _forward_flow_and_slopes(
+            p_a, p_b, area, temperature, gas_constant, kappa, linear_band
+        )
+    m, d_up, d_down = _forward_flow_and_slopes(
+        p_b, p_a, area, temperature, gas_constant, kappa, linear_band
+    )
+    return -m, -d_down, -d_up

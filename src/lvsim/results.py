@@ -1,0 +1,280 @@
+"""Result of a simulation: time series with units, summary indicators, export.
+
+Compute first, plot later: a :class:`Result` holds the raw states at the output
+times; every derived quantity (pressures, forces, lever angles, dP) is computed
+from them on request by plain numpy functions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lvsim import solver
+from lvsim.analysis import pressure_differences, rod_angles_deg, rod_indicators, window_mean
+
+__all__ = ["Result"]
+
+
+def _version() -> str:
+    from lvsim import __version__
+
+    return __version__
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """Outcome of :func:`lvsim.simulate`.
+
+    Attributes
+    ----------
+    time : ndarray (n,)
+        Output times [s].
+    states : ndarray (n, 32)
+        Model states (layout: :mod:`lvsim.solver`).
+    valve_states : ndarray (n, 4)
+        Valve state during the step holding each sample: +1 inlet, 0, -1 exhaust.
+    events : ndarray (k, 3)
+        Valve state changes: time [s], valve index 0-3, new state.
+    stats : dict
+        Integrator counters (steps, rejected_steps, rhs_evaluations, jacobians,
+        lever_crossings).
+    """
+
+    vehicle: Any
+    scenario: Any
+    rods_mm: tuple[float, float, float, float]
+    options: Any
+    time: np.ndarray
+    states: np.ndarray
+    valve_states: np.ndarray
+    events: np.ndarray
+    stats: dict
+    parameters: np.ndarray = field(repr=False)
+
+    # ------------------------------------------------------------------ channels
+    @cached_property
+    def lateral_force(self) -> np.ndarray:
+        """External lateral force at the CG [N]."""
+        return self.scenario.force_pattern.force_at(self.time)
+
+    @cached_property
+    def corner_heights(self) -> np.ndarray:
+        """Body vertical displacement at each air spring, z + y_i phi - x_i theta [m] (n, 4)."""
+        a = self.vehicle.car_body.bogie_half_spacing
+        b = self.vehicle.car_body.spring_half_spacing
+        xs = np.array([a, a, -a, -a])
+        ys = np.array([b, -b, b, -b])
+        s = self.states
+        return (
+            s[:, solver.IZ, None] + ys * s[:, solver.IROLL, None] - xs * s[:, solver.IPITCH, None]
+        )
+
+    @cached_property
+    def spring_heights(self) -> np.ndarray:
+        """Total air spring height H_i (air spring + laminated rubber) [m] (n, 4)."""
+        return solver.reference_height(self.vehicle) + self.corner_heights
+
+    @cached_property
+    def air_column_heights(self) -> np.ndarray:
+        """Air column height h1_i = H_i - h2_i [m] (n, 4)."""
+        return self.spring_heights - self.states[:, solver.IH2 : solver.IH2 + 4]
+
+    @cached_property
+    def spring_pressures_abs(self) -> np.ndarray:
+        """Absolute air spring pressure P0 h01/h1 [Pa] (n, 4)."""
+        p0 = self.vehicle.pneumatics.atmospheric_pressure
+        return p0 * self.states[:, solver.IH01 : solver.IH01 + 4] / self.air_column_heights
+
+    @cached_property
+    def spring_pressures(self) -> np.ndarray:
+        """Gauge air spring pressure p_i [Pa] (n, 4)."""
+        return self.spring_pressures_abs - self.vehicle.pneumatics.atmospheric_pressure
+
+    @cached_property
+    def spring_forces(self) -> np.ndarray:
+        """Vertical air spring force (gauge) A0 (p - P0) [N] (n, 4)."""
+        return self.vehicle.air_spring.effective_area * self.spring_pressures
+
+    @cached_property
+    def sub_tank_pressures(self) -> np.ndarray:
+        """Gauge sub tank pressure [Pa] (n, 4)."""
+        return (
+            self.states[:, solver.IPSUB : solver.IPSUB + 4]
+            - self.vehicle.pneumatics.atmospheric_pressure
+        )
+
+    @cached_property
+    def lever_angles_deg(self) -> np.ndarray:
+        """LV lever angle (dH + e)/L [deg] (n, 4)."""
+        lever = self.vehicle.leveling_valve.lever_length
+        return np.degrees((self.corner_heights + np.asarray(self.rods_mm) * 1e-3) / lever)
+
+    @cached_property
+    def air_masses(self) -> np.ndarray:
+        """Air mass in each air spring plus its sub tank [kg] (n, 4)."""
+        pn = self.vehicle.pneumatics
+        rt = pn.gas_constant * pn.temperature
+        spring = (
+            pn.atmospheric_pressure
+            * self.vehicle.air_spring.effective_area
+            * self.states[:, solver.IH01 : solver.IH01 + 4]
+            / rt
+        )
+        sub = self.states[:, solver.IPSUB : solver.IPSUB + 4] * self.vehicle.sub_tank.volume / rt
+        return spring + sub
+
+    @cached_property
+    def pressure_differences(self) -> np.ndarray:
+        """dP_1 = p_1 - p_2 and dP_2 = p_3 - p_4 [Pa] (n, 2)."""
+        return pressure_differences(self.spring_pressures)
+
+    # ------------------------------------------------------------------ tables
+    def timeseries(self):
+        """All channels as a pandas DataFrame, units in the column names."""
+        import pandas as pd
+
+        s = self.states
+        cols: dict[str, np.ndarray] = {
+            "time_s": self.time,
+            "lateral_force_n": self.lateral_force,
+            "x_mm": s[:, solver.IX] * 1e3,
+            "y_mm": s[:, solver.IY] * 1e3,
+            "z_mm": s[:, solver.IZ] * 1e3,
+            "roll_deg": np.degrees(s[:, solver.IROLL]),
+            "pitch_deg": np.degrees(s[:, solver.IPITCH]),
+            "yaw_deg": np.degrees(s[:, solver.IYAW]),
+        }
+        for i in range(4):
+            n = i + 1
+            cols[f"height{n}_m"] = self.spring_heights[:, i]
+            cols[f"p{n}_pa"] = self.spring_pressures[:, i]
+            cols[f"force{n}_n"] = self.spring_forces[:, i]
+            cols[f"psub{n}_pa"] = self.sub_tank_pressures[:, i]
+            cols[f"lever{n}_deg"] = self.lever_angles_deg[:, i]
+            cols[f"valve{n}_state"] = self.valve_states[:, i]
+            cols[f"air_mass{n}_kg"] = self.air_masses[:, i]
+            cols[f"air_in{n}_kg"] = s[:, solver.IAIRIN + i]
+            cols[f"air_out{n}_kg"] = s[:, solver.IAIROUT + i]
+        cols["dp1_pa"] = self.pressure_differences[:, 0]
+        cols["dp2_pa"] = self.pressure_differences[:, 1]
+        return pd.DataFrame(cols)
+
+    # ------------------------------------------------------------------ summary
+    def valve_openings(self) -> np.ndarray:
+        """Number of openings (inlet or exhaust) of each valve."""
+        counts = np.zeros(4, dtype=int)
+        for _, i, state in self.events:
+            if state != 0:
+                counts[int(i)] += 1
+        return counts
+
+    def valve_open_time(self) -> np.ndarray:
+        """Total time each valve was open [s]."""
+        total = np.zeros(4)
+        opened = np.full(4, np.nan)
+        for t, i, state in self.events:
+            i = int(i)
+            if state != 0 and math.isnan(opened[i]):
+                opened[i] = t
+            elif state == 0 and not math.isnan(opened[i]):
+                total[i] += t - opened[i]
+                opened[i] = np.nan
+        t_end = float(self.time[-1])
+        for i in range(4):
+            if not math.isnan(opened[i]):
+                total[i] += t_end - opened[i]
+        return total
+
+    def dp_start(self) -> np.ndarray:
+        """dP per bogie before the force is applied (t = 0) [Pa]."""
+        return self.pressure_differences[0].copy()
+
+    def dp_end(self, end_window: float | None = None) -> np.ndarray:
+        """Mean dP per bogie over the last ``end_window`` seconds of the run [Pa]."""
+        window = self.scenario.end_window if end_window is None else end_window
+        t_end = float(self.time[-1])
+        return window_mean(self.time, self.pressure_differences, t_end - window, t_end)
+
+    def dp_peak(self, end_window: float | None = None) -> np.ndarray:
+        """Mean dP per bogie over the last ``end_window`` seconds of the hold at peak force [Pa].
+
+        A hold shorter than the window is averaged over its whole length; a
+        pattern with a single peak point gives the value at that instant.
+        """
+        window = self.scenario.end_window if end_window is None else end_window
+        start, stop = self.scenario.force_pattern.peak_hold()
+        stop = min(stop, float(self.time[-1]))
+        t0 = max(start, stop - window)
+        if stop - t0 < 1e-9:
+            return np.array(
+                [np.interp(stop, self.time, self.pressure_differences[:, b]) for b in range(2)]
+            )
+        return window_mean(self.time, self.pressure_differences, t0, stop)
+
+    def variation(self, end_window: float | None = None) -> np.ndarray:
+        """Amount of pressure difference variation per bogie, dP(end) - dP(start) [Pa]."""
+        return self.dp_end(end_window) - self.dp_start()
+
+    def summary(self, end_window: float | None = None) -> dict:
+        """Summary with the keys of ``summary.json`` (SI; pressures Pa, angles deg)."""
+        lever = self.vehicle.leveling_valve.lever_length
+        e_lr, e_diag = rod_indicators(rod_angles_deg(self.rods_mm, lever))
+        window = self.scenario.end_window if end_window is None else end_window
+        s = self.states
+        last = s[-1]
+        return {
+            "rods_mm": [float(r) for r in self.rods_mm],
+            "e_lr_deg": float(e_lr),
+            "e_diag_deg": float(e_diag),
+            "dp_start_pa": _floats(self.dp_start()),
+            "dp_peak_pa": _floats(self.dp_peak(window)),
+            "dp_end_pa": _floats(self.dp_end(window)),
+            "variation_pa": _floats(self.variation(window)),
+            "max_roll_deg": float(np.degrees(np.max(np.abs(s[:, solver.IROLL])))),
+            "max_lateral_mm": float(np.max(np.abs(s[:, solver.IY])) * 1e3),
+            "valve_openings": [int(c) for c in self.valve_openings()],
+            "valve_open_time_s": _floats(self.valve_open_time()),
+            "air_from_main_tank_kg": float(np.sum(last[solver.IAIRIN : solver.IAIRIN + 4])),
+            "air_to_atmosphere_kg": float(np.sum(last[solver.IAIROUT : solver.IAIROUT + 4])),
+            "peak_force_n": float(self.scenario.force_pattern.peak_force),
+            "duration_s": float(self.time[-1]),
+            "end_window_s": float(window),
+            "solver": dict(self.stats),
+            "lvsim_version": _version(),
+        }
+
+    # ------------------------------------------------------------------ export
+    def write(
+        self, out_dir: str | Path, csv: bool = False, end_window: float | None = None
+    ) -> dict:
+        """Write ``timeseries.parquet`` (and ``.csv``) and ``summary.json`` to ``out_dir``.
+
+        Files are written to a temporary name and renamed, so an interrupted
+        write never leaves a truncated file behind. Returns the summary.
+        """
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        table = self.timeseries()
+        tmp = out / ".timeseries.parquet.tmp"
+        table.to_parquet(tmp, index=False)
+        tmp.replace(out / "timeseries.parquet")
+        if csv:
+            tmp = out / ".timeseries.csv.tmp"
+            table.to_csv(tmp, index=False)
+            tmp.replace(out / "timeseries.csv")
+        summary = self.summary(end_window)
+        tmp = out / ".summary.json.tmp"
+        tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        tmp.replace(out / "summary.json")
+        return summary
+
+
+def _floats(a) -> list[float]:
+    return [float(x) for x in np.asarray(a).ravel()]

@@ -1,0 +1,219 @@
+"""Load scenarios: lateral force patterns and the stationary lateral-force test.
+
+The seed paper's Fig. 2 (the force pattern) is not available; the default of
+MODEL.md section 8 is used: 0 N for 0-10 s, linear ramp to the peak over
+10-25 s, hold to 100 s, ramp back to 0 over 100-115 s, hold 0 to 200 s.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["ForcePattern", "LateralLoadTest", "ScenarioError", "default_pattern"]
+
+
+class ScenarioError(ValueError):
+    """Invalid scenario input; the message names the field and the value."""
+
+
+@dataclass(frozen=True)
+class ForcePattern:
+    """Piecewise-linear lateral force at the car body's CG, +y (to the left) positive.
+
+    Parameters
+    ----------
+    times : sequence of float
+        Breakpoint times [s], strictly increasing, starting at or after 0.
+    forces : sequence of float
+        Force at each breakpoint [N]. Held constant before the first and after
+        the last breakpoint.
+    """
+
+    times: tuple[float, ...]
+    forces: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.times, dtype=float)
+        f = np.asarray(self.forces, dtype=float)
+        if t.ndim != 1 or t.size < 1:
+            raise ScenarioError("force pattern: needs at least one (time, force) point")
+        if f.shape != t.shape:
+            raise ScenarioError(
+                f"force pattern: {t.size} times but {f.size} forces; give one force per time"
+            )
+        bad = np.flatnonzero(~np.isfinite(t))
+        if bad.size:
+            raise ScenarioError(
+                f"force pattern: time at row {bad[0] + 1} is {t[bad[0]]}, "
+                "must be a finite number of seconds"
+            )
+        bad = np.flatnonzero(~np.isfinite(f))
+        if bad.size:
+            raise ScenarioError(
+                f"force pattern: force at row {bad[0] + 1} is {f[bad[0]]}, "
+                "must be a finite number of newtons"
+            )
+        if t[0] < 0.0:
+            raise ScenarioError(f"force pattern: first time is {t[0]:g} s, must be >= 0")
+        steps = np.diff(t)
+        bad = np.flatnonzero(steps <= 0.0)
+        if bad.size:
+            k = bad[0]
+            raise ScenarioError(
+                f"force pattern: times must increase strictly; row {k + 2} has "
+                f"{t[k + 1]:g} s after {t[k]:g} s"
+            )
+        object.__setattr__(self, "times", tuple(float(x) for x in t))
+        object.__setattr__(self, "forces", tuple(float(x) for x in f))
+
+    @classmethod
+    def from_points(cls, points: Sequence[tuple[float, float]]) -> ForcePattern:
+        """Pattern from ``[(time_s, force_n), ...]``."""
+        pts = list(points)
+        return cls(tuple(p[0] for p in pts), tuple(p[1] for p in pts))
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> ForcePattern:
+        """Read a measured or designed force series with columns ``time_s,lateral_force_n``."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8-sig")
+        except FileNotFoundError:
+            raise ScenarioError(f"force pattern file not found: {path}") from None
+        rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+        if not rows:
+            raise ScenarioError(f"{path}: empty file; expected columns time_s,lateral_force_n")
+        header = [h.strip() for h in rows[0]]
+        if "time_s" not in header or "lateral_force_n" not in header:
+            raise ScenarioError(
+                f"{path}: header {','.join(header)!r} lacks the columns time_s,lateral_force_n"
+            )
+        it = header.index("time_s")
+        jf = header.index("lateral_force_n")
+        times, forces = [], []
+        for n, row in enumerate(rows[1:], start=2):
+            try:
+                times.append(float(row[it]))
+                forces.append(float(row[jf]))
+            except (ValueError, IndexError):
+                raise ScenarioError(
+                    f"{path}: line {n}: cannot read a number pair from {','.join(row)!r}"
+                ) from None
+        if not times:
+            raise ScenarioError(f"{path}: no data rows below the header")
+        try:
+            return cls(tuple(times), tuple(forces))
+        except ScenarioError as exc:
+            raise ScenarioError(f"{path}: {exc}") from None
+
+    def to_csv(self, path: str | Path) -> None:
+        with open(path, "w", encoding="utf-8", newline="") as fh:
+            fh.write("time_s,lateral_force_n\n")
+            for t, f in zip(self.times, self.forces, strict=True):
+                fh.write(f"{t!r},{f!r}\n")
+
+    @property
+    def peak_force(self) -> float:
+        """Signed force of largest magnitude [N]."""
+        f = np.asarray(self.forces)
+        return float(f[np.argmax(np.abs(f))])
+
+    def scaled_to(self, peak_force: float) -> ForcePattern:
+        """The same shape scaled so that its signed peak is ``peak_force`` [N]."""
+        peak = self.peak_force
+        if peak == 0.0:
+            raise ScenarioError("force pattern is zero everywhere; it cannot be scaled to a peak")
+        k = peak_force / peak
+        return ForcePattern(self.times, tuple(k * f for f in self.forces))
+
+    def force_at(self, t: float | np.ndarray) -> np.ndarray:
+        """Force at time(s) t [N]."""
+        return np.interp(t, self.times, self.forces)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.times, dtype=float), np.asarray(self.forces, dtype=float)
+
+    def peak_hold(self, rel_tol: float = 1e-3) -> tuple[float, float]:
+        """Start and end [s] of the last hold at the peak magnitude (within ``rel_tol``)."""
+        f = np.abs(np.asarray(self.forces))
+        t = np.asarray(self.times)
+        at_peak = np.flatnonzero(f >= (1.0 - rel_tol) * f.max())
+        end = at_peak[-1]
+        start = end
+        while start - 1 >= 0 and f[start - 1] >= (1.0 - rel_tol) * f.max():
+            start -= 1
+        return float(t[start]), float(t[end])
+
+
+def default_pattern(peak_force: float = 20e3) -> ForcePattern:
+    """MODEL.md section 8 pattern: 0 / ramp 10-25 s / hold to 100 s / ramp to 0 by 115 s."""
+    shape = ((0.0, 0.0), (10.0, 0.0), (25.0, 1.0), (100.0, 1.0), (115.0, 0.0), (200.0, 0.0))
+    return ForcePattern.from_points([(t, peak_force * s) for t, s in shape])
+
+
+@dataclass(frozen=True)
+class LateralLoadTest:
+    """Stationary lateral-force loading test (seed section 2.1): bogies fixed.
+
+    Parameters
+    ----------
+    peak_force : float, default 20e3
+        Peak lateral force [N]; negative pushes to the right. Scales the default
+        pattern, or a given ``pattern`` when ``scale_pattern`` is true.
+    pattern : ForcePattern, optional
+        Any piecewise-linear pattern or measured series [N]; default MODEL.md §8.
+    duration : float, default 200.0
+        Simulated time [s].
+    end_window : float, default 10.0
+        Length of the final window whose mean gives the end value of dP [s].
+    force_height : float, default 0.0
+        Height of the force's point of application above the CG [m].
+    scale_pattern : bool, default False
+        Scale a given ``pattern`` so that its peak equals ``peak_force``.
+    """
+
+    peak_force: float = 20e3
+    pattern: ForcePattern | None = None
+    duration: float = 200.0
+    end_window: float = 10.0
+    force_height: float = 0.0
+    scale_pattern: bool = False
+    _pattern: ForcePattern = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name in ("peak_force", "duration", "end_window", "force_height"):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+        if self.duration <= 0.0:
+            raise ScenarioError(f"duration = {self.duration:g} s: must be > 0")
+        if self.end_window <= 0.0 or self.end_window > self.duration:
+            raise ScenarioError(
+                f"end_window = {self.end_window:g} s: must be > 0 and at most the duration "
+                f"({self.duration:g} s)"
+            )
+        if abs(self.force_height) > 10.0:
+            raise ScenarioError(f"force_height = {self.force_height:g} m: allowed -10..10 m")
+        if self.pattern is None:
+            pattern = default_pattern(self.peak_force)
+        elif self.scale_pattern:
+            pattern = self.pattern.scaled_to(self.peak_force)
+        else:
+            pattern = self.pattern
+        if pattern.times[0] >= self.duration:
+            raise ScenarioError(
+                f"force pattern starts at {pattern.times[0]:g} s, after the end of the run "
+                f"(duration {self.duration:g} s)"
+            )
+        object.__setattr__(self, "_pattern", pattern)
+
+    @property
+    def force_pattern(self) -> ForcePattern:
+        """The pattern actually applied [N]."""
+        return self._pattern
