@@ -62,7 +62,8 @@ def parse_rods(text: str) -> tuple[float, float, float, float]:
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != 4:
         raise InputError(
-            f"--rods {text!r}: give four comma-separated offsets E1,E2,E3,E4 in mm, e.g. 4.9,0,0,4.9"
+            f"--rods {text!r}: give four comma-separated offsets E1,E2,E3,E4 in mm, "
+            "e.g. 4.9,0,0,4.9"
         )
     values = []
     for i, p in enumerate(parts, start=1):

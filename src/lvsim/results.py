@@ -42,6 +42,9 @@ class Result:
         Valve state during the step holding each sample: +1 inlet, 0, -1 exhaust.
     events : ndarray (k, 3)
         Valve state changes: time [s], valve index 0-3, new state.
+    drive : ndarray (n, N_DRIVE)
+        Inputs at the output times (layout: ``lvsim.solver.D_*``): lateral
+        force [N], roll moment [N m], bogie seat displacements [m].
     stats : dict
         Integrator counters (steps, rejected_steps, rhs_evaluations, jacobians,
         lever_crossings).
@@ -56,13 +59,14 @@ class Result:
     valve_states: np.ndarray
     events: np.ndarray
     stats: dict
+    drive: np.ndarray = field(repr=False)
     parameters: np.ndarray = field(repr=False)
 
     # ------------------------------------------------------------------ channels
     @cached_property
     def lateral_force(self) -> np.ndarray:
         """External lateral force at the CG [N]."""
-        return self.scenario.force_pattern.force_at(self.time)
+        return self.drive[:, solver.D_FORCE_Y]
 
     @cached_property
     def corner_heights(self) -> np.ndarray:
@@ -77,9 +81,14 @@ class Result:
         )
 
     @cached_property
+    def seat_heights(self) -> np.ndarray:
+        """Vertical displacement of each spring's bogie seat [m] (n, 4)."""
+        return self.drive[:, solver.D_SEAT_Z : solver.D_SEAT_Z + 4]
+
+    @cached_property
     def spring_heights(self) -> np.ndarray:
         """Total air spring height H_i (air spring + laminated rubber) [m] (n, 4)."""
-        return solver.reference_height(self.vehicle) + self.corner_heights
+        return solver.reference_height(self.vehicle) + self.corner_heights - self.seat_heights
 
     @cached_property
     def air_column_heights(self) -> np.ndarray:
@@ -114,7 +123,8 @@ class Result:
     def lever_angles_deg(self) -> np.ndarray:
         """LV lever angle (dH + e)/L [deg] (n, 4)."""
         lever = self.vehicle.leveling_valve.lever_length
-        return np.degrees((self.corner_heights + np.asarray(self.rods_mm) * 1e-3) / lever)
+        stroke = self.corner_heights - self.seat_heights + np.asarray(self.rods_mm) * 1e-3
+        return np.degrees(stroke / lever)
 
     @cached_property
     def air_masses(self) -> np.ndarray:

@@ -217,3 +217,12 @@ class LateralLoadTest:
     def force_pattern(self) -> ForcePattern:
         """The pattern actually applied [N]."""
         return self._pattern
+
+    def drive_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Breakpoints [s] and the solver's input table (m, N_DRIVE): bogies fixed."""
+        from lvsim.solver import D_FORCE_Y, N_DRIVE
+
+        times, forces = self._pattern.arrays()
+        table = np.zeros((times.size, N_DRIVE))
+        table[:, D_FORCE_Y] = forces
+        return times, table

@@ -127,7 +127,7 @@ def simulate(
     rods = validate_rods(rods_mm)
     par = solver.pack_parameters(vehicle, np.asarray(rods) * 1e-3, scenario.force_height)
     y0 = solver.static_state(vehicle)
-    pt, pf = scenario.force_pattern.arrays()
+    pt, pd = scenario.drive_table()
     duration = scenario.duration
     n_out = int(math.floor(duration / options.output_step + 1e-9)) + 1
     out_times = np.arange(n_out) * options.output_step
@@ -138,7 +138,7 @@ def simulate(
         y0,
         par,
         pt,
-        pf,
+        pd,
         float(duration),
         out_times,
         float(options.rtol),
@@ -163,6 +163,9 @@ def simulate(
         states=y_out[:n_filled],
         valve_states=valve_out[:n_filled].astype(np.int64),
         events=np.asarray(events),
+        drive=np.column_stack(
+            [np.interp(out_times[:n_filled], pt, pd[:, j]) for j in range(pd.shape[1])]
+        ),
         stats={
             "steps": int(stats[0]),
             "rejected_steps": int(stats[1]),

@@ -125,6 +125,15 @@ STATE_NAMES = (
 ) = range(37)
 N_PAR = 37
 
+# ------------------------------------------------------------ drive (inputs) layout
+# Time-dependent inputs, tabulated at breakpoints and linear in between:
+D_FORCE_Y = 0  # external lateral force at the CG (raised by P_FORCE_HEIGHT) [N]
+D_MOMENT_X = 1  # external roll moment on the body [N m]
+D_SEAT_Z = 2  # 2..5: vertical displacement of the bogie seat of spring 1..4 [m]
+D_SEAT_Y = 6  # 6..9: lateral displacement of the bogie seat of spring 1..4 [m]
+D_STOPPER_Y = 10  # 10..11: lateral displacement of the stopper base of bogie 1, 2 [m]
+N_DRIVE = 12
+
 # Status codes of the integrator
 OK = 0
 FAIL_STOPPER = 1
@@ -167,10 +176,11 @@ def corner_height_change(y: np.ndarray, par: np.ndarray, i: int) -> float:
 
 
 @njit(cache=True)
-def lever_angles(y: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
-    """Lever angle of each LV [rad] into ``out`` (bogies fixed)."""
+def lever_angles(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarray) -> None:
+    """Lever angle of each LV [rad] into ``out``; the lever senses body minus seat."""
     for i in range(4):
-        out[i] = lever_angle(corner_height_change(y, par, i), par[P_E1 + i], par[P_LEVER])
+        dz = corner_height_change(y, par, i) - drive[D_SEAT_Z + i]
+        out[i] = lever_angle(dz, par[P_E1 + i], par[P_LEVER])
 
 
 @njit(cache=True)
@@ -197,7 +207,7 @@ def rhs(
     y: np.ndarray,
     par: np.ndarray,
     valve: np.ndarray,
-    force: float,
+    drive: np.ndarray,
     dydt: np.ndarray,
     work: np.ndarray,
 ) -> int:
@@ -206,15 +216,17 @@ def rhs(
     Parameters
     ----------
     t : float
-        Time [s] (the model is autonomous but for ``force``).
+        Time [s] (the model depends on time only through ``drive``).
     y : ndarray (32,)
         State, layout in this module's docstring.
     par : ndarray (N_PAR,)
         Flat parameters (see :func:`lvsim.solver.pack_parameters`).
     valve : ndarray (4,) of int
         Valve states s_i: +1 inlet, 0 closed, -1 exhaust.
-    force : float
-        External lateral force at the CG, +y to the left [N].
+    drive : ndarray (N_DRIVE,)
+        Inputs at time t (layout: the ``D_*`` constants): external lateral
+        force (+y, to the left) [N] and roll moment [N m], seat displacements
+        of the bogies [m].
     dydt : ndarray (32,)
         Output.
     work : ndarray (6,)
@@ -244,7 +256,7 @@ def rhs(
     for i in range(4):
         xi = corner_x(par, i)
         yi = corner_y(par, i)
-        height = par[P_HREF] + y[IZ] + yi * phi - xi * theta
+        height = par[P_HREF] + y[IZ] + yi * phi - xi * theta - drive[D_SEAT_Z + i]
         h2 = y[IH2 + i]
         h1 = height - h2
         if h1 <= 0.0:
@@ -269,9 +281,9 @@ def rhs(
             dydt[IAIROUT + i] = -m_lv
         dydt[IH01 + i] = rt_over_a0p0 * (m_lv + m_sub)
         dydt[IPSUB + i] = -rt_over_vsub * m_sub
-        # shear deformation of the spring top relative to the (fixed) bogie
+        # shear deformation of the spring top relative to its bogie seat
         qx = y[IX] - theta * hg - psi * yi
-        qy = y[IY] + psi * xi + phi * hg
+        qy = y[IY] + psi * xi + phi * hg - drive[D_SEAT_Y + i]
         fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
         _add_force_moment(xi, yi, -hg, fx, fy, f_vert, phi, theta, psi, work)
     # lateral stoppers at the bogie centres
@@ -279,7 +291,7 @@ def rhs(
     q_limit = 0.5 * math.pi * par[P_A2]
     for b in range(2):
         xb = par[P_A] if b == 0 else -par[P_A]
-        d = y[IY] + psi * xb + phi * hst
+        d = y[IY] + psi * xb + phi * hst - drive[D_STOPPER_Y + b]
         q = abs(d) - par[P_GAP]
         if q > 0.0:
             if q >= q_limit:
@@ -288,8 +300,11 @@ def rhs(
             if d > 0.0:
                 fst = -fst
             _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi, theta, psi, work)
-    # external lateral force (at the CG, optionally raised) and gravity
-    _add_force_moment(0.0, 0.0, par[P_FORCE_HEIGHT], 0.0, force, 0.0, phi, theta, psi, work)
+    # external lateral force (at the CG, optionally raised), roll moment, gravity
+    _add_force_moment(
+        0.0, 0.0, par[P_FORCE_HEIGHT], 0.0, drive[D_FORCE_Y], 0.0, phi, theta, psi, work
+    )
+    work[3] += drive[D_MOMENT_X]
     work[2] -= mass * par[P_G]
     for k in range(6):
         dydt[k] = y[IVEL + k]
@@ -374,23 +389,38 @@ def _segment(pt: np.ndarray, t: float) -> int:
 
 
 @njit(cache=True)
-def pattern_force(pt: np.ndarray, pf: np.ndarray, t: float) -> float:
-    """Lateral force of a piecewise-linear pattern at t [N] (constant outside)."""
+def drive_at(pt: np.ndarray, pd: np.ndarray, t: float, out: np.ndarray) -> None:
+    """Inputs at time t into ``out`` (N_DRIVE,): linear between breakpoints, constant outside."""
     k = _segment(pt, t)
+    n = pt.shape[0]
     if k < 0:
-        return pf[0]
-    if k >= pt.shape[0] - 1:
-        return pf[pt.shape[0] - 1]
+        for j in range(N_DRIVE):
+            out[j] = pd[0, j]
+        return
+    if k >= n - 1:
+        for j in range(N_DRIVE):
+            out[j] = pd[n - 1, j]
+        return
     w = (t - pt[k]) / (pt[k + 1] - pt[k])
-    return pf[k] + w * (pf[k + 1] - pf[k])
+    for j in range(N_DRIVE):
+        out[j] = pd[k, j] + w * (pd[k + 1, j] - pd[k, j])
 
 
 @njit(cache=True)
-def _pattern_slope(pt: np.ndarray, pf: np.ndarray, t: float) -> float:
+def _drive_slope(pt: np.ndarray, pd: np.ndarray, t: float, out: np.ndarray) -> bool:
+    """Rates of the inputs in the segment holding t; True if any seat moves."""
     k = _segment(pt, t)
+    moving = False
     if k < 0 or k >= pt.shape[0] - 1:
-        return 0.0
-    return (pf[k + 1] - pf[k]) / (pt[k + 1] - pt[k])
+        for j in range(N_DRIVE):
+            out[j] = 0.0
+        return False
+    inv = 1.0 / (pt[k + 1] - pt[k])
+    for j in range(N_DRIVE):
+        out[j] = (pd[k + 1, j] - pd[k, j]) * inv
+        if j >= D_SEAT_Z and out[j] != 0.0:
+            moving = True
+    return moving
 
 
 @njit(cache=True)
@@ -415,11 +445,12 @@ def _hermite(y0, f0, y1, f1, h, s, j):
 
 
 @njit(cache=True)
-def _lever_at(y0, f0, y1, f1, h, s, par, i):
+def _lever_at(y0, f0, y1, f1, h, s, par, i, seat_z):
+    """Lever angle of LV i on the dense output at fraction s of the step [rad]."""
     z = _hermite(y0, f0, y1, f1, h, s, IZ)
     roll = _hermite(y0, f0, y1, f1, h, s, IROLL)
     pitch = _hermite(y0, f0, y1, f1, h, s, IPITCH)
-    dz = z + corner_y(par, i) * roll - corner_x(par, i) * pitch
+    dz = z + corner_y(par, i) * roll - corner_x(par, i) * pitch - seat_z
     return lever_angle(dz, par[P_E1 + i], par[P_LEVER])
 
 
@@ -509,7 +540,7 @@ def integrate(
     y_init: np.ndarray,
     par: np.ndarray,
     pt: np.ndarray,
-    pf: np.ndarray,
+    pd: np.ndarray,
     t_end: float,
     out_times: np.ndarray,
     rtol: float,
@@ -529,8 +560,9 @@ def integrate(
         Initial state.
     par : ndarray (N_PAR,)
         Flat parameters (:func:`pack_parameters`).
-    pt, pf : ndarray
-        Breakpoints [s] and forces [N] of the piecewise-linear lateral force.
+    pt, pd : ndarray
+        Breakpoints [s] (m,) and inputs (m, N_DRIVE) of the piecewise-linear
+        drive (layout: the ``D_*`` constants).
     t_end : float
         End time [s].
     out_times : ndarray
@@ -593,7 +625,11 @@ def integrate(
     h_lu = -1.0
 
     t = 0.0
-    lever_angles(y, par, lever)
+    drv = np.empty(N_DRIVE)
+    drv_slope = np.empty(N_DRIVE)
+    drv_probe = np.empty(N_DRIVE)
+    drive_at(pt, pd, t, drv)
+    lever_angles(y, par, drv, lever)
     for i in range(4):
         region[i] = _region(lever[i], dead_zone)
         if valves_enabled:
@@ -606,7 +642,7 @@ def integrate(
             y_out[i_out, j] = y[j]
         i_out += 1
 
-    flag = rhs(t, y, par, valve, pattern_force(pt, pf, t), f0, work)
+    flag = rhs(t, y, par, valve, drv, f0, work)
     stats[2] += 1
     if flag != _RHS_OK:
         return _fail_code(flag), t, y_out, valve_out, i_out, events[:n_events], n_events, stats
@@ -637,12 +673,12 @@ def integrate(
         # ---- Jacobian approximation and the stage matrix
         ok = True
         if jac_age >= jac_every or jac_age < 0:
-            force0 = pattern_force(pt, pf, t)
+            drive_at(pt, pd, t, drv)
             for j in range(n):
                 yj = y[j]
                 delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
                 y[j] = yj + delta
-                flag = rhs(t, y, par, valve, force0, fst, work)
+                flag = rhs(t, y, par, valve, drv, fst, work)
                 stats[2] += 1
                 y[j] = yj
                 if flag != _RHS_OK:
@@ -668,9 +704,23 @@ def integrate(
             jac_age = -1
             continue
         # time derivative of f: only the external force depends on t
-        slope = _pattern_slope(pt, pf, t + 0.5 * h)
-        ft[IVEL + 1] = slope / par[P_MASS]
-        ft[IVEL + 3] = -par[P_FORCE_HEIGHT] * slope / par[P_IXX]
+        seats_move = _drive_slope(pt, pd, t + 0.5 * h, drv_slope)
+        if seats_move:
+            delta_t = 1e-6
+            drive_at(pt, pd, t, drv)
+            for j in range(N_DRIVE):
+                drv_probe[j] = drv[j] + delta_t * drv_slope[j]
+            rhs(t, y, par, valve, drv_probe, ft, work)
+            stats[2] += 1
+            for r in range(ns):
+                ft[r] = (ft[r] - f0[r]) / delta_t
+        else:
+            for r in range(ns):
+                ft[r] = 0.0
+            ft[IVEL + 1] = drv_slope[D_FORCE_Y] / par[P_MASS]
+            ft[IVEL + 3] = (
+                drv_slope[D_MOMENT_X] - par[P_FORCE_HEIGHT] * drv_slope[D_FORCE_Y]
+            ) / par[P_IXX]
 
         # ---- stages
         for st in range(N_STAGES):
@@ -684,7 +734,8 @@ def integrate(
                         acc += STAGE_A[st, j] * u[j, r]
                     ytmp[r] = acc
                 ts = t + STAGE_TIME[st] * h
-                flag = rhs(ts, ytmp, par, valve, pattern_force(pt, pf, ts), fst, work)
+                drive_at(pt, pd, ts, drv)
+                flag = rhs(ts, ytmp, par, valve, drv, fst, work)
                 stats[2] += 1
                 if flag != _RHS_OK:
                     ok = False
@@ -728,7 +779,8 @@ def integrate(
             stats[1] += 1
             jac_age = -1
             continue
-        flag = rhs(t + h, y1, par, valve, pattern_force(pt, pf, t + h), f1, work)
+        drive_at(pt, pd, t + h, drv)
+        flag = rhs(t + h, y1, par, valve, drv, f1, work)
         stats[2] += 1
         if flag != _RHS_OK:
             last_fail = _fail_code(flag)
@@ -750,7 +802,9 @@ def integrate(
                 n_probe = 4
                 for m in range(1, n_probe + 1):
                     s = m / n_probe
-                    if _region(_lever_at(y, f0, y1, f1, h, s, par, i), dead_zone) != region[i]:
+                    drive_at(pt, pd, t + s * h, drv_probe)
+                    angle = _lever_at(y, f0, y1, f1, h, s, par, i, drv_probe[D_SEAT_Z + i])
+                    if _region(angle, dead_zone) != region[i]:
                         crossed = True
                         s_hi = s
                         s_lo = (m - 1) / n_probe
@@ -760,7 +814,9 @@ def integrate(
                 # bisection: s_lo keeps the old region, s_hi is past the boundary
                 while (s_hi - s_lo) * h > event_tol:
                     s_mid = 0.5 * (s_lo + s_hi)
-                    if _region(_lever_at(y, f0, y1, f1, h, s_mid, par, i), dead_zone) == region[i]:
+                    drive_at(pt, pd, t + s_mid * h, drv_probe)
+                    angle = _lever_at(y, f0, y1, f1, h, s_mid, par, i, drv_probe[D_SEAT_Z + i])
+                    if _region(angle, dead_zone) == region[i]:
                         s_lo = s_mid
                     else:
                         s_hi = s_mid
@@ -790,7 +846,8 @@ def integrate(
             y[r] = ycut[r]
         changed = False
         if valves_enabled:
-            lever_angles(y, par, lever)
+            drive_at(pt, pd, t, drv)
+            lever_angles(y, par, drv, lever)
             for i in range(4):
                 new_region = _region(lever[i], dead_zone)
                 if new_region == region[i]:
@@ -815,7 +872,8 @@ def integrate(
         if changed:
             jac_age = -1
         if changed or cut:
-            flag = rhs(t, y, par, valve, pattern_force(pt, pf, t), f0, work)
+            drive_at(pt, pd, t, drv)
+            flag = rhs(t, y, par, valve, drv, f0, work)
             stats[2] += 1
             if flag != _RHS_OK:
                 return (
