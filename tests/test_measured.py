@@ -228,6 +228,25 @@ def test_unit_headers_give_the_same_result(tmp_path):
     check_against_known(res, known)
 
 
+def test_units_line_under_the_header(tmp_path):
+    sig, known = synth(seed=9)
+    eng = si_to_headers(sig)
+    names = [h.split(" [")[0].split(" (")[0] for h in eng]
+    names[5] = "p4"  # 'p4_kpa' carries its unit in the name; give it in the units line
+    units = ["ms", "kN", "kPa", "bar", "MPa", "[kPa]", "mm", "deg", "rad", "m", "C"]
+    body = pd.DataFrame(eng).to_csv(index=False, header=False, float_format="%.10g")
+    path = tmp_path / "logger.csv"
+    path.write_text(",".join(names) + "\n" + ",".join(units) + "\n" + body)
+    rec = read_record(path)
+    assert rec.columns["p4_pa"] == "p4 [kPa]"
+    assert "units taken from line 2" in rec.notes
+    check_against_known(analyze_record(rec), known)
+    # A units line contradicting a header unit is an error.
+    path.write_text("time [s]," + ",".join(names[1:]) + "\n" + ",".join(units) + "\n" + body)
+    with pytest.raises(RecordError, match=r"'time \[s\]' says unit 's' but the units line 2"):
+        read_record(path)
+
+
 def test_irregular_sampling(tmp_path):
     sig, known = synth(irregular=True, seed=3)
     dt = np.diff(sig["time_s"])
@@ -372,6 +391,17 @@ def test_detect_phases_on_noise_free_trapezoid():
     assert all(iv[k][0] <= iv[k][1] for k in iv)
 
 
+def test_brief_touch_during_the_rest_is_ignored():
+    # A 0.6 s touch of 2 kN (10 % of the peak: above the 5 % rest level, below
+    # the 25 % ramp level) at t = 10 s and at t = 85 s must not end the rests.
+    t = np.linspace(0.0, 100.0, 5001)
+    f = force_pattern(t, 2e4) + np.where(np.abs(t - 10.0) < 0.3, 2e3, 0.0)
+    f += np.where(np.abs(t - 85.0) < 0.3, 2e3, 0.0)
+    ph = detect_phases(t, f)
+    assert ph.t_load_start_s == pytest.approx(T_LOAD, abs=1e-6)  # exact: linear ramp
+    assert ph.t_unload_end_s == pytest.approx(T_REST, abs=1e-6)
+
+
 def test_phase_errors():
     t = np.linspace(0.0, 100.0, 2001)
     with pytest.raises(RecordError, match="no loading found.*100 N"):
@@ -385,6 +415,10 @@ def test_phase_errors():
     two = np.interp(t, [0, 10, 20, 30, 40, 50, 60, 70, 100], [0, 0, 2e4, 0, 0, 2e4, 2e4, 0, 0])
     with pytest.raises(RecordError, match="more than one loading cycle"):
         detect_phases(t, two)
+    with pytest.raises(RecordError, match="increase strictly"):
+        detect_phases(t[::-1], force_pattern(t, 2e4))
+    with pytest.raises(RecordError, match="same length"):
+        detect_phases(t, force_pattern(t, 2e4)[:-1])
     with pytest.raises(ValueError, match="rest_fraction"):
         PhaseOptions(rest_fraction=0.5, ramp_fraction=0.25)
 
@@ -551,7 +585,7 @@ def make_study(tmp_path, n=5):
     paths, known = [], []
     for i in range(n):
         d = -2.0 + i  # diagonal offset of rods 1 and 4 [mm]
-        rods = (d, 0.3 * i, -0.2, d)
+        rods = (d, (0.4, -0.6, 0.9, -0.1, 0.2)[i % 5], -0.2, d)  # e_LR apart from e_diag
         e_lr, e_diag = rod_indicators(rod_angles_deg(rods, LEVER_LENGTH))
         var = (-2000.0 * e_diag, 1800.0 * e_diag)
         sig, k = synth(rods_mm=rods, variation=var, seed=20 + i, peak=(8 + 3 * i) * 1e3)

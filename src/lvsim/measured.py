@@ -26,9 +26,12 @@ A column is recognised by its header, ``name [unit]`` or ``name (unit)`` or
 ``name_unit`` (``p1 [kPa]``, ``force (kN)``, ``time_ms``, ``p1_pa``), where the
 name is one of the default aliases (:data:`VARIABLE_MAP`; case, spaces, ``-``
 and ``.`` do not matter) and the unit one of :data:`UNITS` for that channel's
-quantity. A column without a unit is rejected: a number without its unit is not
-a measurement. Columns that match no alias are ignored (listed in the record's
-notes). A mapping file (below) names columns and units explicitly.
+quantity. A line of units right under the header (``s, kN, kPa, ...``, as many
+loggers write it; a line whose filled cells are all non-numeric) supplies the
+units of the columns that have none in the header. A column without a unit is
+rejected: a number without its unit is not a measurement. Columns that match no
+alias are ignored (listed in the record's notes). A mapping file (below) names
+columns and units explicitly.
 
 Mapping file (TOML)
 -------------------
@@ -56,7 +59,8 @@ Mapping file (TOML)
     rest_fraction = 0.05
 
 A ``[columns]`` key matches a header exactly or its name without the unit
-bracket (``"Kraft"`` matches ``Kraft [kN]``). ``name`` is a canonical base name
+bracket (``"Kraft"`` matches ``Kraft [kN]``); its value is a table or just the
+channel name (``"Weg 3" = "lever3_mm"``). ``name`` is a canonical base name
 (``time``, ``lateral_force``, ``p1``..``p4``, ``lever1``..``lever4``) or a full
 canonical name (``p1_pa``; its suffix is then the default unit). ``unit``
 overrides a unit in the header; without it the header's unit is used.
@@ -830,6 +834,45 @@ def _to_float(
     return out
 
 
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _apply_unit_row(
+    df: pd.DataFrame, rows: list[int], headers: list[str], source: str, notes: list[str]
+) -> tuple[pd.DataFrame, list[int], list[str]]:
+    """Move a units line under the header (``s, kN, kPa, ...``) into the headers."""
+    if df.empty:
+        return df, rows, headers
+    cells = [str(v).strip() for v in df.iloc[0]]
+    filled = [c for c in cells if c and c.lower() not in _NA_STRINGS]
+    if not filled or any(_is_number(c) for c in filled):
+        return df, rows, headers
+    new = []
+    for h, c in zip(headers, cells, strict=True):
+        unit = c.strip("[]() ")
+        name, own = _split_header(h)
+        if not unit or unit.lower() in _NA_STRINGS:
+            new.append(h)
+        elif own is None:
+            new.append(f"{h} [{unit}]")
+        elif own.strip().lower() != unit.lower():
+            raise RecordError(
+                f"{source}: column '{h}' says unit {own!r} but the units line {rows[0]} says "
+                f"{unit!r}; remove one of them"
+            )
+        else:
+            new.append(h)
+    notes.append(f"units taken from line {rows[0]}")
+    out = df.iloc[1:].reset_index(drop=True)
+    out.columns = new
+    return out, rows[1:], new
+
+
 def _resolve_columns(
     headers: list[str], m: ColumnMapping, source: str
 ) -> tuple[dict[str, tuple[str, ColumnSpec]], list[str]]:
@@ -851,6 +894,7 @@ def _resolve_columns(
         unit = spec.unit if spec.unit is not None else _split_header(h)[1]
         chosen[spec.name] = (h, replace(spec, unit=unit))
         used.add(h)
+    mapped = set(chosen)
     ignored = []
     for h in headers:
         if h in used:
@@ -861,9 +905,7 @@ def _resolve_columns(
             continue
         base, unit = hit
         if base in chosen:
-            if chosen[base][0] in m.columns or any(
-                _split_header(chosen[base][0])[0] == k for k in m.columns
-            ):
+            if base in mapped:
                 ignored.append(h)  # the mapping decided; an alias does not compete with it
                 continue
             raise RecordError(
@@ -1080,6 +1122,8 @@ def read_record(
         raise RecordError(f"{source}: cannot read the file: {exc.strerror or exc}") from None
     headers = [str(c).strip() for c in df.columns]
     df.columns = headers
+    notes: list[str] = []
+    df, rows, headers = _apply_unit_row(df, rows, headers, source, notes)
     if len(set(headers)) != len(headers):
         dup = sorted({h for h in headers if headers.count(h) > 1})
         raise RecordError(f"{source}: repeated column name(s) {dup}")
@@ -1087,7 +1131,6 @@ def read_record(
     msg = _missing_message(chosen, headers, source)
     if msg:
         raise RecordError(msg)
-    notes: list[str] = []
     if ignored:
         notes.append(f"ignored column(s): {', '.join(ignored)}")
     converted: dict[str, np.ndarray] = {}
@@ -1171,23 +1214,10 @@ def _moving_average(t: np.ndarray, y: np.ndarray, width: float) -> np.ndarray:
     return np.where(span > 0, avg, y)
 
 
-def _cross_up(t: np.ndarray, y: np.ndarray, level: float, i0: int = 0) -> float:
-    """Time where ``y`` first rises above ``level`` at or after index i0 (interpolated)."""
-    i = i0 + int(np.argmax(y[i0:] > level))
-    if i == 0:
-        return float(t[0])
-    y0, y1 = y[i - 1], y[i]
-    return float(t[i - 1] + (level - y0) / (y1 - y0) * (t[i] - t[i - 1]))
-
-
-def _cross_down(t: np.ndarray, y: np.ndarray, level: float, i1: int | None = None) -> float:
-    """Time where ``y`` last falls below ``level`` (at or before index i1), interpolated."""
-    yy = y if i1 is None else y[: i1 + 1]
-    j = int(np.flatnonzero(yy > level)[-1])
-    if j == y.size - 1:
-        return float(t[-1])
-    y0, y1 = y[j], y[j + 1]
-    return float(t[j] + (y0 - level) / (y0 - y1) * (t[j + 1] - t[j]))
+def _crossing(t: np.ndarray, y: np.ndarray, level: float, i: int) -> float:
+    """Time where ``y`` passes ``level`` between samples i and i + 1 (linear)."""
+    y0, y1 = y[i], y[i + 1]
+    return float(t[i] + (level - y0) / (y1 - y0) * (t[i + 1] - t[i]))
 
 
 def detect_phases(
@@ -1204,15 +1234,20 @@ def detect_phases(
     ``rest = rest_fraction*|F_pk|``, ``ramp = ramp_fraction*|F_pk|`` and
     ``hold = hold_fraction*|F_pk|``:
 
-    - loading starts where the line through the first up-crossings of
-      ``rest`` and ``ramp`` reaches zero force (the ramp's onset,
-      extrapolated; never before the first sample nor after the ``rest``
-      crossing), so that the rest window holds no loaded samples;
+    - loading starts where the line through the first up-crossing of
+      ``ramp`` and the last up-crossing of ``rest`` before it reaches zero
+      force (the ramp's onset, extrapolated; never before the first sample
+      nor after the ``rest`` crossing), so that the rest window holds no
+      loaded samples; a brief excursion above ``rest`` but below ``ramp``
+      during the rest is ignored (it stays in the rest window);
     - the hold at peak runs from the first to the last sample with
       ``y >= hold``;
-    - unloading ends where the line through the last down-crossings of
-      ``ramp`` and ``rest`` reaches zero force; the final rest runs from there
-      to the end of the record.
+    - unloading ends where the line through the last down-crossing of
+      ``ramp`` and the first down-crossing of ``rest`` after it reaches zero
+      force; the final rest runs from there to the end of the record;
+    - the record must start and end below ``rest`` and, between the loading
+      and the unloading, must not stay below ``rest`` for ``min_rest_s`` (a
+      second cycle).
 
     Parameters
     ----------
@@ -1234,7 +1269,17 @@ def detect_phases(
     """
     o = options or PhaseOptions()
     t = np.asarray(time_s, dtype=float)
-    f = _moving_average(t, np.asarray(force_n, dtype=float), o.smooth_s)
+    f_in = np.asarray(force_n, dtype=float)
+    if t.ndim != 1 or t.shape != f_in.shape or t.size < 3:
+        raise RecordError(
+            f"{source}: time and force must be 1-D arrays of the same length >= 3, got shapes "
+            f"{t.shape} and {f_in.shape}"
+        )
+    if not (np.isfinite(t).all() and np.isfinite(f_in).all()):
+        raise RecordError(f"{source}: time and force must be finite (fill gaps first)")
+    if not (np.diff(t) > 0).all():
+        raise RecordError(f"{source}: time must increase strictly (sort and merge first)")
+    f = _moving_average(t, f_in, o.smooth_s)
     ip = int(np.argmax(np.abs(f)))
     f_pk = float(f[ip])
     mag = abs(f_pk)
@@ -1258,14 +1303,19 @@ def detect_phases(
             f"(t = {t[-1]:.6g} s) is more than {100 * o.rest_fraction:g} % of the peak "
             f"{f_pk:.6g} N; record a rest after unloading"
         )
-    t_lo_up = _cross_up(t, y, lo)
-    i_lo_up = int(np.argmax(y > lo))
-    t_mid_up = _cross_up(t, y, mid, i_lo_up)
+    # Ramps: the rise through `ramp` first and its fall through `ramp` last; the
+    # `rest` crossings next to them (not the first/last `rest` crossing, so a
+    # brief touch of the wire during a rest, below `ramp`, does not move them).
+    above_mid = np.flatnonzero(y > mid)
+    i_mid_up, i_mid_dn = int(above_mid[0]), int(above_mid[-1])
+    j_up = int(np.flatnonzero(y[:i_mid_up] <= lo)[-1])
+    j_dn = i_mid_dn + int(np.flatnonzero(y[i_mid_dn:] <= lo)[0])
+    t_lo_up = _crossing(t, y, lo, j_up)
+    t_mid_up = _crossing(t, y, mid, i_mid_up - 1)
+    t_lo_dn = _crossing(t, y, lo, j_dn - 1)
+    t_mid_dn = _crossing(t, y, mid, i_mid_dn)
     k = lo / (mid - lo)
     t_on = min(max(t_lo_up - (t_mid_up - t_lo_up) * k, float(t[0])), t_lo_up)
-    t_lo_dn = _cross_down(t, y, lo)
-    i_lo_dn = int(np.flatnonzero(y > lo)[-1])
-    t_mid_dn = _cross_down(t, y, mid, i_lo_dn)
     t_off = max(min(t_lo_dn + (t_lo_dn - t_mid_dn) * k, float(t[-1])), t_lo_dn)
     at_hold = np.flatnonzero(y >= hold)
     t_h0, t_h1 = float(t[at_hold[0]]), float(t[at_hold[-1]])

@@ -169,9 +169,11 @@ def plot_dp_force_loop(
         color = _BOGIE_STYLE[b]["color"]
         ax.plot(f_kn, dp[:, b - 1], color=color, lw=1.0, label=f"bogie {b}")
         if dp_before_pa is not None:
-            ax.plot(0.0, dp_before_pa[b - 1] * 1e-3, "o", color=color, mfc="none", ms=8)
+            ax.plot(
+                0.0, dp_before_pa[b - 1] * 1e-3, "o", color=color, mfc="w", ms=9, mew=2, zorder=3
+            )
         if dp_after_pa is not None:
-            ax.plot(0.0, dp_after_pa[b - 1] * 1e-3, "x", color=color, ms=8)
+            ax.plot(0.0, dp_after_pa[b - 1] * 1e-3, "x", color="k", ms=9, mew=2, zorder=4)
     ax.set_xlabel("lateral force [kN]")
     ax.set_ylabel("pressure difference left - right [kPa]")
     ax.grid(True, alpha=0.3)
