@@ -481,6 +481,8 @@ class PhaseOptions:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if not isinstance(self.rezero_force, bool):
+            raise ValueError(f"rezero_force must be true or false, got {self.rezero_force!r}")
 
 
 @dataclass(frozen=True)
@@ -605,6 +607,9 @@ class ColumnMapping:
                 raise bad(f"[columns] '{targets[spec.name]}' and '{src}' both map to {spec.name}")
             targets[spec.name] = src
 
+        for table in ("record", "phases"):
+            if not isinstance(data.get(table, {}), Mapping):
+                raise bad(f"[{table}] must be a table of settings, got {data[table]!r}")
         rec = dict(data.get("record", {}))
         read_keys = {f.name for f in fields(ReadOptions)}
         extra = set(rec) - _READER_KEYS - read_keys
