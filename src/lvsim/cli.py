@@ -119,7 +119,7 @@ def run(
     ] = 10.0,
     out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("lvsim-out"),
     csv: Annotated[bool, typer.Option("--csv", help="also write timeseries.csv")] = False,
-    rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance")] = 1e-5,
+    rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance")] = 1e-6,
     output_step: Annotated[
         float, typer.Option("--output-step", help="time series sampling [s]")
     ] = 0.05,

@@ -32,7 +32,7 @@ class SolverOptions:
 
     Parameters
     ----------
-    rtol : float, default 1e-5
+    rtol : float, default 1e-6
         Relative tolerance of the step control; absolute tolerances are
         ``rtol`` times each state's typical magnitude (10 mm for body motion,
         h1_ref for the air mass, P0 for the sub tank pressure).
@@ -53,7 +53,7 @@ class SolverOptions:
         (1 renews it at every step).
     """
 
-    rtol: float = 1e-5
+    rtol: float = 1e-6
     output_step: float = 0.05
     max_step: float = 2.0
     event_tol: float = 1e-6

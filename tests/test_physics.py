@@ -1,0 +1,141 @@
+"""Unit tests of the physics functions against hand calculations and limits."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lvsim.physics import (
+    air_spring_force,
+    air_spring_pressure,
+    critical_pressure_ratio,
+    lever_angle,
+    orifice_mass_flow,
+    requested_valve_state,
+    rubber_height_rate,
+    shear_spring_force,
+    stopper_force,
+    stopper_limit,
+)
+from lvsim.physics.pneumatics import orifice_mass_flow_slopes
+
+R, T0, KAPPA, BAND = 287.05, 293.15, 1.4, 1e-5
+
+
+def flow(p1, p2, area=2e-6):
+    return orifice_mass_flow(p1, p2, area, T0, R, KAPPA, BAND)
+
+
+def test_critical_ratio_of_air():
+    # textbook value for kappa = 1.4
+    assert critical_pressure_ratio(1.4) == pytest.approx(0.528282, abs=1e-6)
+
+
+def test_nozzle_flow_zero_at_equal_pressures_and_antisymmetric():
+    assert flow(3e5, 3e5) == 0.0
+    assert flow(3e5, 2.9e5) == pytest.approx(-flow(2.9e5, 3e5), rel=1e-15)
+
+
+def test_nozzle_flow_monotonic_in_pressure_ratio():
+    p1 = 8.8e5
+    ratios = np.linspace(0.05, 0.999999, 2000)
+    m = np.array([flow(p1, r * p1) for r in ratios])
+    assert np.all(np.diff(m) <= 1e-18)  # never rises as the downstream pressure rises
+    assert np.all(m > 0.0)
+
+
+def test_nozzle_flow_choked_plateau_and_continuity():
+    p1 = 8.8e5
+    pcr = critical_pressure_ratio(KAPPA)
+    plateau = [flow(p1, r * p1) for r in (0.05, 0.2, 0.4, pcr * 0.999)]
+    assert np.ptp(plateau) == 0.0  # choked: independent of the downstream pressure
+    below = flow(p1, pcr * (1 - 1e-9) * p1)
+    above = flow(p1, pcr * (1 + 1e-9) * p1)
+    assert above == pytest.approx(below, rel=1e-6)  # continuous at p_cr
+
+
+def test_nozzle_flow_choked_value_by_hand():
+    # Classical choked mass flux, written independently of the implementation:
+    # mdot = alpha P1 sqrt(kappa/(R T)) (2/(kappa+1))^((kappa+1)/(2(kappa-1)))
+    p1, area = 881325.0, 2e-6
+    by_hand = (
+        area
+        * p1
+        * math.sqrt(KAPPA / (R * T0))
+        * (2 / (KAPPA + 1)) ** ((KAPPA + 1) / (2 * (KAPPA - 1)))
+    )
+    assert flow(p1, 101325.0, area) == pytest.approx(by_hand, rel=1e-12)
+    assert by_hand == pytest.approx(4.1607e-3, rel=1e-4)  # 4.16 g/s through 2 mm^2
+
+
+def test_nozzle_flow_small_difference_is_bernoulli():
+    # Far from choking and for a small difference: mdot -> alpha sqrt(2 rho dP).
+    p1, dp, area = 3.7e5, 500.0, 1e-4
+    rho = p1 / (R * T0)
+    assert flow(p1, p1 - dp, area) == pytest.approx(area * math.sqrt(2 * rho * dp), rel=2e-3)
+    # 2e-3: compressibility correction of order dP/P1 and the mean-density shift
+
+
+def test_linear_band_is_continuous():
+    p1, area = 3.7e5, 1e-4
+    edge = p1 * (1 - BAND)
+    assert flow(p1, edge * (1 - 1e-12), area) == pytest.approx(
+        flow(p1, edge * (1 + 1e-12), area), rel=1e-6
+    )
+
+
+@pytest.mark.parametrize(
+    "pa,pb", [(3.7e5, 3.7e5 - 1.0), (3.7e5, 3.6e5), (8.8e5, 1e5), (2.5e5, 3.7e5)]
+)
+def test_flow_slopes_match_finite_differences(pa, pb):
+    args = (1e-4, T0, R, KAPPA, BAND)
+    m, da, db = orifice_mass_flow_slopes(pa, pb, *args)
+    e = 1e-3
+    fa = (orifice_mass_flow(pa + e, pb, *args) - orifice_mass_flow(pa - e, pb, *args)) / (2 * e)
+    fb = (orifice_mass_flow(pa, pb + e, *args) - orifice_mass_flow(pa, pb - e, *args)) / (2 * e)
+    assert m == pytest.approx(orifice_mass_flow(pa, pb, *args), rel=1e-14)  # same law, other order
+    assert da == pytest.approx(fa, rel=1e-5)  # central difference truncation ~ (e/dP)^2
+    assert db == pytest.approx(fb, rel=1e-5, abs=1e-15)
+
+
+def test_air_spring_boyle_and_force():
+    p0, area = 101325.0, 0.2
+    assert air_spring_pressure(0.4, 0.2, p0) == pytest.approx(2 * p0)
+    assert air_spring_force(0.2, 0.2, area, p0) == 0.0
+    assert air_spring_force(0.4, 0.2, area, p0) == pytest.approx(area * p0)
+
+
+def test_rubber_rate_zero_at_static_deflection():
+    k, c, h02, force = 2e6, 2e4, 0.05, 5.3e4
+    h2 = h02 - force / k
+    assert rubber_height_rate(h2, force, k, c, h02) == pytest.approx(0.0, abs=1e-15)
+    assert rubber_height_rate(h2, force + c, k, c, h02) == pytest.approx(-1.0)
+
+
+def test_shear_spring_small_deflection_and_softening():
+    fx, fy = shear_spring_force(0.0, 1e-6, 1.5e5, 1000.0)
+    assert fx == 0.0 and fy == pytest.approx(-0.15, rel=1e-9)
+    _, fy = shear_spring_force(0.0, 0.03, 1.5e5, 1000.0)
+    assert fy == pytest.approx(-1.5e5 * 0.03 / math.sqrt(1.9))
+
+
+def test_stopper_gap_symmetry_and_singularity():
+    a1, a2, gap = 4000.0, 0.0137, 0.010
+    assert stopper_force(0.0099, a1, a2, gap) == 0.0
+    f = stopper_force(0.02, a1, a2, gap)
+    assert f == pytest.approx(-a1 * math.tan(0.01 / a2))
+    assert stopper_force(-0.02, a1, a2, gap) == pytest.approx(-f)
+    assert stopper_limit(a2, gap) == pytest.approx(gap + a2 * math.pi / 2)
+    with pytest.raises(ValueError, match="singularity"):
+        stopper_force(gap + a2 * math.pi / 2 + 1e-6, a1, a2, gap)
+
+
+def test_lever_and_dead_zone():
+    dz = math.radians(1.91)
+    # 5 mm at the 150 mm lever tip is the dead zone edge (seed: +-1.91 deg ~ +-5 mm)
+    assert 0.150 * dz == pytest.approx(0.005, rel=1e-3)
+    assert requested_valve_state(lever_angle(-0.006, 0.0, 0.15), dz) == 1  # low: inlet
+    assert requested_valve_state(lever_angle(0.006, 0.0, 0.15), dz) == -1  # high: exhaust
+    assert requested_valve_state(lever_angle(0.004, 0.0, 0.15), dz) == 0
+    # a longer rod (e > 0) makes the valve see the corner higher
+    assert requested_valve_state(lever_angle(0.001, 0.0049, 0.15), dz) == -1
