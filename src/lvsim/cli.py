@@ -224,6 +224,136 @@ def params_cmd(
         typer.echo(f"{name:40s} {default.value(name):<12g} [{lo:g}, {hi:g}]  {doc}")
 
 
+@app.command("sweep")
+@handle_errors
+def sweep_cmd(
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    table3: Annotated[
+        bool, typer.Option("--table3", help="the 11 rod conditions of seed Table 3")
+    ] = False,
+    random: Annotated[
+        int | None, typer.Option("--random", help="N random rod settings within +-4.9 mm")
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the random draws")] = 0,
+    cases: Annotated[
+        Path | None,
+        typer.Option(
+            "--cases",
+            help="case list CSV: case,e1_mm,e2_mm,e3_mm,e4_mm [,peak_force_n] "
+            "[,vehicle parameters by dotted name]",
+        ),
+    ] = None,
+    vehicle: VehicleOpt = None,
+    peak_force: Annotated[
+        float,
+        typer.Option("--peak-force", help="peak lateral force of cases without their own [N]"),
+    ] = 20000.0,
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="local worker processes (default: all cores)")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="run on a Dask cluster: scheduler tcp://host:port"),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="continue a sweep in --out: compute missing cases")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="discard an earlier sweep in --out")
+    ] = False,
+    duration: Annotated[float, typer.Option("--duration", help="simulated time [s]")] = 200.0,
+    end_window: Annotated[
+        float, typer.Option("--end-window", help="window of the end mean of dP [s]")
+    ] = 10.0,
+    chunk_size: Annotated[
+        int | None, typer.Option("--chunk-size", help="cases per task (default: automatic)")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar, no summary")] = False,
+) -> None:
+    """Simulate many rod settings; write DIR/cases.parquet and DIR/correlation.json.
+
+    A failed case is recorded (status failed, with its message) and the sweep
+    goes on; the exit code stays 0 and the summary counts the failures.
+    """
+    from lvsim import sweep
+
+    if sum([table3, random is not None, cases is not None]) != 1:
+        raise InputError("give exactly one of --table3, --random N or --cases FILE.csv")
+    if workers is not None and scheduler is not None:
+        raise InputError("--workers and --scheduler exclude each other: local or Dask, not both")
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers = {workers}: must be >= 1")
+    if chunk_size is not None and chunk_size < 1:
+        raise InputError(f"--chunk-size = {chunk_size}: must be >= 1")
+    _check_finite("--peak-force", peak_force)
+    _positive("--duration", duration)
+    _positive("--end-window", end_window)
+    veh = load_vehicle(vehicle)
+    try:
+        if table3:
+            table = sweep.table3_cases()
+        elif random is not None:
+            table = sweep.random_cases(random, seed=seed)
+        else:
+            table = sweep.read_cases_csv(cases)
+        settings = sweep.SweepSettings(
+            peak_force=peak_force, duration=duration, end_window=end_window
+        )
+        result = sweep.run_sweep(
+            table,
+            out,
+            vehicle=veh,
+            settings=settings,
+            workers=workers,
+            scheduler=scheduler,
+            resume=resume,
+            overwrite=overwrite,
+            chunk_size=chunk_size,
+            progress=not quiet,
+        )
+    except sweep.SweepError as exc:
+        raise InputError(str(exc)) from None
+    except sweep.SweepRunError as exc:
+        _fail(str(exc), EXIT_FAILED)
+    if not quiet:
+        _print_sweep(result)
+
+
+def _print_sweep(result) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="lvsim sweep: variation of dP against the rod indicators")
+    for col in ("bogie", "r(e_diag)", "r(e_LR)", "slope (kPa/deg)", "cases"):
+        table.add_column(col, justify="right")
+
+    def fmt(x, scale=1.0, spec="+.3f"):
+        return "n/a" if x is None else format(x * scale, spec)
+
+    for b in (1, 2):
+        c = result.correlation[f"bogie_{b}"]
+        table.add_row(
+            str(b),
+            fmt(c["r_e_diag"]),
+            fmt(c["r_e_lr"]),
+            fmt(c["slope_pa_per_deg"], 1e-3, "+.2f"),
+            str(c["n_cases"]),
+        )
+    console = Console()
+    console.print(table)
+    n = len(result.table)
+    console.print(
+        f"{n} cases, {n - result.n_failed} ok, {result.n_failed} failed; "
+        f"{result.n_computed} computed now in {result.wall_time_s:.1f} s"
+    )
+    if result.n_failed:
+        first = result.table[result.table["status"] != "ok"].iloc[0]
+        console.print(f"first failure: case {first['case']}: {first['message']}")
+    console.print(
+        f"written: {result.out_dir / 'cases.parquet'}, {result.out_dir / 'correlation.json'}"
+    )
+
+
 def main() -> None:
     """Console-script entry point."""
     try:
