@@ -790,7 +790,7 @@ def _run_dask(tasks, client, on_done, on_lost) -> None:
         key = f"lvsim-chunk-{token}-{task['first_row']}"
         futures.append(client.submit(_run_chunk, task, key=key, pure=False))
         tasks_by_key[key] = task
-    for fut in as_completed(futures):
+    for fut in as_completed(futures, loop=client.loop):
         task = tasks_by_key.pop(fut.key)
         try:
             table = fut.result()
