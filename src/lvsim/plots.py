@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 
 __all__ = [
     "plot_dp_force_loop",
+    "plot_dp_force_loops",
     "plot_force_phases",
     "plot_variation_vs_indicators",
     "plot_variation_vs_peak_force",
@@ -216,3 +217,45 @@ def plot_force_phases(
     if title:
         ax.set_title(title)
     return ax.figure
+
+
+def plot_dp_force_loops(
+    loops: Sequence[Mapping], *, ncols: int = 4, width: float = 3.6, sharey: bool = True
+) -> Figure:
+    """A grid of dP-against-force loops, one panel per case (seed Fig. 4).
+
+    Parameters
+    ----------
+    loops : sequence of mappings
+        One per panel, with ``force_n`` (n,) [N], ``dp_pa`` (n, 2) [Pa] and
+        optionally ``dp_before_pa``, ``dp_after_pa`` (2 floats each) [Pa] and
+        ``title``; drawn by :func:`plot_dp_force_loop`.
+    ncols : int, default 4
+        Panels per row.
+    width : float, default 3.6
+        Width (and height) of one panel [inch].
+    sharey : bool, default True
+        One pressure scale for all panels, so loop sizes compare at a glance.
+    """
+    n = len(loops)
+    if n == 0:
+        raise ValueError("plot_dp_force_loops: no loops to draw")
+    ncols = max(1, min(ncols, n))
+    nrows = -(-n // ncols)
+    fig = Figure(figsize=(width * ncols, 0.85 * width * nrows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, sharex=True, sharey=sharey)).ravel()
+    for ax, loop in zip(axes, loops, strict=False):
+        plot_dp_force_loop(
+            loop["force_n"],
+            loop["dp_pa"],
+            dp_before_pa=loop.get("dp_before_pa"),
+            dp_after_pa=loop.get("dp_after_pa"),
+            title=loop.get("title"),
+            ax=ax,
+        )
+        ax.title.set_fontsize("small")
+        if ax is not axes[0] and ax.get_legend() is not None:
+            ax.get_legend().remove()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig
