@@ -354,6 +354,58 @@ def _print_sweep(result) -> None:
     )
 
 
+@app.command("paper")
+@handle_errors
+def paper_cmd(
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    quick: Annotated[
+        bool, typer.Option("--quick", help="reduced study for smoke tests (under a minute)")
+    ] = False,
+    vehicle: VehicleOpt = None,
+    mc_cases: Annotated[
+        int | None,
+        typer.Option("--mc-cases", help="Monte Carlo cases (default 1000, quick 40)"),
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the Monte Carlo draws")] = 0,
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="local worker processes (default: all cores)")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars, no summary")] = False,
+) -> None:
+    """Run the seed paper's study: Fig. 4, 5, 8, a Monte Carlo, and DIR/report.html."""
+    import dataclasses
+
+    from lvsim import paper, sweep
+
+    if mc_cases is not None and mc_cases < 2:
+        raise InputError(f"--mc-cases = {mc_cases}: must be >= 2")
+    if seed < 0:
+        raise InputError(f"--seed = {seed}: must be >= 0")
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers = {workers}: must be >= 1")
+    veh = load_vehicle(vehicle)
+    plan = paper.PaperPlan.quick(seed) if quick else paper.PaperPlan(seed=seed)
+    if mc_cases is not None:
+        plan = dataclasses.replace(plan, montecarlo_cases=mc_cases)
+    try:
+        study = paper.run_paper_study(
+            out, vehicle=veh, plan=plan, workers=workers, progress=not quiet
+        )
+    except sweep.SweepError as exc:
+        raise InputError(str(exc)) from None
+    if quiet:
+        return
+    from rich.console import Console
+
+    console = Console()
+    for f in study.findings:
+        console.print(f"[bold]{f.key}[/bold]: {f.verdict}. {f.lvsim}", highlight=False)
+    console.print(
+        f"written: {out / 'report.html'} and {len(study.files) - 1} more files; "
+        f"{study.timings_s.get('total', 0.0):.1f} s"
+    )
+
+
 def main() -> None:
     """Console-script entry point."""
     try:

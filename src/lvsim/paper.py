@@ -1,0 +1,944 @@
+"""The seed paper's study in one call: Table 3 loops, correlations, Monte Carlo, peak force.
+
+:func:`run_paper_study` runs, on any vehicle (default: the built-in one),
+
+1. the 11 rod conditions of seed Table 3 (MODEL.md section 9) with their
+   dP-against-lateral-force loops (the paper's Fig. 4);
+2. the variation against e_LR and e_diag with their correlations (Fig. 5);
+3. a Monte Carlo of random rod settings, uniform within +-4.9 mm (1000 cases
+   by default);
+4. the peak-force study: variation and variation / e_diag against the peak
+   lateral force from 2.5 to 30 kN with rods 2 and 3 longer (Fig. 8);
+
+and writes PNG figures, CSV tables and one self-contained ``report.html``
+that states the vehicle used and compares the findings with the paper's
+(MODEL.md section 10). Every statement of that comparison is computed from
+the numbers of this run by :func:`compare_with_paper`; none is written in
+advance.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from lvsim import plots, report
+from lvsim.analysis import pearson_r
+from lvsim.params import Vehicle
+from lvsim.scenarios import LateralLoadTest
+from lvsim.simulation import simulate
+from lvsim.sweep import (
+    ROD_COLUMNS,
+    SweepSettings,
+    random_cases,
+    run_sweep,
+    table3_cases,
+    validate_cases,
+)
+
+__all__ = [
+    "PAPER",
+    "Finding",
+    "PaperPlan",
+    "PaperStudy",
+    "compare_with_paper",
+    "hysteresis_index",
+    "peak_force_cases",
+    "run_paper_study",
+    "saturation_force",
+]
+
+PAPER = {
+    "experiment_r_e_diag": (-0.998, 0.997),
+    "experiment_cases": 44,
+    "saturation_force_n": 20e3,
+    "hysteretic_cases": (2, 8),
+    "linear_cases": (1, 6, 7, 10),
+}
+"""What the seed paper reports (MODEL.md section 10), the reference of the comparison."""
+
+# Thresholds of the comparison, stated once and quoted in the report.
+STRONG_R = 0.9  # |r| at or above: "strong" correlation
+WEAK_R = 0.5  # |r| below: "weak" correlation
+HYSTERESIS_FACTOR = 3.0  # hysteretic cases' index at least this times the linear ones'
+OPPOSITE_SIGN_SHARE = 0.95  # share of diagonal cases with opposite signs on the bogies
+DIAGONAL_MIN_DEG = 0.1  # |e_diag| from which a case counts as diagonal [deg]
+SATURATION_FRACTION = 0.9  # saturation force: |variation| first reaches this share of its max
+LINEAR_R = 0.97  # r of |variation| with the force below saturation for "almost linear"
+PLATEAU_SHARE = 0.8  # |variation| at the largest force at least this share of the max: plateau
+SATURATION_BAND_N = (15e3, 25e3)  # saturation forces that agree with the paper's ~20 kN [N]
+
+
+@dataclass(frozen=True)
+class PaperPlan:
+    """Sizes of the study.
+
+    Parameters
+    ----------
+    montecarlo_cases : int, default 1000
+        Random rod settings of the Monte Carlo.
+    seed : int, default 0
+        Seed of the Monte Carlo draws.
+    peak_forces_n : tuple of float
+        Peak lateral forces of the peak-force study [N]: 2.5 to 30 kN in 2.5 kN steps.
+    peak_force_rods_mm : tuple of float
+        How much longer rods 2 and 3 are in the peak-force study [mm]; the
+        largest is the main series, several let the report check whether
+        dividing by e_diag reduces the scatter.
+    loop_output_step : float, default 0.25
+        Sampling of the Fig. 4 loops [s].
+    """
+
+    montecarlo_cases: int = 1000
+    seed: int = 0
+    peak_forces_n: tuple[float, ...] = tuple(2500.0 * k for k in range(1, 13))
+    peak_force_rods_mm: tuple[float, ...] = (2.5, 3.7, 4.9)
+    loop_output_step: float = 0.25
+
+    @classmethod
+    def quick(cls, seed: int = 0) -> PaperPlan:
+        """A reduced plan for smoke tests (well under a minute on two cores)."""
+        return cls(
+            montecarlo_cases=40,
+            seed=seed,
+            peak_forces_n=(5e3, 10e3, 20e3, 30e3),
+            peak_force_rods_mm=(4.9,),
+        )
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One statement of the paper checked against this run.
+
+    Attributes
+    ----------
+    key : str
+        Short identifier.
+    paper : str
+        What the paper found.
+    lvsim : str
+        What this run found, with its numbers.
+    verdict : str
+        ``"reproduced"``, ``"partly reproduced"``, ``"not reproduced"`` or
+        ``"not checked"``.
+    values : dict
+        The numbers behind the verdict.
+    """
+
+    key: str
+    paper: str
+    lvsim: str
+    verdict: str
+    values: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PaperStudy:
+    """Results of :func:`run_paper_study` (SI units; pressures [Pa], angles [deg])."""
+
+    vehicle: Vehicle
+    plan: PaperPlan
+    quick: bool
+    table3: pd.DataFrame
+    table3_correlation: dict
+    loops: dict[int, dict[str, Any]]
+    montecarlo: pd.DataFrame
+    montecarlo_correlation: dict
+    peak_force: pd.DataFrame
+    findings: list[Finding]
+    timings_s: dict[str, float]
+    out_dir: Path | None = None
+    files: tuple[str, ...] = ()
+
+
+# ----------------------------------------------------------------------------- analysis
+def hysteresis_index(table: pd.DataFrame) -> np.ndarray:
+    """How far each case's dP-force loop stays open: max |variation| / max |dP(peak) - dP(start)|.
+
+    0 for a loop that returns to its start (an almost linear relation), up to
+    about 1 when the pressure difference built up under load stays after
+    unloading. Per row of a sweep table [-].
+    """
+    var = np.abs(table[["variation_pa_1", "variation_pa_2"]].to_numpy(float)).max(axis=1)
+    swing = np.abs(
+        table[["dp_peak_pa_1", "dp_peak_pa_2"]].to_numpy(float)
+        - table[["dp_start_pa_1", "dp_start_pa_2"]].to_numpy(float)
+    ).max(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(swing > 0.0, var / swing, np.nan)
+
+
+def saturation_force(
+    forces_n: Sequence[float], variation_pa: Sequence[float], fraction: float = SATURATION_FRACTION
+) -> float:
+    """Smallest peak force at which |variation| reaches ``fraction`` of its largest value [N].
+
+    Parameters
+    ----------
+    forces_n : sequence of float
+        Peak lateral forces [N] (any order).
+    variation_pa : sequence of float
+        Variation amount at each force [Pa] (its magnitude is used).
+    fraction : float, default 0.9
+
+    Returns
+    -------
+    float
+        NaN when there are no finite values. A series still growing at its
+        last force gives that last force (no saturation seen in the range).
+    """
+    f = np.asarray(forces_n, dtype=float)
+    v = np.abs(np.asarray(variation_pa, dtype=float))
+    ok = np.isfinite(f) & np.isfinite(v)
+    if not ok.any():
+        return math.nan
+    f, v = f[ok], v[ok]
+    order = np.argsort(f, kind="stable")
+    f, v = f[order], v[order]
+    reached = np.flatnonzero(v >= fraction * v.max())
+    return float(f[reached[0]])
+
+
+def peak_force_cases(plan: PaperPlan) -> pd.DataFrame:
+    """Case table of the peak-force study: rods 2 and 3 longer, each force of the plan."""
+    rows = []
+    n = 0
+    for offset in plan.peak_force_rods_mm:
+        for force in plan.peak_forces_n:
+            n += 1
+            rows.append(
+                {
+                    "case": n,
+                    "label": f"rods 2, 3 +{offset:g} mm, {force / 1e3:g} kN",
+                    "e1_mm": 0.0,
+                    "e2_mm": float(offset),
+                    "e3_mm": float(offset),
+                    "e4_mm": 0.0,
+                    "peak_force_n": float(force),
+                }
+            )
+    return validate_cases(pd.DataFrame(rows))
+
+
+def _add_peak_force_columns(table: pd.DataFrame) -> pd.DataFrame:
+    table = table.copy()
+    table["rod_offset_mm"] = table["e2_mm"]
+    table["peak_force_abs_n"] = table["peak_force_n"].abs()
+    for b in (1, 2):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            table[f"variation_per_e_diag_pa_per_deg_{b}"] = (
+                table[f"variation_pa_{b}"] / table["e_diag_deg"]
+            )
+    return table
+
+
+def _r(corr: Mapping, b: int, key: str) -> float:
+    v = corr[f"bogie_{b}"][key]
+    return math.nan if v is None else float(v)
+
+
+def _fmt(x: float, spec: str = "+.3f") -> str:
+    return "n/a" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def _ok(table: pd.DataFrame) -> pd.DataFrame:
+    return table[table["status"] == "ok"]
+
+
+def compare_with_paper(
+    table3: pd.DataFrame,
+    table3_correlation: Mapping,
+    montecarlo: pd.DataFrame,
+    montecarlo_correlation: Mapping,
+    peak_force: pd.DataFrame,
+) -> list[Finding]:
+    """Check this run against each finding of the paper (MODEL.md section 10).
+
+    Every verdict comes from the tables given here, with the thresholds
+    named in this module (``STRONG_R``, ``WEAK_R``, ...).
+    """
+    findings = [
+        _finding_correlation("table3", "the 11 conditions of Table 3", table3_correlation),
+        _finding_correlation(
+            "montecarlo",
+            f"{int(_ok(montecarlo).shape[0])} random rod settings",
+            montecarlo_correlation,
+        ),
+        _finding_hysteresis(table3),
+        _finding_signs(table3, montecarlo, montecarlo_correlation),
+        _finding_experiment(montecarlo_correlation),
+        _finding_peak_force(peak_force),
+        _finding_scatter(peak_force),
+    ]
+    return findings
+
+
+def _finding_correlation(key: str, what: str, corr: Mapping) -> Finding:
+    rd = [_r(corr, b, "r_e_diag") for b in (1, 2)]
+    rl = [_r(corr, b, "r_e_lr") for b in (1, 2)]
+    strong = all(abs(x) >= STRONG_R for x in rd)
+    weak = all(abs(x) < WEAK_R for x in rl)
+    larger = all(abs(d) > abs(lr) for d, lr in zip(rd, rl, strict=True))
+    if strong and weak:
+        verdict = "reproduced"
+    elif larger:
+        verdict = "partly reproduced"
+    else:
+        verdict = "not reproduced"
+    text = (
+        f"Over {what}, the variation correlates with e_diag with r = {_fmt(rd[0])} (bogie 1) "
+        f"and {_fmt(rd[1])} (bogie 2), and with e_LR with r = {_fmt(rl[0])} and {_fmt(rl[1])}. "
+        f"The e_diag correlation is {'strong' if strong else 'not strong'} "
+        f"(|r| {'>=' if strong else 'below'} {STRONG_R} on both bogies) and the e_LR one "
+        f"{'weak' if weak else 'not weak'} (|r| {'<' if weak else '>='} {WEAK_R})."
+    )
+    return Finding(
+        key=f"correlation_{key}",
+        paper="The variation correlates strongly with the diagonal difference e_diag and "
+        "weakly with the left/right difference e_LR (simulation, Fig. 5).",
+        lvsim=text,
+        verdict=verdict,
+        values={"r_e_diag": rd, "r_e_lr": rl},
+    )
+
+
+def _finding_hysteresis(table3: pd.DataFrame) -> Finding:
+    idx = dict(zip(table3["case"], hysteresis_index(table3), strict=True))
+    var = {
+        c: float(np.nanmax(np.abs([v1, v2])))
+        for c, v1, v2 in zip(
+            table3["case"], table3["variation_pa_1"], table3["variation_pa_2"], strict=True
+        )
+    }
+    hyst = [idx.get(c, math.nan) for c in PAPER["hysteretic_cases"]]
+    lin = [idx.get(c, math.nan) for c in PAPER["linear_cases"]]
+    if not (np.all(np.isfinite(hyst)) and np.all(np.isfinite(lin))):
+        return Finding("hysteresis", _HYST_PAPER, "Some Table 3 cases failed.", "not checked")
+    ratio = min(hyst) / max(max(lin), 1e-12)
+    verdict = "reproduced" if ratio >= HYSTERESIS_FACTOR else "not reproduced"
+    text = (
+        "Loop opening (max |variation| / max |dP change at peak|): "
+        + ", ".join(f"no. {c}: {idx[c]:.2f}" for c in PAPER["hysteretic_cases"])
+        + " against "
+        + ", ".join(f"no. {c}: {idx[c]:.2f}" for c in PAPER["linear_cases"])
+        + f" (largest variation {max(var[c] for c in PAPER['hysteretic_cases']) / 1e3:.1f} kPa "
+        f"against at most {max(var[c] for c in PAPER['linear_cases']) / 1e3:.1f} kPa). "
+        f"The cases the paper calls hysteretic stay open {ratio:.1f} times as wide as the "
+        f"widest of the almost linear ones (criterion: {HYSTERESIS_FACTOR:g} times)."
+    )
+    return Finding(
+        "hysteresis",
+        _HYST_PAPER,
+        text,
+        verdict,
+        {"index": {int(k): float(v) for k, v in idx.items()}, "ratio": ratio},
+    )
+
+
+_HYST_PAPER = (
+    "One rod longer (no. 2) and rods 1 and 4 longer (no. 8) give a large hysteresis of dP "
+    "against the lateral force; nominal, all rods equal and left/right differences "
+    "(no. 1, 6, 7, 10) an almost linear relation (Fig. 4)."
+)
+
+
+def _finding_signs(table3: pd.DataFrame, mc: pd.DataFrame, mc_corr: Mapping) -> Finding:
+    both = pd.concat([_ok(table3), _ok(mc)], ignore_index=True)
+    diag = both[both["e_diag_deg"].abs() >= DIAGONAL_MIN_DEG]
+    v1 = diag["variation_pa_1"].to_numpy(float)
+    v2 = diag["variation_pa_2"].to_numpy(float)
+    if v1.size == 0:
+        return Finding("opposite_signs", _SIGN_PAPER, "No diagonal cases.", "not checked")
+    share = float(np.mean(v1 * v2 < 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        imbalance = np.abs(v1 + v2) / (np.abs(v1) + np.abs(v2))
+    median_imbalance = float(np.nanmedian(imbalance))
+    r1, r2 = _r(mc_corr, 1, "r_e_diag"), _r(mc_corr, 2, "r_e_diag")
+    signs_as_experiment = r1 < 0.0 < r2
+    verdict = "reproduced" if share >= OPPOSITE_SIGN_SHARE else "not reproduced"
+    text = (
+        f"In {share:.1%} of the {v1.size} cases with |e_diag| >= {DIAGONAL_MIN_DEG} deg the "
+        "variation has opposite signs on the two bogies; the median of "
+        f"|var_1 + var_2| / (|var_1| + |var_2|) is {median_imbalance:.3f}, so the two roll "
+        "moments nearly cancel and the change is an internal force (diagonal two-point "
+        f"support). A positive e_diag gives var_1 {'< 0' if r1 < 0 else '> 0'} and var_2 "
+        f"{'> 0' if r2 > 0 else '< 0'}, "
+        + (
+            "the signs of the paper's experimental correlations."
+            if signs_as_experiment
+            else "unlike the signs of the paper's experimental correlations."
+        )
+        + " (The paper's simulation text reports the opposite signs for its cases 2 and 8; "
+        "its sign convention for a longer rod is not given, lvsim's is MODEL.md section 4.)"
+    )
+    return Finding(
+        "opposite_signs",
+        _SIGN_PAPER,
+        text,
+        verdict,
+        {"share": share, "n": int(v1.size), "median_imbalance": median_imbalance},
+    )
+
+
+_SIGN_PAPER = (
+    "The variation has opposite signs on the two bogies: the roll moments cancel, the "
+    "change is an internal force, a diagonal two-point support (section 4)."
+)
+
+
+def _finding_experiment(mc_corr: Mapping) -> Finding:
+    r = [_r(mc_corr, b, "r_e_diag") for b in (1, 2)]
+    ref = PAPER["experiment_r_e_diag"]
+    diff = [abs(a - b) for a, b in zip(r, ref, strict=True)]
+    same_sign = all(np.sign(a) == np.sign(b) for a, b in zip(r, ref, strict=True))
+    if same_sign and all(d <= 0.02 for d in diff):
+        verdict = "reproduced"
+    elif same_sign and all(abs(x) >= STRONG_R for x in r):
+        verdict = "partly reproduced"
+    else:
+        verdict = "not reproduced"
+    text = (
+        f"The Monte Carlo gives r(e_diag) = {_fmt(r[0])} and {_fmt(r[1])} against the "
+        f"experiment's {ref[0]:+.3f} and {ref[1]:+.3f} ({PAPER['experiment_cases']} cases), a "
+        f"difference of {diff[0]:.3f} and {diff[1]:.3f}. The assumed vehicle is not the "
+        "paper's (its Tables 1 and 2 are not available), so only the sign and strength "
+        "can be compared."
+    )
+    return Finding(
+        "experiment_correlation",
+        "Experiment, 44 cases: the variation correlates with e_diag with r = -0.998 "
+        "(bogie 1) and 0.997 (bogie 2) (Fig. 7).",
+        text,
+        verdict,
+        {"r_e_diag": r, "paper": list(ref), "difference": diff},
+    )
+
+
+def _main_series(peak: pd.DataFrame) -> pd.DataFrame:
+    ok = _ok(peak)
+    if ok.empty:
+        return ok
+    main = ok["rod_offset_mm"].abs().max()
+    return ok[ok["rod_offset_mm"].abs() == main].sort_values("peak_force_abs_n")
+
+
+def _finding_peak_force(peak: pd.DataFrame) -> Finding:
+    series = _main_series(peak)
+    if len(series) < 3:
+        return Finding("saturation", _SAT_PAPER, "Too few successful cases.", "not checked")
+    f = series["peak_force_abs_n"].to_numpy(float)
+    mag = 0.5 * (
+        series["variation_pa_1"].abs().to_numpy(float)
+        + series["variation_pa_2"].abs().to_numpy(float)
+    )
+    f_sat = saturation_force(f, mag)
+    vmax = float(mag.max())
+    below = f <= f_sat
+    r_lin = pearson_r(f[below], mag[below]) if below.sum() >= 3 else math.nan
+    last_share = float(mag[-1] / vmax) if vmax > 0 else math.nan
+    f_max_var = float(f[int(np.argmax(mag))])
+    linear = math.isfinite(r_lin) and r_lin >= LINEAR_R
+    saturates = f_sat < f[-1]
+    plateau = saturates and last_share >= PLATEAU_SHARE
+    in_band = SATURATION_BAND_N[0] <= f_sat <= SATURATION_BAND_N[1]
+    if linear and plateau and in_band:
+        verdict = "reproduced"
+    elif saturates:
+        verdict = "partly reproduced"
+    else:
+        verdict = "not reproduced"
+    offset = float(series["rod_offset_mm"].iloc[0])
+    if not saturates:
+        after = "it still grows at the largest force studied: no saturation in the range."
+    elif plateau:
+        after = (
+            f"above it the variation stays on a plateau (at {f[-1] / 1e3:g} kN still "
+            f"{last_share:.0%} of its largest value)."
+        )
+    else:
+        after = (
+            f"above it the variation is bounded but does not stay on a plateau: it is "
+            f"largest at {f_max_var / 1e3:g} kN and falls to {last_share:.0%} of that at "
+            f"{f[-1] / 1e3:g} kN."
+        )
+    text = (
+        f"With rods 2 and 3 longer by {offset:g} mm, the mean |variation| of the two bogies "
+        f"reaches {SATURATION_FRACTION:.0%} of its largest value ({vmax / 1e3:.1f} kPa) at "
+        f"{f_sat / 1e3:g} kN (the saturation force; the paper: about "
+        f"{PAPER['saturation_force_n'] / 1e3:g} kN). Below it the variation grows "
+        + (
+            f"almost linearly with the force (r = {r_lin:.3f});"
+            if linear
+            else f"with r = {_fmt(r_lin)} against the force (not almost linear);"
+        )
+        + f" {after}"
+    )
+    return Finding(
+        "saturation",
+        _SAT_PAPER,
+        text,
+        verdict,
+        {
+            "saturation_force_n": f_sat,
+            "max_variation_pa": vmax,
+            "force_at_max_n": f_max_var,
+            "r_below": r_lin,
+            "last_share": last_share,
+        },
+    )
+
+
+_SAT_PAPER = (
+    "Experiment, rods 2 and 3 longer: the variation grows almost linearly with the maximum "
+    "lateral force below about 20 kN and saturates at and above 20 kN (Fig. 8)."
+)
+
+
+def _finding_scatter(peak: pd.DataFrame) -> Finding:
+    ok = _ok(peak)
+    paper = (
+        "Dividing the variation by e_diag reduces its scatter (Fig. 8, right), so the "
+        "variation per e_diag characterises a vehicle."
+    )
+    if ok["rod_offset_mm"].nunique() < 2:
+        return Finding(
+            "scatter",
+            paper,
+            "Only one rod offset was run (quick study): not checked.",
+            "not checked",
+        )
+    raw, norm = [], []
+    for _, group in ok.groupby("peak_force_abs_n"):
+        if len(group) < 2:
+            continue
+        for b in (1, 2):
+            v = group[f"variation_pa_{b}"].to_numpy(float)
+            w = group[f"variation_per_e_diag_pa_per_deg_{b}"].to_numpy(float)
+            if abs(v.mean()) > 0 and abs(w.mean()) > 0:
+                raw.append(v.std() / abs(v.mean()))
+                norm.append(w.std() / abs(w.mean()))
+    if not raw:
+        return Finding("scatter", paper, "Too few successful cases.", "not checked")
+    cv_raw, cv_norm = float(np.mean(raw)), float(np.mean(norm))
+    verdict = "reproduced" if cv_norm < cv_raw else "not reproduced"
+    offsets = ", ".join(f"{x:g}" for x in sorted(ok["rod_offset_mm"].unique()))
+    text = (
+        f"Across rod offsets of {offsets} mm (rods 2 and 3), the scatter of the variation "
+        f"at a given force (coefficient of variation, mean over forces and bogies) is "
+        f"{cv_raw:.2f}; divided by e_diag it is {cv_norm:.2f}: "
+        + ("smaller, as in the paper." if cv_norm < cv_raw else "not smaller.")
+    )
+    return Finding("scatter", paper, text, verdict, {"cv_raw": cv_raw, "cv_per_e_diag": cv_norm})
+
+
+# ----------------------------------------------------------------------------- the study
+def _loops(
+    vehicle: Vehicle, cases: pd.DataFrame, settings: SweepSettings, step: float
+) -> dict[int, dict[str, Any]]:
+    from dataclasses import replace
+
+    options = replace(settings.options, output_step=step)
+    scenario = LateralLoadTest(
+        peak_force=settings.peak_force, duration=settings.duration, end_window=settings.end_window
+    )
+    loops = {}
+    for row in cases.itertuples(index=False):
+        rods = tuple(float(getattr(row, c)) for c in ROD_COLUMNS)
+        try:
+            res = simulate(vehicle, scenario, rods, options)
+        except Exception:  # the table row already records the failure
+            continue
+        loops[int(row.case)] = {
+            "force_n": res.lateral_force,
+            "dp_pa": res.pressure_differences,
+            "dp_before_pa": res.dp_start(),
+            "dp_after_pa": res.dp_end(),
+            "title": f"no. {row.case}: {row.label} ({', '.join(f'{r:g}' for r in rods)} mm)",
+        }
+    return loops
+
+
+def run_paper_study(
+    out_dir: str | Path | None = None,
+    *,
+    quick: bool = False,
+    vehicle: Vehicle | None = None,
+    plan: PaperPlan | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+) -> PaperStudy:
+    """Run the paper's study and, with ``out_dir``, write figures, tables and report.html.
+
+    Parameters
+    ----------
+    out_dir : str or Path, optional
+        Output folder (created; earlier study files in it are replaced).
+    quick : bool, default False
+        Use :meth:`PaperPlan.quick` (40 Monte Carlo cases, 4 forces, one offset).
+    vehicle : Vehicle, optional
+        Default: the built-in vehicle.
+    plan : PaperPlan, optional
+        Study sizes; overrides ``quick``.
+    workers : int, optional
+        Local worker processes of the sweeps (default: all cores).
+    progress : bool, default False
+        Progress bars on stderr.
+
+    Returns
+    -------
+    PaperStudy
+    """
+    t0 = time.perf_counter()
+    vehicle = vehicle if vehicle is not None else Vehicle.default()
+    plan = plan if plan is not None else (PaperPlan.quick() if quick else PaperPlan())
+    settings = SweepSettings()
+    out = Path(out_dir) if out_dir is not None else None
+    sweeps = out / "sweeps" if out is not None else None
+    timings: dict[str, float] = {}
+
+    def sweep(name: str, cases: pd.DataFrame):
+        t = time.perf_counter()
+        res = run_sweep(
+            cases,
+            sweeps / name if sweeps is not None else None,
+            vehicle=vehicle,
+            settings=settings,
+            workers=workers,
+            overwrite=True,
+            progress=progress,
+            description=name,
+        )
+        timings[name] = time.perf_counter() - t
+        return res
+
+    t3 = sweep("table3", table3_cases())
+    t = time.perf_counter()
+    loops = _loops(vehicle, t3.table, settings, plan.loop_output_step)
+    timings["table3_loops"] = time.perf_counter() - t
+    table3 = t3.table.copy()
+    table3["hysteresis_index"] = hysteresis_index(table3)
+    mc = sweep("montecarlo", random_cases(plan.montecarlo_cases, seed=plan.seed))
+    pf = sweep("peak_force", peak_force_cases(plan))
+    peak = _add_peak_force_columns(pf.table)
+    findings = compare_with_paper(table3, t3.correlation, mc.table, mc.correlation, peak)
+    study = PaperStudy(
+        vehicle=vehicle,
+        plan=plan,
+        quick=plan == PaperPlan.quick(plan.seed),
+        table3=table3,
+        table3_correlation=t3.correlation,
+        loops=loops,
+        montecarlo=mc.table,
+        montecarlo_correlation=mc.correlation,
+        peak_force=peak,
+        findings=findings,
+        timings_s=timings,
+        out_dir=out,
+    )
+    if out is None:
+        return study
+    files = write_study(study, out, compute_time_s=time.perf_counter() - t0)
+    timings["total"] = time.perf_counter() - t0
+    return PaperStudy(**{**study.__dict__, "files": tuple(files), "timings_s": timings})
+
+
+# ----------------------------------------------------------------------------- output
+_FIGURES = {
+    "fig4_loops.png": "Fig. 4: pressure difference against lateral force, Table 3 conditions",
+    "fig5_indicators.png": "Fig. 5: variation against e_LR and e_diag, Table 3 conditions",
+    "fig_montecarlo.png": "Monte Carlo: variation against e_LR and e_diag, random rods",
+    "fig8_peak_force.png": "Fig. 8: variation and variation / e_diag against the peak force",
+}
+
+
+def _kpa_table(table: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
+    """Display copy: pressures in kPa (column names say so), selected columns."""
+    out = pd.DataFrame()
+    for col in columns:
+        if col not in table:
+            continue
+        if col.endswith("_pa_1") or col.endswith("_pa_2"):
+            out[col.replace("_pa_", "_kpa_")] = table[col] / 1e3
+        elif "_pa_per_deg_" in col:
+            out[col.replace("_pa_per_deg_", "_kpa_per_deg_")] = table[col] / 1e3
+        elif col == "peak_force_abs_n":
+            out["peak_force_kn"] = table[col] / 1e3
+        else:
+            out[col] = table[col]
+    return out
+
+
+def _correlation_frame(corrs: Mapping[str, Mapping]) -> pd.DataFrame:
+    rows = []
+    for study, corr in corrs.items():
+        for b in (1, 2):
+            c = corr[f"bogie_{b}"]
+            rows.append(
+                {
+                    "study": study,
+                    "bogie": b,
+                    "r_e_diag": c["r_e_diag"],
+                    "r_e_lr": c["r_e_lr"],
+                    "slope_pa_per_deg": c["slope_pa_per_deg"],
+                    "n_cases": c["n_cases"],
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def _vehicle_frame(vehicle: Vehicle) -> pd.DataFrame:
+    rows = [
+        {"parameter": name, "value": vehicle.value(name), "description": doc}
+        for name, (_lo, _hi, doc) in Vehicle.numeric_fields().items()
+    ]
+    return pd.DataFrame(rows)
+
+
+def _figures(study: PaperStudy) -> dict[str, Any]:
+    loops = [study.loops[c] for c in sorted(study.loops)]
+    return {
+        "fig4_loops.png": plots.plot_dp_force_loops(loops) if loops else None,
+        "fig5_indicators.png": plots.plot_variation_vs_indicators(
+            study.table3, study.table3_correlation
+        ),
+        "fig_montecarlo.png": plots.plot_variation_vs_indicators(
+            study.montecarlo, study.montecarlo_correlation
+        ),
+        "fig8_peak_force.png": plots.plot_variation_vs_peak_force(study.peak_force),
+    }
+
+
+def write_study(study: PaperStudy, out: Path, compute_time_s: float | None = None) -> list[str]:
+    """Write the figures (PNG), tables (CSV, JSON) and ``report.html`` of a study to ``out``.
+
+    Returns the names of the files written (relative to ``out``).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[str] = []
+    pngs: dict[str, bytes] = {}
+    for name, fig in _figures(study).items():
+        if fig is None:
+            continue
+        png = report.figure_png(fig, dpi=110)
+        (out / name).write_bytes(png)
+        pngs[name] = png
+        written.append(name)
+    correlations = _correlation_frame(
+        {"table3": study.table3_correlation, "montecarlo": study.montecarlo_correlation}
+    )
+    findings = pd.DataFrame(
+        [
+            {"finding": f.key, "verdict": f.verdict, "paper": f.paper, "lvsim": f.lvsim}
+            for f in study.findings
+        ]
+    )
+    tables = {
+        "table3.csv": study.table3,
+        "montecarlo.csv": study.montecarlo,
+        "peak_force.csv": study.peak_force,
+        "correlations.csv": correlations,
+        "findings.csv": findings,
+        "vehicle_parameters.csv": _vehicle_frame(study.vehicle),
+    }
+    for name, table in tables.items():
+        table.to_csv(out / name, index=False)
+        written.append(name)
+    (out / "findings.json").write_text(
+        json.dumps(
+            {
+                f.key: {"verdict": f.verdict, "lvsim": f.lvsim, "values": _jsonable(f.values)}
+                for f in study.findings
+            },
+            indent=2,
+        )
+        + "\n",
+        encoding="utf-8",
+    )
+    written.append("findings.json")
+    study.vehicle.to_toml(out / "vehicle.toml")
+    written.append("vehicle.toml")
+    page = _report_html(study, pngs, correlations, findings, compute_time_s)
+    (out / "report.html").write_text(page, encoding="utf-8")
+    written.append("report.html")
+    return written
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _report_html(
+    study: PaperStudy,
+    pngs: Mapping[str, bytes],
+    correlations: pd.DataFrame,
+    findings: pd.DataFrame,
+    compute_time_s: float | None,
+) -> str:
+    from lvsim import __version__
+
+    def fig(name: str) -> list:
+        if name not in pngs:
+            return ["(figure not drawn: no successful case)"]
+        return [report.img_tag(pngs[name], alt=_FIGURES[name]), _caption(_FIGURES[name])]
+
+    counts = {v: int((findings["verdict"] == v).sum()) for v in findings["verdict"].unique()}
+    overview = (
+        f"{len(study.findings)} findings of the paper checked: "
+        + ", ".join(f"{n} {v}" for v, n in counts.items())
+        + "."
+    )
+    plain = [overview]
+    for f in study.findings:
+        plain.append(
+            report.RawHtml(
+                f"<p><b>{html.escape(f.key.replace('_', ' '))}: {html.escape(f.verdict)}.</b> "
+                f"<i>Paper:</i> {html.escape(f.paper)} <i>lvsim:</i> {html.escape(f.lvsim)}</p>"
+            )
+        )
+    plain.append(
+        "Thresholds: strong |r| >= "
+        f"{STRONG_R}, weak |r| < {WEAK_R}; hysteretic loops at least {HYSTERESIS_FACTOR:g} "
+        f"times as open as the linear ones; opposite signs in at least "
+        f"{OPPOSITE_SIGN_SHARE:.0%} of the cases with |e_diag| >= {DIAGONAL_MIN_DEG} deg; "
+        f"saturation force where |variation| first reaches {SATURATION_FRACTION:.0%} of its "
+        f"maximum, agreeing with the paper within {SATURATION_BAND_N[0] / 1e3:g}-"
+        f"{SATURATION_BAND_N[1] / 1e3:g} kN, almost linear below it for r >= {LINEAR_R}, a "
+        f"plateau if the last force keeps {PLATEAU_SHARE:.0%} of the maximum."
+    )
+    t3_cols = [
+        "case",
+        "label",
+        *ROD_COLUMNS,
+        "e_lr_deg",
+        "e_diag_deg",
+        "dp_start_pa_1",
+        "dp_start_pa_2",
+        "dp_peak_pa_1",
+        "dp_peak_pa_2",
+        "dp_end_pa_1",
+        "dp_end_pa_2",
+        "variation_pa_1",
+        "variation_pa_2",
+        "hysteresis_index",
+        "valve_openings",
+        "status",
+    ]
+    mc = study.montecarlo
+    mc_ok = _ok(mc)
+    mc_stats = pd.DataFrame(
+        [
+            {
+                "cases": len(mc),
+                "ok": len(mc_ok),
+                "failed": len(mc) - len(mc_ok),
+                "seed": study.plan.seed,
+                "rod range mm": f"+-{4.9:g}",
+                "e_diag min deg": mc_ok["e_diag_deg"].min(),
+                "e_diag max deg": mc_ok["e_diag_deg"].max(),
+                "variation_1 min kPa": mc_ok["variation_pa_1"].min() / 1e3,
+                "variation_1 max kPa": mc_ok["variation_pa_1"].max() / 1e3,
+                "variation_2 min kPa": mc_ok["variation_pa_2"].min() / 1e3,
+                "variation_2 max kPa": mc_ok["variation_pa_2"].max() / 1e3,
+            }
+        ]
+    )
+    failed = mc[mc["status"] != "ok"]
+    pf_cols = [
+        "rod_offset_mm",
+        "peak_force_abs_n",
+        "e_diag_deg",
+        "variation_pa_1",
+        "variation_pa_2",
+        "variation_per_e_diag_pa_per_deg_1",
+        "variation_per_e_diag_pa_per_deg_2",
+        "status",
+    ]
+    timing = ", ".join(f"{k} {v:.1f} s" for k, v in study.timings_s.items())
+    if compute_time_s is not None:
+        timing += f"; whole study {compute_time_s:.1f} s"
+    sections = [
+        ("Comparison with the paper", plain),
+        (
+            "Vehicle",
+            [
+                f"Vehicle: {study.vehicle.name}. The paper's Tables 1 and 2 are not available; "
+                "the built-in vehicle is an assumed one (MODEL.md section 8). Stationary "
+                "lateral-force test, bogies fixed, force pattern 0 N to 10 s, ramp to the peak "
+                "by 25 s, hold to 100 s, ramp to 0 by 115 s, 200 s in all; dP end value is the "
+                f"mean of the last {SweepSettings().end_window:g} s. SI units.",
+                _vehicle_frame(study.vehicle),
+            ],
+        ),
+        (
+            "Table 3: the 11 rod conditions (Fig. 4, Fig. 5)",
+            [
+                *fig("fig4_loops.png"),
+                *fig("fig5_indicators.png"),
+                "Results per case (pressures in kPa; e > 0 is a longer rod, MODEL.md section 4):",
+                _kpa_table(study.table3, t3_cols),
+            ],
+        ),
+        (
+            "Correlations",
+            [
+                "Pearson r of the variation with e_diag and with e_LR, and the least-squares "
+                "slope of the variation against e_diag [Pa/deg], per bogie:",
+                correlations,
+            ],
+        ),
+        (
+            f"Monte Carlo: {len(mc)} random rod settings",
+            [
+                *fig("fig_montecarlo.png"),
+                mc_stats,
+                report.RawHtml('<p>Every case: <a href="montecarlo.csv">montecarlo.csv</a>.</p>'),
+                *(
+                    [
+                        f"{len(failed)} failed; first: case {failed.iloc[0]['case']}: "
+                        f"{failed.iloc[0]['message']}"
+                    ]
+                    if len(failed)
+                    else []
+                ),
+            ],
+        ),
+        (
+            "Peak-force study (Fig. 8): rods 2 and 3 longer",
+            [*fig("fig8_peak_force.png"), _kpa_table(study.peak_force, pf_cols)],
+        ),
+        (
+            "Run",
+            [
+                f"lvsim {__version__}; {'quick' if study.quick else 'full'} study; "
+                f"Monte Carlo {study.plan.montecarlo_cases} cases, seed {study.plan.seed}; "
+                f"peak forces {', '.join(f'{x / 1e3:g}' for x in study.plan.peak_forces_n)} "
+                f"kN; offsets {', '.join(f'{x:g}' for x in study.plan.peak_force_rods_mm)} mm. "
+                f"Wall time: {timing}.",
+                "Files next to this page: the figures (PNG), table3.csv, montecarlo.csv, "
+                "peak_force.csv, correlations.csv, findings.csv/json, vehicle_parameters.csv, "
+                "vehicle.toml, and the sweeps (sweeps/*/cases.parquet, correlation.json).",
+            ],
+        ),
+    ]
+    return report.html_page("lvsim: the paper's study of LV rod settings", sections)
+
+
+def _caption(text: str) -> report.RawHtml:
+    return report.RawHtml(f'<p class="note">{html.escape(text)}</p>')
