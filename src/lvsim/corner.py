@@ -1,0 +1,1122 @@
+"""The four air-spring corners as a stand-alone model driven by prescribed heights.
+
+This is the pneumatic half of the car model (MODEL.md sections 2-4) cut free
+from the car body: each corner is an air spring with laminated rubber, a sub
+tank behind an orifice and a leveling valve (dead zone, dead time, rod offset)
+fed from a constant-pressure main tank. The body is replaced by a prescribed
+total air-spring height H_i(t) and its rate dH_i/dt, as a multibody code
+computes them from body and bogie motion. The model returns what the corner
+puts back on the body and bogie: the vertical force, the pressures, the lever
+angle, the valve state and the air drawn.
+
+It is the engine of the co-simulation FMU (:mod:`lvsim.fmu`), and usable on
+its own (:class:`CornerModel`, :func:`simulate_corners`).
+
+Equations (per corner, SI units; same functions as :func:`lvsim.solver.rhs`)
+---------------------------------------------------------------------------
+States: laminated rubber height h2 [m], no-load air column height h01 [m]
+(air mass m = P0 A0 h01/(R T0)), absolute sub tank pressure Psub [Pa], and two
+quadratures, the air drawn from the main tank and the air exhausted [kg].
+
+    h1 = H(t) - h2                              air column height [m]
+    p  = P0 h01 / h1                            absolute pressure (Boyle) [Pa]
+    F  = A0 (p - P0)                            gauge force, seed Eq. 1 [N]
+    dh2/dt   = (k (h02 - h2) - F) / c           laminated rubber in series
+    dh01/dt  = R T0/(A0 P0) (mdot_LV + mdot_sub)       seed Eq. 3
+    dPsub/dt = -R T0/V_sub mdot_sub                    seed Eq. 3
+
+with the nozzle flows of seed Eq. 2 (:func:`lvsim.physics.orifice_mass_flow`):
+mdot_sub from the sub tank to the spring, mdot_LV = +mdot(P_MT -> p) while the
+valve admits (s = +1, no back flow), -mdot(p -> P0) while it exhausts
+(s = -1), 0 when closed.
+
+Leveling valve (MODEL.md section 4): lever angle
+lambda = (H - H_ref + e)/L_lever [rad], H_ref the reference height of the
+corner (lever neutral with a nominal rod), e the rod offset at the lever tip.
+Outside the dead zone |lambda| > lambda_dz a state is requested (+1 below,
+-1 above); the valve opens after the request has stood for the dead time T_d
+and closes at once when the request changes.
+
+Height between two samples
+--------------------------
+Within an advance from t0 to t1 the height follows the cubic Hermite curve
+through (H0, dH0/dt) and (H1, dH1/dt). A co-simulation step knows only the
+start values: then H1 = H0 + dH0/dt (t1 - t0) and dH1/dt = dH0/dt, which makes
+the curve the straight line H0 + dH0/dt (t - t0).
+
+Valve timing
+------------
+The lever senses the prescribed height only, so the dead-zone crossings are
+roots of H(t) = H_ref - e +- L lambda_dz on the known height curve: they are
+bracketed on 8 sub-intervals and bisected to ``event_tol`` (1e-9 s by
+default), the step ends there and the request changes at that instant. Steps
+also end exactly on pending openings (request time + T_d). The discrete logic
+is the one of :func:`lvsim.solver.integrate` (immediate closing, a reversal
+needs a new dead time, a request standing at the start opens after T_d).
+
+Integration
+-----------
+Each corner is integrated on its own (the corners do not interact once the
+heights are prescribed) by the four-stage Rosenbrock-W method ROS34PW2 that
+:mod:`lvsim.solver` uses (order 3, embedded order 2, L-stable; tableau
+imported from there), with the analytic 3 x 3 Jacobian, the analytic time
+derivative dF/dH dH/dt, and step-size control on the relative tolerance
+``rtol`` (absolute tolerances rtol times 10 mm for h2, h1_ref for h01 and P0
+for Psub). The rubber (time constant c/(k + A0 p/h1), about 9 ms) and the sub
+tank orifice (about 1.5 ms in the linearised band of the nozzle law) are stiff;
+the L-stable method takes steps far longer than these. The step size is kept
+from one advance to the next, so a co-simulation with small communication
+steps costs about one step per corner and communication step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from lvsim.params import Vehicle
+from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
+from lvsim.physics.pneumatics import orifice_mass_flow, orifice_mass_flow_slopes
+from lvsim.solver import (
+    ERROR_E,
+    METHOD_ORDER,
+    N_STAGES,
+    SOLUTION_M,
+    STAGE_A,
+    STAGE_C,
+    STAGE_GSUM,
+    STAGE_TIME,
+)
+
+__all__ = [
+    "CornerError",
+    "CornerModel",
+    "CornerResult",
+    "corner_parameters",
+    "reference_heights",
+    "simulate_corners",
+]
+
+# ---------------------------------------------------------------- state layout
+# per corner (row of the (4, N_CSTATE) state array)
+C_H2 = 0  # laminated rubber height h2 [m]
+C_H01 = 1  # no-load air column height h01 [m] (air mass)
+C_PSUB = 2  # sub tank absolute pressure [Pa]
+C_AIRIN = 3  # air drawn from the main tank [kg]
+C_AIROUT = 4  # air exhausted to atmosphere [kg]
+N_CDYN = 3
+N_CSTATE = 5
+
+# discrete state per corner (row of the (4, 3) int array) and pending openings
+D_REGION = 0  # lever region: -1 below the dead zone, 0 inside, +1 above
+D_REQUEST = 1  # requested valve state
+D_VALVE = 2  # valve state s: +1 inlet, 0 closed, -1 exhaust
+
+# ---------------------------------------------------------------- parameter layout
+# per corner (row of the (4, N_CPAR) parameter array)
+(
+    Q_AREA,  # A0 [m^2]
+    Q_K,  # k [N/m]
+    Q_C,  # c [N s/m]
+    Q_H02,  # h02 [m]
+    Q_VSUB,  # V_sub [m^3]
+    Q_ASUB,  # alpha_sub [m^2]
+    Q_PMT,  # main tank pressure, absolute [Pa]
+    Q_P0,  # P0 [Pa]
+    Q_T0,  # T0 [K]
+    Q_R,  # R [J/(kg K)]
+    Q_KAPPA,  # kappa [-]
+    Q_LINBAND,  # nozzle linearisation band [-]
+    Q_LEVER,  # L_lever [m]
+    Q_DZ,  # dead zone half width [rad]
+    Q_TD,  # dead time [s]
+    Q_AIN,  # alpha_in [m^2]
+    Q_AEX,  # alpha_ex [m^2]
+    Q_HREF,  # reference total height H_ref (lever neutral with nominal rod) [m]
+    Q_ROD,  # rod offset e at the lever tip [m]
+    Q_LOAD,  # static load W carried at the start [N]
+    Q_H1REF,  # air column height at reference h1_ref [m] (tolerance scale)
+) = range(21)
+N_CPAR = 21
+
+# status codes
+CORNER_OK = 0
+CORNER_FAIL_COLUMN = 1
+CORNER_FAIL_NONFINITE = 2
+CORNER_FAIL_STEP = 3
+CORNER_FAIL_MAXSTEPS = 4
+CORNER_STATUS = {
+    CORNER_OK: "ok",
+    CORNER_FAIL_COLUMN: "an air spring's air column height H - h2 reached zero (height input "
+    "too small)",
+    CORNER_FAIL_NONFINITE: "a corner state became non-finite",
+    CORNER_FAIL_STEP: "the step size fell below the minimum step",
+    CORNER_FAIL_MAXSTEPS: "the maximum number of steps in one advance was reached",
+}
+
+# statistics counters (per model, summed over corners)
+S_STEPS = 0
+S_REJECTED = 1
+S_RHS = 2
+S_CROSSINGS = 3
+S_SWITCHES = 4
+N_STATS = 5
+
+_N_BRACKET = 8  # sub-intervals probed for a dead-zone crossing per search
+
+
+class CornerError(RuntimeError):
+    """The corner integration failed (the message gives the reason, corner and time)."""
+
+
+# ------------------------------------------------------------------ height curve
+@njit(cache=True)
+def _height(h0, hd0, h1, hd1, dt, s):
+    """Cubic Hermite height at fraction s of [t0, t0 + dt] [m]."""
+    s2 = s * s
+    s3 = s2 * s
+    return (
+        (2.0 * s3 - 3.0 * s2 + 1.0) * h0
+        + (s3 - 2.0 * s2 + s) * dt * hd0
+        + (-2.0 * s3 + 3.0 * s2) * h1
+        + (s3 - s2) * dt * hd1
+    )
+
+
+@njit(cache=True)
+def _height_rate(h0, hd0, h1, hd1, dt, s):
+    """Time derivative of the cubic Hermite height at fraction s [m/s]."""
+    s2 = s * s
+    return (
+        (6.0 * s2 - 6.0 * s) * h0 / dt
+        + (3.0 * s2 - 4.0 * s + 1.0) * hd0
+        + (-6.0 * s2 + 6.0 * s) * h1 / dt
+        + (3.0 * s2 - 2.0 * s) * hd1
+    )
+
+
+@njit(cache=True)
+def _region(height, prow):
+    """Lever region at total height H: -1 below the dead zone, 0 inside, +1 above."""
+    angle = (height - prow[Q_HREF] + prow[Q_ROD]) / prow[Q_LEVER]
+    if angle < -prow[Q_DZ]:
+        return -1
+    if angle > prow[Q_DZ]:
+        return 1
+    return 0
+
+
+# ------------------------------------------------------------------ right-hand side
+@njit(cache=True)
+def corner_rhs(height, y, prow, valve, dydt):
+    """Right-hand side of one corner at total height H [m] (equations in the module doc).
+
+    Parameters
+    ----------
+    height : float
+        Total air spring height H (air spring + laminated rubber) [m].
+    y : ndarray (N_CSTATE,)
+        Corner state (h2 [m], h01 [m], Psub [Pa], air in [kg], air out [kg]).
+    prow : ndarray (N_CPAR,)
+        Corner parameters (layout: the ``Q_*`` constants).
+    valve : int
+        Valve state s: +1 inlet, 0 closed, -1 exhaust.
+    dydt : ndarray (N_CSTATE,)
+        Output.
+
+    Returns
+    -------
+    int
+        0, or 1 if the air column height H - h2 is not positive.
+    """
+    h1 = height - y[C_H2]
+    if h1 <= 0.0:
+        return 1
+    area = prow[Q_AREA]
+    p0 = prow[Q_P0]
+    temp = prow[Q_T0]
+    gas = prow[Q_R]
+    kappa = prow[Q_KAPPA]
+    band = prow[Q_LINBAND]
+    h01 = y[C_H01]
+    p_spring = p0 * h01 / h1
+    force = air_spring_force(h01, h1, area, p0)
+    dydt[C_H2] = rubber_height_rate(y[C_H2], force, prow[Q_K], prow[Q_C], prow[Q_H02])
+    m_sub = orifice_mass_flow(y[C_PSUB], p_spring, prow[Q_ASUB], temp, gas, kappa, band)
+    m_lv = 0.0
+    dydt[C_AIRIN] = 0.0
+    dydt[C_AIROUT] = 0.0
+    if valve > 0:
+        m_lv = orifice_mass_flow(prow[Q_PMT], p_spring, prow[Q_AIN], temp, gas, kappa, band)
+        if m_lv < 0.0:  # check valve: no back flow into the main tank
+            m_lv = 0.0
+        dydt[C_AIRIN] = m_lv
+    elif valve < 0:
+        m_lv = -orifice_mass_flow(p_spring, p0, prow[Q_AEX], temp, gas, kappa, band)
+        if m_lv > 0.0:
+            m_lv = 0.0
+        dydt[C_AIROUT] = -m_lv
+    dydt[C_H01] = gas * temp / (area * p0) * (m_lv + m_sub)
+    dydt[C_PSUB] = -gas * temp / prow[Q_VSUB] * m_sub
+    return 0
+
+
+@njit(cache=True)
+def corner_jacobian(height, y, prow, valve, jac, dfdh):
+    """Analytic Jacobian d(dy/dt)/dy (N_CSTATE x N_CDYN) and d(dy/dt)/dH of one corner.
+
+    With h1 = H - h2 and p = P0 h01/h1: dp/dh2 = p/h1, dp/dh01 = P0/h1,
+    dp/dH = -p/h1; the nozzle flows' pressure slopes come from
+    :func:`lvsim.physics.pneumatics.orifice_mass_flow_slopes`.
+    """
+    area = prow[Q_AREA]
+    p0 = prow[Q_P0]
+    temp = prow[Q_T0]
+    gas = prow[Q_R]
+    kappa = prow[Q_KAPPA]
+    band = prow[Q_LINBAND]
+    h1 = height - y[C_H2]
+    p_spring = p0 * y[C_H01] / h1
+    dp_dh2 = p_spring / h1
+    dp_dh01 = p0 / h1
+    dp_dh = -p_spring / h1
+    c = prow[Q_C]
+    # rubber: dh2/dt = (k (h02 - h2) - A0 (p - P0)) / c
+    jac[C_H2, C_H2] = (-prow[Q_K] - area * dp_dh2) / c
+    jac[C_H2, C_H01] = -area * dp_dh01 / c
+    jac[C_H2, C_PSUB] = 0.0
+    dfdh[C_H2] = -area * dp_dh / c
+    # flows and their slopes w.r.t. the spring pressure p and the sub tank pressure
+    m_sub, dsub_dps, dsub_dp = orifice_mass_flow_slopes(
+        y[C_PSUB], p_spring, prow[Q_ASUB], temp, gas, kappa, band
+    )
+    dlv_dp = 0.0
+    for r in range(N_CSTATE):
+        if r >= C_AIRIN:
+            for col in range(N_CDYN):
+                jac[r, col] = 0.0
+            dfdh[r] = 0.0
+    if valve > 0:
+        m_lv, _, dlv_dp = orifice_mass_flow_slopes(
+            prow[Q_PMT], p_spring, prow[Q_AIN], temp, gas, kappa, band
+        )
+        if m_lv < 0.0:
+            dlv_dp = 0.0
+        jac[C_AIRIN, C_H2] = dlv_dp * dp_dh2
+        jac[C_AIRIN, C_H01] = dlv_dp * dp_dh01
+        dfdh[C_AIRIN] = dlv_dp * dp_dh
+    elif valve < 0:
+        m_ex, d_ex_dp, _ = orifice_mass_flow_slopes(
+            p_spring, p0, prow[Q_AEX], temp, gas, kappa, band
+        )
+        dlv_dp = -d_ex_dp if m_ex > 0.0 else 0.0
+        jac[C_AIROUT, C_H2] = -dlv_dp * dp_dh2
+        jac[C_AIROUT, C_H01] = -dlv_dp * dp_dh01
+        dfdh[C_AIROUT] = -dlv_dp * dp_dh
+    g1 = gas * temp / (area * p0)
+    g2 = -gas * temp / prow[Q_VSUB]
+    dflow_dp = dlv_dp + dsub_dp
+    jac[C_H01, C_H2] = g1 * dflow_dp * dp_dh2
+    jac[C_H01, C_H01] = g1 * dflow_dp * dp_dh01
+    jac[C_H01, C_PSUB] = g1 * dsub_dps
+    dfdh[C_H01] = g1 * dflow_dp * dp_dh
+    jac[C_PSUB, C_H2] = g2 * dsub_dp * dp_dh2
+    jac[C_PSUB, C_H01] = g2 * dsub_dp * dp_dh01
+    jac[C_PSUB, C_PSUB] = g2 * dsub_dps
+    dfdh[C_PSUB] = g2 * dsub_dp * dp_dh
+
+
+# ------------------------------------------------------------------ small dense LU
+@njit(cache=True)
+def _lu3(a, piv):
+    """In-place LU with partial pivoting of the 3 x 3 matrix a; False if singular."""
+    n = N_CDYN
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                p = i
+        if big == 0.0:
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        for i in range(k + 1, n):
+            a[i, k] /= a[k, k]
+            for j in range(k + 1, n):
+                a[i, j] -= a[i, k] * a[k, j]
+    return True
+
+
+@njit(cache=True)
+def _solve_stage(lu, piv, jac, hg, rv, u):
+    """u = (I/hg - J)^-1 rv: LU for the 3 dynamic rows, substitution for the quadratures."""
+    n = N_CDYN
+    for r in range(N_CSTATE):
+        u[r] = rv[r]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = u[k]
+            u[k] = u[p]
+            u[p] = tmp
+    for i in range(n):
+        for j in range(i):
+            u[i] -= lu[i, j] * u[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            u[i] -= lu[i, j] * u[j]
+        u[i] /= lu[i, i]
+    for r in range(n, N_CSTATE):
+        acc = rv[r]
+        for c in range(n):
+            acc += jac[r, c] * u[c]
+        u[r] = hg * acc
+
+
+# ------------------------------------------------------------------ discrete valve logic
+@njit(cache=True)
+def _apply_logic(t, height, prow, disc, pending, i, stats):
+    """Update lever region, request and valve of corner i at time t (as lvsim.solver).
+
+    Returns True if the valve state changed.
+    """
+    changed = False
+    new_region = _region(height, prow)
+    if new_region != disc[i, D_REGION]:
+        stats[S_CROSSINGS] += 1
+        disc[i, D_REGION] = new_region
+        new_request = -new_region
+        if new_request != disc[i, D_REQUEST]:
+            disc[i, D_REQUEST] = new_request
+            if disc[i, D_VALVE] != 0:  # closes at once when the request changes
+                disc[i, D_VALVE] = 0
+                changed = True
+            pending[i] = t + prow[Q_TD] if new_request != 0 else np.inf
+    if disc[i, D_REQUEST] != 0 and disc[i, D_VALVE] == 0 and pending[i] <= t + 1e-9:
+        disc[i, D_VALVE] = disc[i, D_REQUEST]
+        pending[i] = np.inf
+        changed = True
+    if changed:
+        stats[S_SWITCHES] += 1
+    return changed
+
+
+@njit(cache=True)
+def _next_crossing(t, t0, dt, hpath, prow, region, event_tol):
+    """First time in (t, t0 + dt] at which the lever leaves ``region``; inf if none.
+
+    The height curve is probed on sub-intervals and a change of region is
+    bisected until the bracket is shorter than ``event_tol`` [s]; the returned
+    time lies just past the boundary.
+    """
+    s_start = (t - t0) / dt
+    if s_start >= 1.0:
+        return np.inf
+    ds = (1.0 - s_start) / _N_BRACKET
+    s_lo = s_start
+    s_hi = -1.0
+    for m in range(1, _N_BRACKET + 1):
+        s = s_start + m * ds if m < _N_BRACKET else 1.0
+        h = _height(hpath[0], hpath[1], hpath[2], hpath[3], dt, s)
+        if _region(h, prow) != region:
+            s_hi = s
+            break
+        s_lo = s
+    if s_hi < 0.0:
+        return np.inf
+    while (s_hi - s_lo) * dt > event_tol:
+        s_mid = 0.5 * (s_lo + s_hi)
+        h = _height(hpath[0], hpath[1], hpath[2], hpath[3], dt, s_mid)
+        if _region(h, prow) == region:
+            s_lo = s_mid
+        else:
+            s_hi = s_mid
+    return t0 + s_hi * dt
+
+
+# ------------------------------------------------------------------ one corner, one advance
+@njit(cache=True)
+def _integrate_corner(
+    i, y, disc, pending, prow, t0, dt, hpath, rtol, h_props, h_max, event_tol, max_steps, stats
+):
+    """Advance corner i over [t0, t0 + dt] along the height curve ``hpath`` (H0, dH0, H1, dH1).
+
+    ``h_props[i]`` is the proposed step [s], kept across advances. Returns
+    (status, t_reached).
+    """
+    ns = N_CSTATE
+    n = N_CDYN
+    yi = y[i]
+    y1 = np.empty(ns)
+    ytmp = np.empty(ns)
+    f0 = np.empty(ns)
+    fst = np.empty(ns)
+    ft = np.empty(ns)
+    dfdh = np.empty(ns)
+    rv = np.empty(ns)
+    u = np.zeros((N_STAGES, ns))
+    jac = np.zeros((ns, n))
+    lu = np.empty((n, n))
+    piv = np.zeros(n, dtype=np.int64)
+    atol = np.empty(n)
+    atol[C_H2] = rtol * 1e-2
+    atol[C_H01] = rtol * prow[Q_H1REF]
+    atol[C_PSUB] = rtol * prow[Q_P0]
+    gamma = STAGE_GSUM[0]
+    expo = 1.0 / METHOD_ORDER
+    t_end = t0 + dt
+    t = t0
+    h0, hd0, h1, hd1 = hpath[0], hpath[1], hpath[2], hpath[3]
+    h_prop = h_props[i]
+    # a height input that jumped since the last advance may have moved the lever
+    _apply_logic(t, h0, prow, disc, pending, i, stats)
+    n_steps = 0
+    while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+        t_stop = _next_crossing(t, t0, dt, hpath, prow, disc[i, D_REGION], event_tol)
+        if pending[i] > t + 1e-12 and pending[i] < t_stop:
+            t_stop = pending[i]
+        if t_stop > t_end:
+            t_stop = t_end
+        valve = disc[i, D_VALVE]
+        h_min = 1e-13 * max(1.0, abs(t_stop))
+        while t < t_stop - 1e-13 * max(1.0, abs(t_stop)):
+            if n_steps >= max_steps:
+                h_props[i] = h_prop
+                return CORNER_FAIL_MAXSTEPS, t
+            n_steps += 1
+            h = min(h_prop, h_max)
+            if t + h >= t_stop - 1e-13 * max(1.0, abs(t_stop)):
+                h = t_stop - t
+            if h < h_min:
+                return CORNER_FAIL_STEP, t
+            s = (t - t0) / dt
+            height = _height(h0, hd0, h1, hd1, dt, s)
+            rate = _height_rate(h0, hd0, h1, hd1, dt, s)
+            if corner_rhs(height, yi, prow, valve, f0) != 0:
+                return CORNER_FAIL_COLUMN, t
+            stats[S_RHS] += 1
+            corner_jacobian(height, yi, prow, valve, jac, dfdh)
+            hg = gamma * h
+            for r in range(n):
+                for c in range(n):
+                    lu[r, c] = -jac[r, c]
+                lu[r, r] += 1.0 / hg
+            if not _lu3(lu, piv):
+                h_prop = 0.25 * h
+                stats[S_REJECTED] += 1
+                continue
+            for r in range(ns):
+                ft[r] = dfdh[r] * rate
+            ok = True
+            for st in range(N_STAGES):
+                if st == 0:
+                    for r in range(ns):
+                        fst[r] = f0[r]
+                else:
+                    for r in range(ns):
+                        acc = yi[r]
+                        for j in range(st):
+                            acc += STAGE_A[st, j] * u[j, r]
+                        ytmp[r] = acc
+                    hs = _height(h0, hd0, h1, hd1, dt, (t + STAGE_TIME[st] * h - t0) / dt)
+                    stats[S_RHS] += 1
+                    if corner_rhs(hs, ytmp, prow, valve, fst) != 0:
+                        ok = False
+                        break
+                for r in range(ns):
+                    acc = fst[r] + STAGE_GSUM[st] * h * ft[r]
+                    for j in range(st):
+                        acc += STAGE_C[st, j] / h * u[j, r]
+                    rv[r] = acc
+                _solve_stage(lu, piv, jac, hg, rv, u[st])
+            if not ok:
+                h_prop = 0.25 * h
+                stats[S_REJECTED] += 1
+                continue
+            finite = True
+            for r in range(ns):
+                acc = yi[r]
+                for j in range(N_STAGES):
+                    acc += SOLUTION_M[j] * u[j, r]
+                y1[r] = acc
+                if not math.isfinite(acc):
+                    finite = False
+            if not finite:
+                h_prop = 0.25 * h
+                stats[S_REJECTED] += 1
+                if h < 1e-10:
+                    return CORNER_FAIL_NONFINITE, t
+                continue
+            err = 0.0
+            for r in range(n):
+                e = 0.0
+                for j in range(N_STAGES):
+                    e += ERROR_E[j] * u[j, r]
+                e /= atol[r] + rtol * max(abs(yi[r]), abs(y1[r]))
+                err += e * e
+            err = math.sqrt(err / n)
+            if err > 1.0:
+                h_prop = h * max(0.2, 0.9 * err ** (-expo))
+                stats[S_REJECTED] += 1
+                continue
+            stats[S_STEPS] += 1
+            t = t + h if t + h < t_stop else t_stop
+            for r in range(ns):
+                yi[r] = y1[r]
+            fac = 5.0 if err < 1e-12 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
+            # a step shortened by an event or the advance's end does not shrink the next one
+            h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
+        t = t_stop
+        height = _height(h0, hd0, h1, hd1, dt, (t - t0) / dt)
+        _apply_logic(t, height, prow, disc, pending, i, stats)
+    h_props[i] = h_prop
+    return CORNER_OK, t_end
+
+
+@njit(cache=True)
+def advance_corners(
+    y,
+    disc,
+    pending,
+    par,
+    t0,
+    dt,
+    heights0,
+    rates0,
+    heights1,
+    rates1,
+    rtol,
+    h_prop,
+    h_max,
+    event_tol,
+    max_steps,
+    stats,
+):
+    """Advance all four corners from t0 to t0 + dt along prescribed height curves.
+
+    Parameters
+    ----------
+    y : ndarray (4, N_CSTATE)
+        Corner states, updated in place.
+    disc : ndarray (4, 3) of int64
+        Lever region, request and valve state per corner, updated in place.
+    pending : ndarray (4,)
+        Time of each pending valve opening [s] (inf if none), updated in place.
+    par : ndarray (4, N_CPAR)
+        Corner parameters (:func:`corner_parameters`).
+    t0, dt : float
+        Start time and length of the advance [s].
+    heights0, rates0, heights1, rates1 : ndarray (4,)
+        Height [m] and rate [m/s] of each corner at t0 and t0 + dt (cubic
+        Hermite curve in between; a straight line if the end values are the
+        linear extrapolation of the start values).
+    rtol : float
+        Relative tolerance of the step control.
+    h_prop : ndarray (4,)
+        Proposed next step per corner [s], updated in place.
+    h_max : float
+        Largest step [s].
+    event_tol : float
+        Resolution of the located dead-zone crossings [s].
+    max_steps : int
+        Limit of steps per corner in this advance.
+    stats : ndarray (N_STATS,) of int64
+        Counters (steps, rejected, rhs evaluations, lever crossings, valve switches).
+
+    Returns
+    -------
+    (status, corner, time) : (int, int, float)
+        ``status`` 0 on success; otherwise the failing corner (0-based) and time.
+    """
+    hpath = np.empty(4)
+    for i in range(4):
+        hpath[0] = heights0[i]
+        hpath[1] = rates0[i]
+        hpath[2] = heights1[i]
+        hpath[3] = rates1[i]
+        status, t_reached = _integrate_corner(
+            i,
+            y,
+            disc,
+            pending,
+            par[i],
+            t0,
+            dt,
+            hpath,
+            rtol,
+            h_prop,
+            h_max,
+            event_tol,
+            max_steps,
+            stats,
+        )
+        if status != CORNER_OK:
+            return status, i, t_reached
+    return CORNER_OK, -1, t0 + dt
+
+
+# ------------------------------------------------------------------ Python-side set-up
+def reference_heights(
+    vehicle: Vehicle, static_loads_n: Sequence[float] | None = None
+) -> np.ndarray:
+    """Reference total height of each corner, H_ref = h1_ref + h02 - W_i/k [m].
+
+    At H_ref the spring carries its static load W_i with the air column at its
+    reference height h1_ref, and a lever with a nominal rod stands at the
+    centre of its dead zone. With W_i = m g/4 this is
+    :func:`lvsim.solver.reference_height`.
+    """
+    sp = vehicle.air_spring
+    loads = _static_loads(vehicle, static_loads_n)
+    return sp.air_column_height + sp.rubber_free_height - loads / sp.rubber_stiffness
+
+
+def _static_loads(vehicle: Vehicle, static_loads_n: Sequence[float] | None) -> np.ndarray:
+    if static_loads_n is None:
+        return np.full(4, vehicle.car_body.mass * vehicle.gravity / 4.0)
+    loads = np.asarray(static_loads_n, dtype=float)
+    if loads.shape != (4,) or not np.all(np.isfinite(loads)):
+        raise ValueError(f"static_loads_n = {static_loads_n!r}: need four finite forces [N]")
+    return loads
+
+
+def corner_parameters(
+    vehicle: Vehicle,
+    rods_m: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+    static_loads_n: Sequence[float] | None = None,
+    reference_heights_m: Sequence[float] | None = None,
+) -> np.ndarray:
+    """Flat corner parameters (4, N_CPAR) of the compiled core (layout: the ``Q_*`` constants).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Air spring, sub tank, pneumatics and leveling valve data.
+    rods_m : sequence of 4 float
+        Rod offsets e_1..e_4 as lever-tip displacement [m] (e > 0: longer rod).
+    static_loads_n : sequence of 4 float, optional
+        Static load W_i of each spring at the start [N]; m g/4 by default.
+    reference_heights_m : sequence of 4 float, optional
+        Total height H_ref at which each lever (nominal rod) is centred [m];
+        :func:`reference_heights` by default.
+    """
+    sp, st, pn, lv = (
+        vehicle.air_spring,
+        vehicle.sub_tank,
+        vehicle.pneumatics,
+        vehicle.leveling_valve,
+    )
+    loads = _static_loads(vehicle, static_loads_n)
+    href = (
+        reference_heights(vehicle, loads)
+        if reference_heights_m is None
+        else np.asarray(reference_heights_m, dtype=float)
+    )
+    rods = np.asarray(rods_m, dtype=float)
+    if rods.shape != (4,) or href.shape != (4,):
+        raise ValueError("rods_m and reference_heights_m need four values each")
+    par = np.zeros((4, N_CPAR))
+    par[:, Q_AREA] = sp.effective_area
+    par[:, Q_K] = sp.rubber_stiffness
+    par[:, Q_C] = sp.rubber_damping
+    par[:, Q_H02] = sp.rubber_free_height
+    par[:, Q_VSUB] = st.volume
+    par[:, Q_ASUB] = st.orifice_area
+    par[:, Q_PMT] = pn.main_tank_pressure + pn.atmospheric_pressure
+    par[:, Q_P0] = pn.atmospheric_pressure
+    par[:, Q_T0] = pn.temperature
+    par[:, Q_R] = pn.gas_constant
+    par[:, Q_KAPPA] = pn.kappa
+    par[:, Q_LINBAND] = pn.linear_band
+    par[:, Q_LEVER] = lv.lever_length
+    par[:, Q_DZ] = lv.dead_zone
+    par[:, Q_TD] = lv.dead_time
+    par[:, Q_AIN] = lv.inlet_area
+    par[:, Q_AEX] = lv.exhaust_area
+    par[:, Q_HREF] = href
+    par[:, Q_ROD] = rods
+    par[:, Q_LOAD] = loads
+    par[:, Q_H1REF] = sp.air_column_height
+    return par
+
+
+# ------------------------------------------------------------------ Python API
+@dataclass(frozen=True)
+class CornerOutputs:
+    """What the four corners give back at one instant (arrays of 4, corners 1..4).
+
+    Attributes
+    ----------
+    forces_n : ndarray
+        Vertical (gauge) air spring force F = A0 (p - P0) [N]; positive pushes
+        the car body up and the bogie down.
+    pressures_pa : ndarray
+        Air spring pressure, gauge [Pa].
+    sub_tank_pressures_pa : ndarray
+        Sub tank pressure, gauge [Pa].
+    lever_angles_deg : ndarray
+        LV lever angle (H - H_ref + e)/L [deg]; positive = corner high (exhaust side).
+    valve_states : ndarray of int
+        +1 inlet, 0 closed, -1 exhaust.
+    air_from_main_tank_kg, air_to_atmosphere_kg : ndarray
+        Air drawn through each LV from the main tank, and exhausted, since the start [kg].
+    force_gradients_n_per_m : ndarray
+        dF/dH at frozen air mass and rubber height, -A0 p/h1 [N/m] (negative:
+        the force falls as the spring extends). A host can use it to couple
+        the corner implicitly within a communication step.
+    """
+
+    forces_n: np.ndarray
+    pressures_pa: np.ndarray
+    sub_tank_pressures_pa: np.ndarray
+    lever_angles_deg: np.ndarray
+    valve_states: np.ndarray
+    air_from_main_tank_kg: np.ndarray
+    air_to_atmosphere_kg: np.ndarray
+    force_gradients_n_per_m: np.ndarray
+
+
+class CornerModel:
+    """Four air-spring corners with leveling valves, driven by prescribed heights.
+
+    Parameters
+    ----------
+    vehicle : Vehicle, optional
+        Air spring, sub tank, pneumatics and leveling valve data (default vehicle).
+    rods_mm : sequence of 4 float
+        LV rod offsets e_1..e_4 at the lever tip [mm], e > 0 for a longer rod.
+    static_loads_n : sequence of 4 float, optional
+        Static load of each spring at the start [N] (m g/4 by default); the
+        initial air mass is the one that carries it at the start height.
+    reference_heights_m : sequence of 4 float, optional
+        Total height at which each lever with a nominal rod is centred [m]
+        (:func:`reference_heights` by default).
+    rtol : float, default 1e-6
+        Relative tolerance of the internal step control.
+    max_step : float, default 1.0
+        Largest internal step [s].
+    event_tol : float, default 1e-9
+        Resolution of the located dead-zone crossings [s].
+    max_steps : int, default 100_000
+        Limit of internal steps per corner in one :meth:`advance`.
+
+    Examples
+    --------
+    >>> model = CornerModel(rods_mm=(4.9, 0, 0, 4.9))
+    >>> model.start(0.0, model.reference_heights_m)
+    >>> model.advance(0.01, model.reference_heights_m, np.zeros(4))
+    >>> model.outputs().forces_n                              # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle | None = None,
+        rods_mm: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+        static_loads_n: Sequence[float] | None = None,
+        reference_heights_m: Sequence[float] | None = None,
+        rtol: float = 1e-6,
+        max_step: float = 1.0,
+        event_tol: float = 1e-9,
+        max_steps: int = 100_000,
+    ) -> None:
+        from lvsim.simulation import validate_rods
+
+        self.vehicle = vehicle if vehicle is not None else Vehicle.default()
+        self.rods_mm = validate_rods(rods_mm)
+        for name, value, lo, hi in (
+            ("rtol", rtol, 1e-12, 1e-2),
+            ("max_step", max_step, 1e-6, 1e3),
+            ("event_tol", event_tol, 1e-15, 1e-2),
+        ):
+            if not math.isfinite(value) or not lo <= value <= hi:
+                raise ValueError(f"{name} = {value!r}: allowed {lo:g} to {hi:g}")
+        self.rtol = float(rtol)
+        self.max_step = float(max_step)
+        self.event_tol = float(event_tol)
+        self.max_steps = int(max_steps)
+        self.par = corner_parameters(
+            self.vehicle, np.asarray(self.rods_mm) * 1e-3, static_loads_n, reference_heights_m
+        )
+        self.stats = np.zeros(N_STATS, dtype=np.int64)
+        self.time = math.nan
+        self._y = np.zeros((4, N_CSTATE))
+        self._disc = np.zeros((4, 3), dtype=np.int64)
+        self._pending = np.full(4, np.inf)
+        self._h_prop = np.full(4, 1e-3)
+        self._heights = np.full(4, math.nan)
+
+    # ------------------------------------------------------------------ set-up
+    @property
+    def reference_heights_m(self) -> np.ndarray:
+        """Total height at which each lever (nominal rod) is centred, H_ref [m]."""
+        return self.par[:, Q_HREF].copy()
+
+    @property
+    def static_loads_n(self) -> np.ndarray:
+        """Static load of each spring at the start [N]."""
+        return self.par[:, Q_LOAD].copy()
+
+    def start(self, t0: float, heights_m: Sequence[float]) -> None:
+        """Put every corner in static equilibrium at time t0 and total heights H_i(t0) [m].
+
+        Each spring carries its static load W: h2 = h02 - W/k, p = P0 + W/A0,
+        h01 = p (H - h2)/P0, Psub = p; valves closed. A lever that starts
+        outside its dead zone requests at t0 and opens at t0 + T_d.
+        """
+        heights = self._check_heights(heights_m, "heights_m")
+        p = self.par
+        load = p[:, Q_LOAD]
+        h2 = p[:, Q_H02] - load / p[:, Q_K]
+        h1 = heights - h2
+        if np.any(h1 <= 0.0):
+            i = int(np.argmax(h1 <= 0.0))
+            raise CornerError(
+                f"corner {i + 1}: start height {heights[i]:.6g} m leaves no air column "
+                f"(laminated rubber height {h2[i]:.6g} m)"
+            )
+        p_abs = p[:, Q_P0] + load / p[:, Q_AREA]
+        self._y[:] = 0.0
+        self._y[:, C_H2] = h2
+        self._y[:, C_H01] = p_abs * h1 / p[:, Q_P0]
+        self._y[:, C_PSUB] = p_abs
+        self._disc[:] = 0
+        self._pending[:] = np.inf
+        self._h_prop[:] = 1e-3
+        self.stats[:] = 0
+        self.time = float(t0)
+        for i in range(4):
+            region = int(_region(heights[i], p[i]))
+            self._disc[i, D_REGION] = region
+            self._disc[i, D_REQUEST] = -region
+            if region != 0:
+                self._pending[i] = self.time + p[i, Q_TD]
+        self._heights = heights.copy()
+
+    # ------------------------------------------------------------------ stepping
+    def advance(
+        self,
+        t1: float,
+        heights_m: Sequence[float],
+        rates_mps: Sequence[float],
+        heights_end_m: Sequence[float] | None = None,
+        rates_end_mps: Sequence[float] | None = None,
+    ) -> None:
+        """Integrate from the current time to t1 [s].
+
+        Parameters
+        ----------
+        t1 : float
+            End time [s], after the current time.
+        heights_m, rates_mps : sequence of 4 float
+            Total height H_i [m] and its rate dH_i/dt [m/s] at the current time.
+        heights_end_m, rates_end_mps : sequence of 4 float, optional
+            Height and rate at t1. Without them the height is extrapolated
+            linearly, H_i(t) = H_i + dH_i/dt (t - t_now), as in a co-simulation
+            step.
+        """
+        if math.isnan(self.time):
+            raise CornerError("call start() before advance()")
+        dt = float(t1) - self.time
+        if not math.isfinite(dt) or dt <= 0.0:
+            raise ValueError(f"t1 = {t1!r} s: must be after the current time {self.time:g} s")
+        h0 = self._check_heights(heights_m, "heights_m")
+        r0 = self._check_heights(rates_mps, "rates_mps")
+        if heights_end_m is None:
+            h1 = h0 + r0 * dt
+            r1 = r0
+        else:
+            h1 = self._check_heights(heights_end_m, "heights_end_m")
+            r1 = (
+                r0 if rates_end_mps is None else self._check_heights(rates_end_mps, "rates_end_mps")
+            )
+        status, corner, t_fail = advance_corners(
+            self._y,
+            self._disc,
+            self._pending,
+            self.par,
+            self.time,
+            dt,
+            h0,
+            r0,
+            h1,
+            r1,
+            self.rtol,
+            self._h_prop,
+            self.max_step,
+            self.event_tol,
+            self.max_steps,
+            self.stats,
+        )
+        if status != CORNER_OK:
+            raise CornerError(
+                f"corner {corner + 1} failed at t = {t_fail:.6f} s: {CORNER_STATUS[int(status)]}"
+            )
+        self.time = float(t1)
+        self._heights = h1
+
+    # ------------------------------------------------------------------ outputs
+    def outputs(self, heights_m: Sequence[float] | None = None) -> CornerOutputs:
+        """Corner outputs at the current time.
+
+        Parameters
+        ----------
+        heights_m : sequence of 4 float, optional
+            Total heights to evaluate the force, pressure and lever at [m]
+            (direct feedthrough of the height input); by default the end of
+            the last height curve.
+        """
+        heights = (
+            self._heights if heights_m is None else self._check_heights(heights_m, "heights_m")
+        )
+        p = self.par
+        y = self._y
+        p0 = p[:, Q_P0]
+        h1 = heights - y[:, C_H2]
+        if np.any(h1 <= 0.0):
+            raise CornerError("an air column height H - h2 is not positive at the given heights")
+        p_abs = p0 * y[:, C_H01] / h1
+        return CornerOutputs(
+            forces_n=p[:, Q_AREA] * (p_abs - p0),
+            pressures_pa=p_abs - p0,
+            sub_tank_pressures_pa=y[:, C_PSUB] - p0,
+            lever_angles_deg=np.degrees((heights - p[:, Q_HREF] + p[:, Q_ROD]) / p[:, Q_LEVER]),
+            valve_states=self._disc[:, D_VALVE].copy(),
+            air_from_main_tank_kg=y[:, C_AIRIN].copy(),
+            air_to_atmosphere_kg=y[:, C_AIROUT].copy(),
+            force_gradients_n_per_m=-p[:, Q_AREA] * p_abs / h1,
+        )
+
+    @property
+    def states(self) -> np.ndarray:
+        """Copy of the corner states (4, N_CSTATE): h2 [m], h01 [m], Psub [Pa], air in, out [kg]."""
+        return self._y.copy()
+
+    def air_masses_kg(self) -> np.ndarray:
+        """Air in each spring plus its sub tank, P0 A0 h01/(R T0) + Psub V_sub/(R T0) [kg]."""
+        p = self.par
+        rt = p[:, Q_R] * p[:, Q_T0]
+        return (
+            p[:, Q_P0] * p[:, Q_AREA] * self._y[:, C_H01] + self._y[:, C_PSUB] * p[:, Q_VSUB]
+        ) / rt
+
+    @staticmethod
+    def _check_heights(values: Sequence[float], name: str) -> np.ndarray:
+        arr = np.asarray(values, dtype=float).reshape(-1)
+        if arr.shape != (4,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} = {values!r}: need four finite numbers")
+        return arr
+
+
+@dataclass(frozen=True)
+class CornerResult:
+    """Time series of :func:`simulate_corners` (arrays (n, 4), corners 1..4, SI units).
+
+    Pressures are gauge. ``stats``: internal steps, rejected steps, rhs
+    evaluations, lever crossings, valve switches.
+    """
+
+    time: np.ndarray
+    heights_m: np.ndarray
+    forces_n: np.ndarray
+    pressures_pa: np.ndarray
+    sub_tank_pressures_pa: np.ndarray
+    lever_angles_deg: np.ndarray
+    valve_states: np.ndarray
+    air_from_main_tank_kg: np.ndarray
+    air_to_atmosphere_kg: np.ndarray
+    stats: dict
+
+    @property
+    def pressure_differences(self) -> np.ndarray:
+        """dP_1 = p_1 - p_2 and dP_2 = p_3 - p_4 [Pa] (n, 2)."""
+        p = self.pressures_pa
+        return np.column_stack([p[:, 0] - p[:, 1], p[:, 2] - p[:, 3]])
+
+
+def simulate_corners(
+    times_s: Sequence[float],
+    heights_m: np.ndarray,
+    rates_mps: np.ndarray | None = None,
+    vehicle: Vehicle | None = None,
+    rods_mm: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+    static_loads_n: Sequence[float] | None = None,
+    rtol: float = 1e-6,
+    max_step: float = 1.0,
+    event_tol: float = 1e-9,
+) -> CornerResult:
+    """Run the four corners through a prescribed height history.
+
+    Parameters
+    ----------
+    times_s : sequence of float (n,)
+        Sample times [s], strictly increasing; the outputs are given at them.
+    heights_m : ndarray (n, 4)
+        Total air spring height H_i at each sample [m]. The corners start in
+        static equilibrium at the first sample.
+    rates_mps : ndarray (n, 4), optional
+        dH_i/dt at each sample [m/s]: the height is then the cubic Hermite
+        curve through heights and rates. Without it the height is linear
+        between samples (each segment's slope is its rate).
+    vehicle, rods_mm, static_loads_n, rtol, max_step, event_tol
+        As for :class:`CornerModel`.
+    """
+    t = np.asarray(times_s, dtype=float)
+    h = np.asarray(heights_m, dtype=float)
+    if t.ndim != 1 or t.size < 2 or not np.all(np.diff(t) > 0.0) or not np.all(np.isfinite(t)):
+        raise ValueError("times_s: need at least two finite, strictly increasing times [s]")
+    if h.shape != (t.size, 4):
+        raise ValueError(f"heights_m has shape {h.shape}; need ({t.size}, 4)")
+    if rates_mps is not None:
+        rates = np.asarray(rates_mps, dtype=float)
+        if rates.shape != h.shape:
+            raise ValueError(f"rates_mps has shape {rates.shape}; need {h.shape}")
+    model = CornerModel(
+        vehicle, rods_mm, static_loads_n, rtol=rtol, max_step=max_step, event_tol=event_tol
+    )
+    model.start(t[0], h[0])
+    n = t.size
+    cols = {
+        name: np.empty((n, 4))
+        for name in (
+            "forces_n",
+            "pressures_pa",
+            "sub_tank_pressures_pa",
+            "lever_angles_deg",
+            "air_from_main_tank_kg",
+            "air_to_atmosphere_kg",
+        )
+    }
+    valves = np.empty((n, 4), dtype=np.int64)
+
+    def record(k: int) -> None:
+        out = model.outputs()
+        for name, arr in cols.items():
+            arr[k] = getattr(out, name)
+        valves[k] = out.valve_states
+
+    record(0)
+    for k in range(n - 1):
+        if rates_mps is None:
+            slope = (h[k + 1] - h[k]) / (t[k + 1] - t[k])
+            model.advance(t[k + 1], h[k], slope, h[k + 1], slope)
+        else:
+            model.advance(t[k + 1], h[k], rates[k], h[k + 1], rates[k + 1])
+        record(k + 1)
+    names = ("steps", "rejected_steps", "rhs_evaluations", "lever_crossings", "valve_switches")
+    return CornerResult(
+        time=t,
+        heights_m=h.copy(),
+        valve_states=valves,
+        stats={name: int(v) for name, v in zip(names, model.stats, strict=True)},
+        **cols,
+    )
