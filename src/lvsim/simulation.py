@@ -172,6 +172,7 @@ def simulate(
             "rhs_evaluations": int(stats[2]),
             "jacobians": int(stats[3]),
             "lever_crossings": int(stats[4]),
+            "lu_factorisations": int(stats[5]),
         },
         parameters=par,
     )

@@ -445,16 +445,6 @@ def _hermite(y0, f0, y1, f1, h, s, j):
 
 
 @njit(cache=True)
-def _lever_at(y0, f0, y1, f1, h, s, par, i, seat_z):
-    """Lever angle of LV i on the dense output at fraction s of the step [rad]."""
-    z = _hermite(y0, f0, y1, f1, h, s, IZ)
-    roll = _hermite(y0, f0, y1, f1, h, s, IROLL)
-    pitch = _hermite(y0, f0, y1, f1, h, s, IPITCH)
-    dz = z + corner_y(par, i) * roll - corner_x(par, i) * pitch - seat_z
-    return lever_angle(dz, par[P_E1 + i], par[P_LEVER])
-
-
-@njit(cache=True)
 def _region(angle: float, dead_zone: float) -> int:
     """-1 below the dead zone (corner low), 0 inside, +1 above (corner high)."""
     if angle < -dead_zone:
@@ -587,7 +577,7 @@ def integrate(
     -------
     status, t_stop, y_out, valve_out, n_out, events, n_events, stats
         ``stats``: accepted steps, rejected steps, rhs evaluations, Jacobians,
-        lever crossings.
+        lever crossings, LU factorisations.
     """
     n = N_DYN
     ns = N_STATE
@@ -596,7 +586,7 @@ def integrate(
     valve_out = np.zeros((n_out_total, 4), dtype=np.int8)
     events = np.zeros((8192, 3))
     n_events = 0
-    stats = np.zeros(5, dtype=np.int64)
+    stats = np.zeros(6, dtype=np.int64)
 
     y = y_init.copy()
     y1 = np.empty(ns)
@@ -697,6 +687,7 @@ def integrate(
                     mat[r, c] = -jac[r, c]
                 mat[r, r] += 1.0 / hg
             ok = _lu_factor(mat, piv, n)
+            stats[5] += 1
             h_lu = h
         if not ok:
             h_prop = 0.25 * h
@@ -795,15 +786,29 @@ def integrate(
         s_cut = 2.0
         i_cut = -1
         if valves_enabled:
+            drive_at(pt, pd, t, drv_probe)
             for i in range(4):
+                # lever angle on the step as a cubic in s (Hermite dense output; the
+                # seat moves linearly within a step, which ends on the breakpoints)
+                wy = corner_y(par, i)
+                wx = -corner_x(par, i)
+                q0 = y[IZ] + wy * y[IROLL] + wx * y[IPITCH] - drv_probe[D_SEAT_Z + i]
+                q1 = y1[IZ] + wy * y1[IROLL] + wx * y1[IPITCH] - drv[D_SEAT_Z + i]
+                seat_rate = (drv[D_SEAT_Z + i] - drv_probe[D_SEAT_Z + i]) / h
+                d0 = h * (f0[IZ] + wy * f0[IROLL] + wx * f0[IPITCH] - seat_rate)
+                d1 = h * (f1[IZ] + wy * f1[IROLL] + wx * f1[IPITCH] - seat_rate)
+                inv_l = 1.0 / par[P_LEVER]
+                c0 = (q0 + par[P_E1 + i]) * inv_l
+                c1 = d0 * inv_l
+                c2 = (-3.0 * q0 - 2.0 * d0 + 3.0 * q1 - d1) * inv_l
+                c3 = (2.0 * q0 + d0 - 2.0 * q1 + d1) * inv_l
                 crossed = False
                 s_lo = 0.0
                 s_hi = 1.0
-                n_probe = 4
+                n_probe = 8
                 for m in range(1, n_probe + 1):
                     s = m / n_probe
-                    drive_at(pt, pd, t + s * h, drv_probe)
-                    angle = _lever_at(y, f0, y1, f1, h, s, par, i, drv_probe[D_SEAT_Z + i])
+                    angle = c0 + s * (c1 + s * (c2 + s * c3))
                     if _region(angle, dead_zone) != region[i]:
                         crossed = True
                         s_hi = s
@@ -814,8 +819,7 @@ def integrate(
                 # bisection: s_lo keeps the old region, s_hi is past the boundary
                 while (s_hi - s_lo) * h > event_tol:
                     s_mid = 0.5 * (s_lo + s_hi)
-                    drive_at(pt, pd, t + s_mid * h, drv_probe)
-                    angle = _lever_at(y, f0, y1, f1, h, s_mid, par, i, drv_probe[D_SEAT_Z + i])
+                    angle = c0 + s_mid * (c1 + s_mid * (c2 + s_mid * c3))
                     if _region(angle, dead_zone) == region[i]:
                         s_lo = s_mid
                     else:
