@@ -22,14 +22,22 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 __all__ = [
     "AirSpring",
+    "AntiRollBar",
+    "Bogie",
+    "BodyTorsion",
     "CarBody",
+    "DifferentialPressureValve",
+    "EmergencySpring",
+    "LateralDamper",
     "LateralStopper",
     "LevelingValve",
     "Pneumatics",
+    "ProportionalValve",
     "ShearSpring",
     "SubTank",
     "Vehicle",
     "VehicleError",
+    "WheelLoadLimits",
 ]
 
 
@@ -155,6 +163,139 @@ class LateralStopper(_Section):
     )
 
 
+class Bogie(_Section):
+    """Bogie frame, wheelsets and primary suspension, for the wheel loads (MODEL.md section 11).
+
+    Assumed values of a narrow-gauge (1067 mm) EMU bogie. The bogie is
+    quasi-static: a rigid frame on four equal primary springs; its roll is the
+    track's cant under it (the primary deflection does not feed back into the
+    air springs).
+    """
+
+    frame_mass: float = Field(
+        2600.0, gt=0.0, le=1e5, description="bogie frame mass, sprung on the primary [kg]"
+    )
+    frame_roll_inertia: float = Field(
+        1500.0, ge=0.0, le=1e6, description="bogie frame roll inertia about its CG [kg m^2]"
+    )
+    frame_cg_height: float = Field(
+        0.60, ge=0.0, le=5.0, description="bogie frame CG height above the rails [m]"
+    )
+    wheelset_mass: float = Field(
+        1400.0, gt=0.0, le=1e5, description="mass of one wheelset with axle boxes [kg]"
+    )
+    wheelbase: float = Field(2.1, gt=0.0, le=20.0, description="2a+, bogie wheelbase [m]")
+    primary_stiffness: float = Field(
+        1.0e6, gt=0.0, le=1e10, description="vertical stiffness of one axle-box spring [N/m]"
+    )
+    primary_half_spacing: float = Field(
+        0.95, gt=0.0, le=5.0, description="b_p, half the lateral axle-box spring spacing [m]"
+    )
+    wheel_contact_spacing: float = Field(
+        1.120, gt=0.0, le=5.0, description="2s, lateral wheel-rail contact spacing [m]"
+    )
+    axle_height: float = Field(
+        0.43, gt=0.0, le=2.0, description="axle centre above the rails (wheel radius) [m]"
+    )
+    spring_seat_height: float = Field(
+        0.62, gt=0.0, le=5.0, description="air spring seat on the bogie frame above the rails [m]"
+    )
+
+
+class WheelLoadLimits(_Section):
+    """Limits the wheel loads are checked against."""
+
+    imbalance: float = Field(
+        0.10,
+        gt=0.0,
+        le=1.0,
+        description="static wheel load imbalance |Q_L - Q_R|/(Q_L + Q_R) per axle [-] "
+        "(10 %, Japanese practice)",
+    )
+    unloading: float = Field(
+        0.6, gt=0.0, le=1.0, description="wheel unloading dQ/Q0 on twisted track [-] (EN 14363)"
+    )
+
+
+class DifferentialPressureValve(_Section):
+    """Differential pressure valve between the left and right air springs of each bogie.
+
+    Off by default (``flow_area = 0``). When the pressure difference exceeds the
+    opening pressure, air flows from the higher to the lower spring.
+    """
+
+    opening_pressure: float = Field(
+        100e3, gt=0.0, le=1e6, description="opening pressure difference [Pa]"
+    )
+    flow_area: float = Field(
+        0.0, ge=0.0, le=1e-2, description="effective flow area when open, 0 = no valve [m^2]"
+    )
+
+
+class AntiRollBar(_Section):
+    """Anti-roll bar between car body and bogie frame, one per bogie. Off by default."""
+
+    roll_stiffness: float = Field(
+        0.0, ge=0.0, le=1e9, description="roll stiffness per bogie, 0 = no bar [N m/rad]"
+    )
+
+
+class LateralDamper(_Section):
+    """Lateral (yaw-free) damper between car body and bogie frame, one per bogie.
+
+    A Maxwell element: the damper in series with its end-bush stiffness. Off by
+    default (``damping = 0``).
+    """
+
+    damping: float = Field(
+        0.0, ge=0.0, le=1e8, description="damping per bogie, 0 = no damper [N s/m]"
+    )
+    series_stiffness: float = Field(
+        5.0e6, gt=0.0, le=1e10, description="end-bush stiffness in series [N/m]"
+    )
+    depth_below_cg: float = Field(
+        1.0, ge=-5.0, le=5.0, description="damper line below the car body CG [m]"
+    )
+
+
+class BodyTorsion(_Section):
+    """Torsional flexibility of the car body between its two bogie ends. Off by default."""
+
+    torsional_stiffness: float = Field(
+        0.0,
+        ge=0.0,
+        le=1e11,
+        description="end-to-end torsional stiffness, 0 = rigid car body (default) [N m/rad]",
+    )
+    damping_ratio: float = Field(
+        0.05, ge=0.0, le=2.0, description="damping ratio of the torsion mode [-]"
+    )
+
+
+class ProportionalValve(_Section):
+    """Proportional leveling valve: the opening grows with the lever angle beyond the dead zone."""
+
+    full_opening_angle_deg: float = Field(
+        0.0,
+        ge=0.0,
+        le=30.0,
+        description="lever angle beyond the dead zone at which the LV is fully open; "
+        "0 = on/off valve, the seed's model [deg]",
+    )
+
+
+class EmergencySpring(_Section):
+    """Emergency (rubber) spring that carries a deflated air spring."""
+
+    stiffness: float = Field(
+        1.0e6,
+        gt=0.0,
+        le=1e10,
+        description="vertical stiffness of the emergency spring, in series with the "
+        "laminated rubber; used in deflated runs [N/m]",
+    )
+
+
 _SECTIONS: dict[str, type[_Section]] = {
     "car_body": CarBody,
     "air_spring": AirSpring,
@@ -163,6 +304,14 @@ _SECTIONS: dict[str, type[_Section]] = {
     "leveling_valve": LevelingValve,
     "shear_spring": ShearSpring,
     "lateral_stopper": LateralStopper,
+    "bogie": Bogie,
+    "wheel_load_limits": WheelLoadLimits,
+    "differential_pressure_valve": DifferentialPressureValve,
+    "anti_roll_bar": AntiRollBar,
+    "lateral_damper": LateralDamper,
+    "body_torsion": BodyTorsion,
+    "proportional_valve": ProportionalValve,
+    "emergency_spring": EmergencySpring,
 }
 
 
@@ -187,6 +336,14 @@ class Vehicle(BaseModel):
     leveling_valve: LevelingValve = LevelingValve()
     shear_spring: ShearSpring = ShearSpring()
     lateral_stopper: LateralStopper = LateralStopper()
+    bogie: Bogie = Bogie()
+    wheel_load_limits: WheelLoadLimits = WheelLoadLimits()
+    differential_pressure_valve: DifferentialPressureValve = DifferentialPressureValve()
+    anti_roll_bar: AntiRollBar = AntiRollBar()
+    lateral_damper: LateralDamper = LateralDamper()
+    body_torsion: BodyTorsion = BodyTorsion()
+    proportional_valve: ProportionalValve = ProportionalValve()
+    emergency_spring: EmergencySpring = EmergencySpring()
 
     @model_validator(mode="after")
     def _check_consistency(self) -> Vehicle:
