@@ -27,7 +27,6 @@ Coupling scheme (explicit, one FMU step per communication step dt):
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import tempfile
 import time
@@ -145,12 +144,12 @@ class FmuCorners:
             + [self.vr[f"corner{n}.pressure"] for n in ids]
         )
         self._href = [self.vr[f"corner{n}.reference_height"] for n in ids]
+        self.fmu.instantiate()
 
     def reference_heights(self) -> np.ndarray:
         return np.array(self.fmu.getReal(self._href))
 
     def start(self, t0: float, heights, rates) -> None:
-        self.fmu.instantiate()
         self.fmu.setupExperiment(startTime=t0)
         self.fmu.enterInitializationMode()
         self.fmu.setReal(self._in, list(heights) + list(rates))

@@ -1,0 +1,408 @@
+"""FMI 2.0 co-simulation slave of the four lvsim air-spring corners (pythonfmu).
+
+This file is the FMU's model script: :func:`lvsim.fmu.build_fmu` copies it
+verbatim into the FMU (``resources/lvsim_suspension.py``), together with
+``resources/lvsim_fmu.json``, the vehicle and rod offsets the FMU was built
+for, whose values become the start values of the FMU parameters. The pythonfmu
+loader finds the slave class by the literal text ``class ...(Fmi2Slave):``
+in this file, so the class is declared here and not imported.
+
+The model itself is :class:`lvsim.corner.CornerModel`; the host needs Python
+with lvsim (and numpy, numba) installed (see docs/fmu.md).
+
+Interface (n = 1..4: 1 bogie 1 left, 2 bogie 1 right, 3 bogie 2 left, 4 bogie 2 right)
+-------------------------------------------------------------------------------------
+inputs
+    ``corner<n>.height`` [m], ``corner<n>.height_rate`` [m/s]: total air spring
+    height H (air spring + laminated rubber, spring top minus bogie seat) and
+    dH/dt. Within a communication step the height is the line
+    H(t) = height + height_rate (t - t_set), t_set the communication point at
+    which the height was set.
+outputs (evaluated at the current time on that line, so force, pressure and
+lever angle respond directly to a newly set height)
+    ``corner<n>.force`` [N] (gauge, pushes the body up and the bogie down),
+    ``corner<n>.pressure`` and ``corner<n>.sub_tank_pressure`` [Pa] (gauge),
+    ``corner<n>.lever_angle`` [deg], ``corner<n>.valve_state`` (+1, 0, -1),
+    ``corner<n>.air_from_main_tank`` and ``corner<n>.air_to_atmosphere`` [kg],
+    ``corner<n>.force_height_gradient`` [N/m] (dF/dH at frozen air mass and
+    rubber height), ``air_from_main_tank`` [kg] (all four).
+parameters
+    the vehicle's air spring, sub tank, pneumatics and leveling valve values
+    (same names as the vehicle TOML file), ``corner<n>.rod_offset`` [m],
+    ``corner<n>.static_load`` [N], ``solver.rtol`` [-], ``solver.max_step`` [s];
+    calculated parameter ``corner<n>.reference_height`` [m].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from pythonfmu import (
+    DefaultExperiment,
+    Fmi2Causality,
+    Fmi2Slave,
+    Fmi2Variability,
+    Integer,
+    Real,
+)
+from pythonfmu.enums import Fmi2Status
+
+CONFIG_FILE = "lvsim_fmu.json"
+MODEL_IDENTIFIER = "lvsim_suspension"
+CORNERS = (1, 2, 3, 4)
+
+# FMU parameter name -> (vehicle dotted name, unit, description); start values from the vehicle
+VEHICLE_PARAMETERS: dict[str, tuple[str, str, str]] = {
+    "air_spring.effective_area": ("air_spring.effective_area", "m2", "A0, pressurised area"),
+    "air_spring.air_column_height": (
+        "air_spring.air_column_height",
+        "m",
+        "h1_ref, air column height at the reference height",
+    ),
+    "air_spring.rubber_stiffness": (
+        "air_spring.rubber_stiffness",
+        "N/m",
+        "k, laminated rubber stiffness",
+    ),
+    "air_spring.rubber_damping": (
+        "air_spring.rubber_damping",
+        "N.s/m",
+        "c, laminated rubber damping",
+    ),
+    "air_spring.rubber_free_height": (
+        "air_spring.rubber_free_height",
+        "m",
+        "h02, laminated rubber free height",
+    ),
+    "sub_tank.volume": ("sub_tank.volume", "m3", "V_sub, sub tank volume per spring"),
+    "sub_tank.orifice_area": ("sub_tank.orifice_area", "m2", "alpha_sub, orifice effective area"),
+    "pneumatics.main_tank_pressure": (
+        "pneumatics.main_tank_pressure",
+        "Pa",
+        "main tank pressure, gauge, constant",
+    ),
+    "pneumatics.atmospheric_pressure": ("pneumatics.atmospheric_pressure", "Pa", "P0"),
+    "pneumatics.temperature": ("pneumatics.temperature", "K", "T0, air temperature"),
+    "pneumatics.gas_constant": ("pneumatics.gas_constant", "J/(kg.K)", "R of air"),
+    "pneumatics.kappa": ("pneumatics.kappa", "1", "ratio of specific heats"),
+    "pneumatics.linear_band": (
+        "pneumatics.linear_band",
+        "1",
+        "nozzle flow linearised for 1 - P2/P1 below this",
+    ),
+    "leveling_valve.lever_length": ("leveling_valve.lever_length", "m", "L_lever"),
+    "leveling_valve.dead_zone_deg": (
+        "leveling_valve.dead_zone_deg",
+        "deg",
+        "lambda_dz, half width of the dead zone",
+    ),
+    "leveling_valve.dead_time": ("leveling_valve.dead_time", "s", "T_d, on-delay"),
+    "leveling_valve.inlet_area": ("leveling_valve.inlet_area", "m2", "alpha_in"),
+    "leveling_valve.exhaust_area": ("leveling_valve.exhaust_area", "m2", "alpha_ex"),
+}
+
+SOLVER_PARAMETERS: dict[str, tuple[float, str, str]] = {
+    "solver.rtol": (1e-6, "1", "relative tolerance of the internal step control"),
+    "solver.max_step": (1.0, "s", "largest internal step"),
+}
+
+# per-corner variables: suffix -> (unit, description)
+CORNER_INPUTS: dict[str, tuple[str, str]] = {
+    "height": ("m", "total air spring height H (air spring + laminated rubber), top minus seat"),
+    "height_rate": ("m/s", "dH/dt"),
+}
+CORNER_OUTPUTS: dict[str, tuple[str, str]] = {
+    "force": ("N", "vertical air spring force (gauge), pushes the body up and the bogie down"),
+    "pressure": ("Pa", "air spring pressure, gauge"),
+    "sub_tank_pressure": ("Pa", "sub tank pressure, gauge"),
+    "lever_angle": ("deg", "LV lever angle (H - H_ref + e)/L, positive: corner high"),
+    "force_height_gradient": (
+        "N/m",
+        "dF/dH at frozen air mass and rubber height (negative), for implicit coupling",
+    ),
+    "air_from_main_tank": ("kg", "air drawn from the main tank through this LV"),
+    "air_to_atmosphere": ("kg", "air exhausted through this LV"),
+}
+# outputs that depend directly on the corner's height input
+FEEDTHROUGH = ("force", "pressure", "lever_angle", "force_height_gradient")
+CORNER_PARAMETERS: dict[str, tuple[str, str]] = {
+    "rod_offset": ("m", "LV rod offset e at the lever tip, > 0 for a longer rod"),
+    "static_load": ("N", "static load carried at the start (sets the initial air mass)"),
+}
+
+
+def read_config(resources: str | Path | None) -> dict:
+    """The build configuration stored in the FMU (vehicle, rods, lvsim version)."""
+    if resources is None:
+        raise FileNotFoundError("the FMU has no resources folder")
+    path = Path(resources) / CONFIG_FILE
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def _dotted(data: dict, dotted: str) -> float:
+    value = data
+    for key in dotted.split("."):
+        value = value[key]
+    return float(value)
+
+
+class LvsimSuspension(Fmi2Slave):
+    """Four air-spring corners with leveling valves (lvsim.corner) as an FMI 2.0 CS slave."""
+
+    author = "lvsim developers"
+    license = "MIT"
+    description = (
+        "lvsim air suspension: four air springs with laminated rubber, sub tanks, leveling "
+        "valves (dead zone, dead time, rod offset) and main tank; inputs: total air spring "
+        "heights and rates; outputs: forces, pressures (gauge), lever angles, valve states, air"
+    )
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.modelName = MODEL_IDENTIFIER
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=200.0, step_size=0.01)
+        config = read_config(self.resources)
+        self.version = str(config.get("lvsim_version", ""))
+        vehicle = config["vehicle"]
+        self._vehicle_data = vehicle
+        self._values: dict[str, float] = {}
+        for name, (dotted, _unit, doc) in VEHICLE_PARAMETERS.items():
+            self._values[name] = _dotted(vehicle, dotted)
+            self._register_value(name, Fmi2Causality.parameter, Fmi2Variability.fixed, doc)
+        for name, (start, _unit, doc) in SOLVER_PARAMETERS.items():
+            self._values[name] = float(start)
+            self._register_value(name, Fmi2Causality.parameter, Fmi2Variability.fixed, doc)
+        load = _dotted(vehicle, "car_body.mass") * _dotted(vehicle, "gravity") / 4.0
+        rods = [float(r) for r in config["rods_m"]]
+        for n in CORNERS:
+            self._values[f"corner{n}.rod_offset"] = rods[n - 1]
+            self._values[f"corner{n}.static_load"] = load
+            for suffix, (_, doc) in CORNER_PARAMETERS.items():
+                self._register_value(
+                    f"corner{n}.{suffix}", Fmi2Causality.parameter, Fmi2Variability.fixed, doc
+                )
+            self.register_variable(
+                Real(
+                    f"corner{n}.reference_height",
+                    causality=Fmi2Causality.calculatedParameter,
+                    variability=Fmi2Variability.fixed,
+                    description="total height at which the lever (nominal rod) is centred, "
+                    "h1_ref + h02 - static_load/k",
+                    getter=lambda n=n: self._reference_height(n),
+                ),
+                nested=False,
+            )
+        # inputs: height (start: the reference height) and rate
+        self._height_set = [self._reference_height(n) for n in CORNERS]
+        self._rate_set = [0.0] * 4
+        self._time_set = [0.0] * 4
+        for n in CORNERS:
+            self.register_variable(
+                Real(
+                    f"corner{n}.height",
+                    causality=Fmi2Causality.input,
+                    variability=Fmi2Variability.continuous,
+                    start=self._height_set[n - 1],
+                    description=CORNER_INPUTS["height"][1],
+                    getter=lambda n=n: self._height_set[n - 1],
+                    setter=lambda v, n=n: self._set_height(n, v),
+                ),
+                nested=False,
+            )
+            self.register_variable(
+                Real(
+                    f"corner{n}.height_rate",
+                    causality=Fmi2Causality.input,
+                    variability=Fmi2Variability.continuous,
+                    start=0.0,
+                    description=CORNER_INPUTS["height_rate"][1],
+                    getter=lambda n=n: self._rate_set[n - 1],
+                    setter=lambda v, n=n: self._set_rate(n, v),
+                ),
+                nested=False,
+            )
+        # outputs
+        for n in CORNERS:
+            for suffix, (_, doc) in CORNER_OUTPUTS.items():
+                self.register_variable(
+                    Real(
+                        f"corner{n}.{suffix}",
+                        causality=Fmi2Causality.output,
+                        variability=Fmi2Variability.continuous,
+                        description=doc,
+                        getter=lambda n=n, suffix=suffix: self._output(suffix, n),
+                    ),
+                    nested=False,
+                )
+            self.register_variable(
+                Integer(
+                    f"corner{n}.valve_state",
+                    causality=Fmi2Causality.output,
+                    variability=Fmi2Variability.discrete,
+                    description="LV state: +1 inlet, 0 closed, -1 exhaust",
+                    getter=lambda n=n: self._output("valve_state", n),
+                ),
+                nested=False,
+            )
+        self.register_variable(
+            Real(
+                "air_from_main_tank",
+                causality=Fmi2Causality.output,
+                variability=Fmi2Variability.continuous,
+                description="air drawn from the main tank by all four LVs",
+                getter=lambda: self._output("air_from_main_tank", 0),
+            ),
+            nested=False,
+        )
+        self._time = 0.0
+        self._model = None
+        self._cache = None
+        self._cache_key = None
+
+    # ------------------------------------------------------------------ variables
+    def _register_value(self, name, causality, variability, doc) -> None:
+        self.register_variable(
+            Real(
+                name,
+                causality=causality,
+                variability=variability,
+                description=doc,
+                getter=lambda name=name: self._values[name],
+                setter=lambda v, name=name: self._set_value(name, v),
+            ),
+            nested=False,
+        )
+
+    def _set_value(self, name: str, value: float) -> None:
+        self._values[name] = float(value)
+        self._model = None  # rebuilt (and validated) at the end of initialisation
+
+    def _set_height(self, n: int, value: float) -> None:
+        self._height_set[n - 1] = float(value)
+        self._time_set[n - 1] = self._time
+        self._cache_key = None
+
+    def _set_rate(self, n: int, value: float) -> None:
+        # keep the height line continuous: H(t) = H_set + rate (t - t_set)
+        i = n - 1
+        self._height_set[i] += self._rate_set[i] * (self._time - self._time_set[i])
+        self._time_set[i] = self._time
+        self._rate_set[i] = float(value)
+        self._cache_key = None
+
+    def _reference_height(self, n: int) -> float:
+        v = self._values
+        return (
+            v["air_spring.air_column_height"]
+            + v["air_spring.rubber_free_height"]
+            - v[f"corner{n}.static_load"] / v["air_spring.rubber_stiffness"]
+        )
+
+    def _heights_now(self) -> list[float]:
+        return [
+            self._height_set[i] + self._rate_set[i] * (self._time - self._time_set[i])
+            for i in range(4)
+        ]
+
+    # ------------------------------------------------------------------ model
+    def _vehicle(self):
+        from lvsim.params import Vehicle
+
+        values = {dotted: self._values[name] for name, (dotted, _, _) in VEHICLE_PARAMETERS.items()}
+        # the vehicle's consistency checks use m g/4: make it the largest static load
+        loads = [self._values[f"corner{n}.static_load"] for n in CORNERS]
+        gravity = _dotted(self._vehicle_data, "gravity")
+        values["car_body.mass"] = 4.0 * max(loads) / gravity
+        base = Vehicle.from_dict(self._vehicle_data)
+        return base.with_values(values)
+
+    def _build_model(self) -> None:
+        from lvsim.corner import CornerModel
+
+        loads = [self._values[f"corner{n}.static_load"] for n in CORNERS]
+        if not all(math.isfinite(w) and w > 0.0 for w in loads):
+            raise ValueError(f"corner<n>.static_load = {loads}: must be positive forces [N]")
+        rods_mm = [self._values[f"corner{n}.rod_offset"] * 1e3 for n in CORNERS]
+        model = CornerModel(
+            self._vehicle(),
+            rods_mm=rods_mm,
+            static_loads_n=loads,
+            reference_heights_m=[self._reference_height(n) for n in CORNERS],
+            rtol=self._values["solver.rtol"],
+            max_step=self._values["solver.max_step"],
+        )
+        model.start(self._time, self._heights_now())
+        self._model = model
+        self._cache_key = None
+
+    def _outputs(self):
+        heights = self._heights_now()
+        key = (self._time, tuple(heights))
+        if self._model is None:
+            self._build_model()
+        if self._cache_key != key:
+            self._cache = self._model.outputs(heights)
+            self._cache_key = key
+        return self._cache
+
+    def _output(self, name: str, n: int) -> float:
+        out = self._outputs()
+        if name == "air_from_main_tank" and n == 0:
+            return float(out.air_from_main_tank_kg.sum())
+        i = n - 1
+        if name == "force":
+            return float(out.forces_n[i])
+        if name == "pressure":
+            return float(out.pressures_pa[i])
+        if name == "sub_tank_pressure":
+            return float(out.sub_tank_pressures_pa[i])
+        if name == "lever_angle":
+            return float(out.lever_angles_deg[i])
+        if name == "force_height_gradient":
+            return float(out.force_gradients_n_per_m[i])
+        if name == "air_from_main_tank":
+            return float(out.air_from_main_tank_kg[i])
+        if name == "air_to_atmosphere":
+            return float(out.air_to_atmosphere_kg[i])
+        if name == "valve_state":
+            return int(out.valve_states[i])
+        raise KeyError(name)
+
+    # ------------------------------------------------------------------ FMI calls
+    def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
+        self._time = float(start_time)
+        self._time_set = [self._time] * 4
+        self._model = None
+
+    def enter_initialization_mode(self) -> None:
+        import lvsim
+
+        if self.version and self.version != lvsim.__version__:
+            self.log(
+                f"FMU built with lvsim {self.version}, running with lvsim {lvsim.__version__}",
+                Fmi2Status.warning,
+            )
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            self._build_model()
+        except Exception as exc:  # report the reason to the host, then fail
+            self.log(f"lvsim FMU: invalid parameters or start heights: {exc}", Fmi2Status.error)
+            raise
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        from lvsim.corner import CornerError
+
+        if self._model is None:
+            self._build_model()
+        heights = self._heights_now()
+        try:
+            self._model.advance(current_time + step_size, heights, list(self._rate_set))
+        except (CornerError, ValueError) as exc:
+            self.log(f"lvsim FMU: {exc}", Fmi2Status.error)
+            return False
+        self._time = current_time + step_size
+        self._cache_key = None
+        return True
