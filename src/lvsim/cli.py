@@ -406,6 +406,34 @@ def paper_cmd(
     )
 
 
+@app.command("fmu")
+@handle_errors
+def fmu_cmd(
+    out: Annotated[Path, typer.Option("--out", help="FMU file to write (.fmu)")] = Path(
+        "lvsim_suspension.fmu"
+    ),
+    vehicle: VehicleOpt = None,
+    rods: RodsOpt = "0,0,0,0",
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Build an FMI 2.0 co-simulation FMU of the four air-spring corners (docs/fmu.md)."""
+    rods_mm = parse_rods(rods)
+    if out.suffix.lower() != ".fmu":
+        raise InputError(f"--out {out}: the FMU file name must end in .fmu")
+    veh = load_vehicle(vehicle)
+    from lvsim.fmu import FmuBuildError, build_fmu
+
+    try:
+        path = build_fmu(out, veh, rods_mm)
+    except FmuBuildError as exc:
+        _fail(str(exc), EXIT_FAILED)
+    if not quiet:
+        typer.echo(
+            f"written: {path} (FMI 2.0 co-simulation; vehicle {veh.name!r}, rods {list(rods_mm)} "
+            "mm; the host needs Python with lvsim installed)"
+        )
+
+
 def main() -> None:
     """Console-script entry point."""
     try:
