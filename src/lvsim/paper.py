@@ -73,6 +73,7 @@ HYSTERESIS_FACTOR = 3.0  # hysteretic cases' index at least this times the linea
 OPPOSITE_SIGN_SHARE = 0.95  # share of diagonal cases with opposite signs on the bogies
 DIAGONAL_MIN_DEG = 0.1  # |e_diag| from which a case counts as diagonal [deg]
 SATURATION_FRACTION = 0.9  # saturation force: |variation| first reaches this share of its max
+SATURATION_SLOPE_RATIO = 0.25  # ... and grows at most this times as fast above it as below
 LINEAR_R = 0.97  # r of |variation| with the force below saturation for "almost linear"
 PLATEAU_SHARE = 0.8  # |variation| at the largest force at least this share of the max: plateau
 SATURATION_BAND_N = (15e3, 25e3)  # saturation forces that agree with the paper's ~20 kN [N]
@@ -178,23 +179,34 @@ def hysteresis_index(table: pd.DataFrame) -> np.ndarray:
 
 
 def saturation_force(
-    forces_n: Sequence[float], variation_pa: Sequence[float], fraction: float = SATURATION_FRACTION
+    forces_n: Sequence[float],
+    variation_pa: Sequence[float],
+    fraction: float = SATURATION_FRACTION,
+    slope_ratio: float = SATURATION_SLOPE_RATIO,
 ) -> float:
-    """Smallest peak force at which |variation| reaches ``fraction`` of its largest value [N].
+    """Peak force above which the variation stops growing (seed Fig. 8) [N].
+
+    The candidate is the smallest force at which |variation| reaches
+    ``fraction`` of its largest value. It counts as saturation only if the
+    variation grows markedly slower above it than below it: the mean slope
+    from the candidate to the largest force must be at most ``slope_ratio``
+    times the mean slope from zero force to the candidate (a plateau has
+    slope 0, a decline a negative one).
 
     Parameters
     ----------
     forces_n : sequence of float
-        Peak lateral forces [N] (any order).
+        Peak lateral forces [N] (any order, > 0).
     variation_pa : sequence of float
         Variation amount at each force [Pa] (its magnitude is used).
     fraction : float, default 0.9
+    slope_ratio : float, default 0.25
 
     Returns
     -------
     float
-        NaN when there are no finite values. A series still growing at its
-        last force gives that last force (no saturation seen in the range).
+        The saturation force [N]; NaN when the variation is still growing at
+        the largest force (no saturation in the range) or nothing is finite.
     """
     f = np.asarray(forces_n, dtype=float)
     v = np.abs(np.asarray(variation_pa, dtype=float))
@@ -204,8 +216,12 @@ def saturation_force(
     f, v = f[ok], v[ok]
     order = np.argsort(f, kind="stable")
     f, v = f[order], v[order]
-    reached = np.flatnonzero(v >= fraction * v.max())
-    return float(f[reached[0]])
+    k = int(np.flatnonzero(v >= fraction * v.max())[0])
+    if k == f.size - 1 or f[k] <= 0.0:
+        return math.nan
+    slope_below = v[k] / f[k]
+    slope_above = (v[-1] - v[k]) / (f[-1] - f[k])
+    return float(f[k]) if slope_above <= slope_ratio * slope_below else math.nan
 
 
 def peak_force_cases(plan: PaperPlan) -> pd.DataFrame:
@@ -441,13 +457,13 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
         + series["variation_pa_2"].abs().to_numpy(float)
     )
     f_sat = saturation_force(f, mag)
+    saturates = math.isfinite(f_sat)
     vmax = float(mag.max())
-    below = f <= f_sat
+    below = f <= (f_sat if saturates else f[-1])
     r_lin = pearson_r(f[below], mag[below]) if below.sum() >= 3 else math.nan
     last_share = float(mag[-1] / vmax) if vmax > 0 else math.nan
     f_max_var = float(f[int(np.argmax(mag))])
     linear = math.isfinite(r_lin) and r_lin >= LINEAR_R
-    saturates = f_sat < f[-1]
     plateau = saturates and last_share >= PLATEAU_SHARE
     in_band = SATURATION_BAND_N[0] <= f_sat <= SATURATION_BAND_N[1]
     if linear and plateau and in_band:
@@ -458,8 +474,20 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
         verdict = "not reproduced"
     offset = float(series["rod_offset_mm"].iloc[0])
     if not saturates:
-        after = "it still grows at the largest force studied: no saturation in the range."
-    elif plateau:
+        text = (
+            f"With rods 2 and 3 longer by {offset:g} mm, the mean |variation| of the two "
+            f"bogies still grows at the largest force studied ({f[-1] / 1e3:g} kN, "
+            f"{mag[-1] / 1e3:.1f} kPa): no saturation in the range (the paper: about "
+            f"{PAPER['saturation_force_n'] / 1e3:g} kN); r with the force {_fmt(r_lin)}."
+        )
+        return Finding(
+            "saturation",
+            _SAT_PAPER,
+            text,
+            verdict,
+            {"saturation_force_n": None, "max_variation_pa": vmax, "r_below": r_lin},
+        )
+    if plateau:
         after = (
             f"above it the variation stays on a plateau (at {f[-1] / 1e3:g} kN still "
             f"{last_share:.0%} of its largest value)."
@@ -804,7 +832,7 @@ def _report_html(
         + ", ".join(f"{n} {v}" for v, n in counts.items())
         + "."
     )
-    plain = [overview]
+    plain: list[Any] = [overview, findings[["finding", "verdict"]]]
     for f in study.findings:
         plain.append(
             report.RawHtml(
@@ -818,7 +846,8 @@ def _report_html(
         f"times as open as the linear ones; opposite signs in at least "
         f"{OPPOSITE_SIGN_SHARE:.0%} of the cases with |e_diag| >= {DIAGONAL_MIN_DEG} deg; "
         f"saturation force where |variation| first reaches {SATURATION_FRACTION:.0%} of its "
-        f"maximum, agreeing with the paper within {SATURATION_BAND_N[0] / 1e3:g}-"
+        f"maximum and then grows at most {SATURATION_SLOPE_RATIO:g} times as fast as below "
+        f"it, agreeing with the paper within {SATURATION_BAND_N[0] / 1e3:g}-"
         f"{SATURATION_BAND_N[1] / 1e3:g} kN, almost linear below it for r >= {LINEAR_R}, a "
         f"plateau if the last force keeps {PLATEAU_SHARE:.0%} of the maximum."
     )

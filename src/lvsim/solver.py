@@ -1,6 +1,6 @@
 """State layout, right-hand side and the compiled integrator (one source of truth).
 
-State vector ``y`` (SI units), 32 entries:
+State vector ``y`` (SI units), 36 entries:
 
 ====  =========================================  ======
 idx   meaning                                    unit
@@ -10,12 +10,15 @@ idx   meaning                                    unit
 12-15 laminated rubber height h2 of springs 1-4  m
 16-19 no-load air column height h01, springs 1-4 m (air mass)
 20-23 sub tank absolute pressure, springs 1-4    Pa
-24-27 air drawn from the main tank, per LV       kg
-28-31 air exhausted to atmosphere, per LV        kg
+24-25 car body twist tau (end 1 minus end 2), rate  rad, rad/s
+26-27 lateral damper elongation, bogie 1, 2      m
+28-31 air drawn from the main tank, per LV       kg
+32-35 air exhausted to atmosphere, per LV        kg
 ====  =========================================  ======
 
-Entries 0-23 are the dynamic states; 24-31 are quadratures (they feed nothing
-back). The leveling valves' discrete states (lever region, request, valve
+Entries 0-27 are the dynamic states; 28-35 are quadratures (they feed nothing
+back). The twist and damper states belong to optional parts (MODEL.md section
+11); with those parts off they stay at zero. The leveling valves' discrete states (lever region, request, valve
 state, pending opening time) live beside ``y`` in the integrator.
 
 Integration method
@@ -51,15 +54,18 @@ from lvsim.physics.leveling_valve import lever_angle
 from lvsim.physics.pneumatics import orifice_mass_flow
 
 # ---------------------------------------------------------------- state layout
-N_DYN = 24
-N_STATE = 32
+N_DYN = 28
+N_STATE = 36
 IX, IY, IZ, IROLL, IPITCH, IYAW = 0, 1, 2, 3, 4, 5
 IVEL = 6
 IH2 = 12
 IH01 = 16
 IPSUB = 20
-IAIRIN = 24
-IAIROUT = 28
+ITWIST = 24
+ITWIST_RATE = 25
+IDAMP = 26
+IAIRIN = 28
+IAIROUT = 32
 
 STATE_NAMES = (
     [
@@ -79,6 +85,7 @@ STATE_NAMES = (
     + [f"rubber_height{i}_m" for i in range(1, 5)]
     + [f"no_load_height{i}_m" for i in range(1, 5)]
     + [f"psub{i}_abs_pa" for i in range(1, 5)]
+    + ["twist_rad", "twist_rate_radps", "damper1_m", "damper2_m"]
     + [f"air_in{i}_kg" for i in range(1, 5)]
     + [f"air_out{i}_kg" for i in range(1, 5)]
 )
@@ -122,8 +129,24 @@ STATE_NAMES = (
     P_E2,
     P_E3,
     P_E4,
-) = range(37)
-N_PAR = 37
+    # optional parts (MODEL.md section 11); P_OPTIONS = 0 switches them all off
+    P_OPTIONS,
+    P_DPV_DP,
+    P_DPV_AREA,
+    P_ARB_K,
+    P_LD_C,
+    P_LD_K,
+    P_LD_H,
+    P_TORS_K,
+    P_TORS_C,
+    P_TORS_I,
+    P_PROP_SPAN,
+    P_DEFLATED,
+    P_EMERG_K,
+    P_DEFL_LOAD,
+    P_DEFL_H1,
+) = range(52)
+N_PAR = 52
 
 # ------------------------------------------------------------ drive (inputs) layout
 # Time-dependent inputs, tabulated at breakpoints and linear in between:
@@ -132,7 +155,9 @@ D_MOMENT_X = 1  # external roll moment on the body [N m]
 D_SEAT_Z = 2  # 2..5: vertical displacement of the bogie seat of spring 1..4 [m]
 D_SEAT_Y = 6  # 6..9: lateral displacement of the bogie seat of spring 1..4 [m]
 D_STOPPER_Y = 10  # 10..11: lateral displacement of the stopper base of bogie 1, 2 [m]
-N_DRIVE = 12
+D_SEAT_X = 12  # 12..15: longitudinal displacement of the bogie seat of spring 1..4 [m]
+D_MOMENT_Z = 16  # external yaw moment on the body [N m]
+N_DRIVE = 17
 
 # Status codes of the integrator
 OK = 0
@@ -170,9 +195,16 @@ def corner_y(par: np.ndarray, i: int) -> float:
 
 
 @njit(cache=True)
+def twist_weight(i: int) -> float:
+    """Share of the body twist tau in the roll of the end holding spring i: +1/2, -1/2."""
+    return 0.5 if i < 2 else -0.5
+
+
+@njit(cache=True)
 def corner_height_change(y: np.ndarray, par: np.ndarray, i: int) -> float:
-    """Vertical displacement of the body at spring i: z + y_i phi - x_i theta [m]."""
-    return y[IZ] + corner_y(par, i) * y[IROLL] - corner_x(par, i) * y[IPITCH]
+    """Vertical displacement of the body at spring i: z + y_i (phi +- tau/2) - x_i theta [m]."""
+    roll = y[IROLL] + twist_weight(i) * y[ITWIST]
+    return y[IZ] + corner_y(par, i) * roll - corner_x(par, i) * y[IPITCH]
 
 
 @njit(cache=True)
@@ -202,6 +234,45 @@ def _add_force_moment(rx, ry, rz, fx, fy, fz, phi, theta, psi, acc):
 
 
 @njit(cache=True)
+def _roll_moment(rx, ry, rz, fy, fz, phi, theta, psi):
+    """Roll moment about the CG of force (0, fy, fz) at body point r0, displaced as in
+    :func:`_add_force_moment` [N m]."""
+    ry2 = ry + psi * rx - phi * rz
+    rz2 = rz + phi * ry - theta * rx
+    return ry2 * fz - rz2 * fy
+
+
+@njit(cache=True)
+def _proportional_opening(angle: float, state: int, dead_zone: float, span: float) -> float:
+    """Opening fraction of a proportional LV, 0..1 [-].
+
+    The valve opens linearly with the lever angle beyond the dead-zone edge on its
+    side (inlet below, exhaust above) and is fully open ``span`` beyond it:
+    f = clip((|lambda| - lambda_dz) / span, 0, 1).
+    """
+    excess = (-angle if state > 0 else angle) - dead_zone
+    if excess <= 0.0:
+        return 0.0
+    if excess >= span:
+        return 1.0
+    return excess / span
+
+
+@njit(cache=True)
+def _spring_pressure(y, par, drive, i):
+    """Absolute pressure of air spring i, P0 h01 / h1 [Pa] (h1 from the current pose)."""
+    phi_i = y[IROLL] + twist_weight(i) * y[ITWIST]
+    height = (
+        par[P_HREF]
+        + y[IZ]
+        + corner_y(par, i) * phi_i
+        - corner_x(par, i) * y[IPITCH]
+        - drive[D_SEAT_Z + i]
+    )
+    return par[P_P0] * y[IH01 + i] / (height - y[IH2 + i])
+
+
+@njit(cache=True)
 def rhs(
     t: float,
     y: np.ndarray,
@@ -211,13 +282,13 @@ def rhs(
     dydt: np.ndarray,
     work: np.ndarray,
 ) -> int:
-    """Right-hand side dy/dt of the full model (MODEL.md sections 1-5).
+    """Right-hand side dy/dt of the full model (MODEL.md sections 1-5 and 11).
 
     Parameters
     ----------
     t : float
         Time [s] (the model depends on time only through ``drive``).
-    y : ndarray (32,)
+    y : ndarray (N_STATE,)
         State, layout in this module's docstring.
     par : ndarray (N_PAR,)
         Flat parameters (see :func:`lvsim.solver.pack_parameters`).
@@ -225,9 +296,9 @@ def rhs(
         Valve states s_i: +1 inlet, 0 closed, -1 exhaust.
     drive : ndarray (N_DRIVE,)
         Inputs at time t (layout: the ``D_*`` constants): external lateral
-        force (+y, to the left) [N] and roll moment [N m], seat displacements
-        of the bogies [m].
-    dydt : ndarray (32,)
+        force (+y, to the left) [N], roll and yaw moments [N m], seat
+        displacements of the bogies [m].
+    dydt : ndarray (N_STATE,)
         Output.
     work : ndarray (6,)
         Scratch for the body force and moment sums.
@@ -237,10 +308,31 @@ def rhs(
     int
         0 if the state is admissible, 1 if a stopper reached its tan singularity,
         2 if an air column height is not positive.
+
+    Notes
+    -----
+    The optional parts (MODEL.md section 11) are all behind one flag,
+    ``par[P_OPTIONS]``; with it 0 the model is the seed's and the extra states
+    (twist, damper elongations) stay at rest.
+
+    - Car body torsion: the body ends at bogie 1 and 2 roll by phi + tau/2 and
+      phi - tau/2; every force acting at an end enters the twist equation
+      I_t tau'' = (M_x,1 - M_x,2)/2 - k_t tau - c_t tau' with I_t = Ixx/4 (two
+      rigid halves).
+    - Anti-roll bar: M_x = -k_arb (phi_end - phi_bogie) on the body, with the
+      bogie roll phi_bogie = (z_seat,L - z_seat,R)/(2 b).
+    - Lateral damper (Maxwell): F = k_s (d - u) with d the body-bogie lateral
+      displacement at the damper line and c u' = k_s (d - u).
+    - Differential pressure valve: for |p_L - p_R| > dP_set nozzle flow (Eq. 2)
+      from the higher spring p_hi to an effective downstream p_lo + dP_set.
+    - Proportional LV: the LV flow times :func:`_proportional_opening`.
+    - Deflated air springs: F = W + k_e (h1_ref - h1) (emergency spring in
+      series with the laminated rubber); no air flows.
     """
     phi = y[IROLL]
     theta = y[IPITCH]
     psi = y[IYAW]
+    tau = y[ITWIST]  # stays 0 for a rigid car body
     mass = par[P_MASS]
     area = par[P_AREA]
     p0 = par[P_P0]
@@ -249,6 +341,11 @@ def rhs(
     kappa = par[P_KAPPA]
     band = par[P_LINBAND]
     hg = par[P_HG]
+    options = par[P_OPTIONS] != 0.0
+    deflated = options and par[P_DEFLATED] != 0.0
+    torsion = options and par[P_TORS_K] > 0.0
+    proportional = options and par[P_PROP_SPAN] > 0.0
+    m_twist = 0.0
     for k in range(6):
         work[k] = 0.0
     rt_over_a0p0 = gas * temp / (area * p0)
@@ -256,42 +353,57 @@ def rhs(
     for i in range(4):
         xi = corner_x(par, i)
         yi = corner_y(par, i)
-        height = par[P_HREF] + y[IZ] + yi * phi - xi * theta - drive[D_SEAT_Z + i]
+        phi_i = phi + twist_weight(i) * tau  # roll of the body end holding spring i
+        height = par[P_HREF] + y[IZ] + yi * phi_i - xi * theta - drive[D_SEAT_Z + i]
         h2 = y[IH2 + i]
         h1 = height - h2
         if h1 <= 0.0:
             return _RHS_COLUMN
         h01 = y[IH01 + i]
-        p_spring = p0 * h01 / h1
-        f_vert = air_spring_force(h01, h1, area, p0)
-        dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
-        m_sub = orifice_mass_flow(y[IPSUB + i], p_spring, par[P_ASUB], temp, gas, kappa, band)
-        m_lv = 0.0
         dydt[IAIRIN + i] = 0.0
         dydt[IAIROUT + i] = 0.0
-        if valve[i] > 0:
-            m_lv = orifice_mass_flow(par[P_PMT], p_spring, par[P_AIN], temp, gas, kappa, band)
-            if m_lv < 0.0:  # check valve: no back flow into the main tank
-                m_lv = 0.0
-            dydt[IAIRIN + i] = m_lv
-        elif valve[i] < 0:
-            m_lv = -orifice_mass_flow(p_spring, p0, par[P_AEX], temp, gas, kappa, band)
+        if deflated:
+            f_vert = par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
+            dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
+            dydt[IH01 + i] = 0.0
+            dydt[IPSUB + i] = 0.0
+        else:
+            p_spring = p0 * h01 / h1
+            f_vert = air_spring_force(h01, h1, area, p0)
+            dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
+            m_sub = orifice_mass_flow(y[IPSUB + i], p_spring, par[P_ASUB], temp, gas, kappa, band)
+            m_lv = 0.0
+            if valve[i] > 0:
+                m_lv = orifice_mass_flow(par[P_PMT], p_spring, par[P_AIN], temp, gas, kappa, band)
+                if m_lv < 0.0:  # check valve: no back flow into the main tank
+                    m_lv = 0.0
+            elif valve[i] < 0:
+                m_lv = -orifice_mass_flow(p_spring, p0, par[P_AEX], temp, gas, kappa, band)
+                if m_lv > 0.0:
+                    m_lv = 0.0
+            if proportional and valve[i] != 0:
+                angle = lever_angle(height - par[P_HREF], par[P_E1 + i], par[P_LEVER])
+                m_lv *= _proportional_opening(angle, valve[i], par[P_DZ], par[P_PROP_SPAN])
             if m_lv > 0.0:
-                m_lv = 0.0
-            dydt[IAIROUT + i] = -m_lv
-        dydt[IH01 + i] = rt_over_a0p0 * (m_lv + m_sub)
-        dydt[IPSUB + i] = -rt_over_vsub * m_sub
+                dydt[IAIRIN + i] = m_lv
+            elif m_lv < 0.0:
+                dydt[IAIROUT + i] = -m_lv
+            dydt[IH01 + i] = rt_over_a0p0 * (m_lv + m_sub)
+            dydt[IPSUB + i] = -rt_over_vsub * m_sub
         # shear deformation of the spring top relative to its bogie seat
-        qx = y[IX] - theta * hg - psi * yi
-        qy = y[IY] + psi * xi + phi * hg - drive[D_SEAT_Y + i]
+        qx = y[IX] - theta * hg - psi * yi - drive[D_SEAT_X + i]
+        qy = y[IY] + psi * xi + phi_i * hg - drive[D_SEAT_Y + i]
         fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
-        _add_force_moment(xi, yi, -hg, fx, fy, f_vert, phi, theta, psi, work)
+        _add_force_moment(xi, yi, -hg, fx, fy, f_vert, phi_i, theta, psi, work)
+        if torsion:
+            m_twist += twist_weight(i) * _roll_moment(xi, yi, -hg, fy, f_vert, phi_i, theta, psi)
     # lateral stoppers at the bogie centres
     hst = par[P_HST]
     q_limit = 0.5 * math.pi * par[P_A2]
     for b in range(2):
         xb = par[P_A] if b == 0 else -par[P_A]
-        d = y[IY] + psi * xb + phi * hst - drive[D_STOPPER_Y + b]
+        phi_b = phi + twist_weight(2 * b) * tau
+        d = y[IY] + psi * xb + phi_b * hst - drive[D_STOPPER_Y + b]
         q = abs(d) - par[P_GAP]
         if q > 0.0:
             if q >= q_limit:
@@ -299,12 +411,32 @@ def rhs(
             fst = par[P_A1] * math.tan(q / par[P_A2])
             if d > 0.0:
                 fst = -fst
-            _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi, theta, psi, work)
-    # external lateral force (at the CG, optionally raised), roll moment, gravity
+            _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi_b, theta, psi, work)
+            if torsion:
+                m_twist += twist_weight(2 * b) * _roll_moment(
+                    xb, 0.0, -hst, fst, 0.0, phi_b, theta, psi
+                )
+    if options:
+        m_twist = _optional_parts(y, par, drive, dydt, work, m_twist, deflated)
+        if torsion:
+            dydt[ITWIST] = y[ITWIST_RATE]
+            dydt[ITWIST_RATE] = (
+                m_twist - par[P_TORS_K] * tau - par[P_TORS_C] * y[ITWIST_RATE]
+            ) / par[P_TORS_I]
+        else:
+            dydt[ITWIST] = 0.0
+            dydt[ITWIST_RATE] = 0.0
+    else:
+        dydt[ITWIST] = 0.0
+        dydt[ITWIST_RATE] = 0.0
+        dydt[IDAMP] = 0.0
+        dydt[IDAMP + 1] = 0.0
+    # external lateral force (at the CG, optionally raised), roll and yaw moments, gravity
     _add_force_moment(
         0.0, 0.0, par[P_FORCE_HEIGHT], 0.0, drive[D_FORCE_Y], 0.0, phi, theta, psi, work
     )
     work[3] += drive[D_MOMENT_X]
+    work[5] += drive[D_MOMENT_Z]
     work[2] -= mass * par[P_G]
     for k in range(6):
         dydt[k] = y[IVEL + k]
@@ -315,6 +447,152 @@ def rhs(
     dydt[IVEL + 4] = work[4] / par[P_IYY]
     dydt[IVEL + 5] = work[5] / par[P_IZZ]
     return _RHS_OK
+
+
+@njit(cache=True)
+def _optional_parts(y, par, drive, dydt, work, m_twist, deflated):
+    """Anti-roll bars, lateral dampers and differential pressure valves (see :func:`rhs`).
+
+    Adds their forces to ``work`` and their air flows to ``dydt``, sets the damper
+    rates, and returns the twist moment ``m_twist`` with their share added.
+    """
+    phi = y[IROLL]
+    theta = y[IPITCH]
+    psi = y[IYAW]
+    tau = y[ITWIST]
+    hst = par[P_HST]
+    for b in range(2):
+        xb = par[P_A] if b == 0 else -par[P_A]
+        w_b = twist_weight(2 * b)
+        phi_b = phi + w_b * tau
+        seat_roll = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
+        if par[P_ARB_K] > 0.0:
+            m_arb = -par[P_ARB_K] * (phi_b - seat_roll)
+            work[3] += m_arb
+            m_twist += w_b * m_arb
+        if par[P_LD_C] > 0.0:
+            hd = par[P_LD_H]
+            # the bogie end of the damper: stopper base moved along the bogie's roll
+            base = drive[D_STOPPER_Y + b] + (hd - hst) * seat_roll
+            stretch = y[IY] + psi * xb + phi_b * hd - base - y[IDAMP + b]
+            f_bush = par[P_LD_K] * stretch
+            dydt[IDAMP + b] = f_bush / par[P_LD_C]
+            _add_force_moment(xb, 0.0, -hd, 0.0, -f_bush, 0.0, phi_b, theta, psi, work)
+            m_twist += w_b * _roll_moment(xb, 0.0, -hd, -f_bush, 0.0, phi_b, theta, psi)
+        else:
+            dydt[IDAMP + b] = 0.0
+    if par[P_DPV_AREA] > 0.0 and not deflated:
+        rt_over_a0p0 = par[P_R] * par[P_T0] / (par[P_AREA] * par[P_P0])
+        setting = par[P_DPV_DP]
+        for b in range(2):
+            left = 2 * b
+            right = left + 1
+            p_left = _spring_pressure(y, par, drive, left)
+            p_right = _spring_pressure(y, par, drive, right)
+            flow = 0.0  # left -> right [kg/s]
+            if p_left - p_right > setting:
+                flow = orifice_mass_flow(
+                    p_left,
+                    p_right + setting,
+                    par[P_DPV_AREA],
+                    par[P_T0],
+                    par[P_R],
+                    par[P_KAPPA],
+                    par[P_LINBAND],
+                )
+            elif p_right - p_left > setting:
+                flow = -orifice_mass_flow(
+                    p_right,
+                    p_left + setting,
+                    par[P_DPV_AREA],
+                    par[P_T0],
+                    par[P_R],
+                    par[P_KAPPA],
+                    par[P_LINBAND],
+                )
+            dydt[IH01 + left] -= rt_over_a0p0 * flow
+            dydt[IH01 + right] += rt_over_a0p0 * flow
+    return m_twist
+
+
+@njit(cache=True)
+def bogie_forces(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarray) -> None:
+    """Forces the car body puts on each bogie, the reactions of :func:`rhs`, into ``out``.
+
+    ``out`` (2, 6), one row per bogie, in the track-plane frame (y left, z up):
+
+    0, 1  vertical load at the left / right air spring seat, F_i (downward) [N]
+    2     lateral force, sum of the shear (reversed), stopper and damper forces [N]
+    3     sum of depth-below-the-CG times lateral force: hg for the shear, h_st for
+          the stopper, the damper line for the damper [N m]
+    4     anti-roll bar roll moment on the bogie, +k_arb (phi_end - phi_bogie) [N m]
+    5     longitudinal force at the spring tops (depth hg), shear reversed [N]
+    """
+    phi = y[IROLL]
+    theta = y[IPITCH]
+    psi = y[IYAW]
+    tau = y[ITWIST]
+    hg = par[P_HG]
+    hst = par[P_HST]
+    options = par[P_OPTIONS] != 0.0
+    deflated = options and par[P_DEFLATED] != 0.0
+    for b in range(2):
+        for c in range(6):
+            out[b, c] = 0.0
+    for i in range(4):
+        b = i // 2
+        xi = corner_x(par, i)
+        yi = corner_y(par, i)
+        phi_i = phi + twist_weight(i) * tau
+        height = par[P_HREF] + y[IZ] + yi * phi_i - xi * theta - drive[D_SEAT_Z + i]
+        h1 = height - y[IH2 + i]
+        if deflated:
+            f_vert = par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
+        else:
+            f_vert = air_spring_force(y[IH01 + i], h1, par[P_AREA], par[P_P0])
+        out[b, i % 2] = f_vert
+        qx = y[IX] - theta * hg - psi * yi - drive[D_SEAT_X + i]
+        qy = y[IY] + psi * xi + phi_i * hg - drive[D_SEAT_Y + i]
+        fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
+        out[b, 2] -= fy
+        out[b, 3] -= hg * fy
+        out[b, 5] -= fx
+    for b in range(2):
+        xb = par[P_A] if b == 0 else -par[P_A]
+        phi_b = phi + twist_weight(2 * b) * tau
+        d = y[IY] + psi * xb + phi_b * hst - drive[D_STOPPER_Y + b]
+        q = abs(d) - par[P_GAP]
+        if q > 0.0:
+            fst = par[P_A1] * math.tan(min(q, 0.5 * math.pi * par[P_A2]) / par[P_A2])
+            if d > 0.0:
+                fst = -fst
+            out[b, 2] -= fst
+            out[b, 3] -= hst * fst
+        if options:
+            seat_roll = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
+            if par[P_ARB_K] > 0.0:
+                out[b, 4] = par[P_ARB_K] * (phi_b - seat_roll)
+            if par[P_LD_C] > 0.0:
+                hd = par[P_LD_H]
+                base = drive[D_STOPPER_Y + b] + (hd - hst) * seat_roll
+                f_bush = par[P_LD_K] * (y[IY] + psi * xb + phi_b * hd - base - y[IDAMP + b])
+                out[b, 2] += f_bush
+                out[b, 3] += hd * f_bush
+
+
+@njit(cache=True)
+def bogie_forces_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
+    """:func:`bogie_forces` at every row of ``states`` (n, N_STATE) and ``drives``
+    (n, N_DRIVE); returns (n, 2, 6)."""
+    n = states.shape[0]
+    out = np.empty((n, 2, 6))
+    row = np.empty((2, 6))
+    for k in range(n):
+        bogie_forces(states[k], par, drives[k], row)
+        for b in range(2):
+            for c in range(6):
+                out[k, b, c] = row[b, c]
+    return out
 
 
 # ------------------------------------------------------------------ linear algebra
@@ -792,11 +1070,15 @@ def integrate(
                 # seat moves linearly within a step, which ends on the breakpoints)
                 wy = corner_y(par, i)
                 wx = -corner_x(par, i)
-                q0 = y[IZ] + wy * y[IROLL] + wx * y[IPITCH] - drv_probe[D_SEAT_Z + i]
-                q1 = y1[IZ] + wy * y1[IROLL] + wx * y1[IPITCH] - drv[D_SEAT_Z + i]
+                wt = wy * twist_weight(i)  # the body twist moves the corner too
+                q0 = (
+                    y[IZ] + wy * y[IROLL] + wt * y[ITWIST] + wx * y[IPITCH]
+                    - drv_probe[D_SEAT_Z + i]
+                )
+                q1 = y1[IZ] + wy * y1[IROLL] + wt * y1[ITWIST] + wx * y1[IPITCH] - drv[D_SEAT_Z + i]
                 seat_rate = (drv[D_SEAT_Z + i] - drv_probe[D_SEAT_Z + i]) / h
-                d0 = h * (f0[IZ] + wy * f0[IROLL] + wx * f0[IPITCH] - seat_rate)
-                d1 = h * (f1[IZ] + wy * f1[IROLL] + wx * f1[IPITCH] - seat_rate)
+                d0 = h * (f0[IZ] + wy * f0[IROLL] + wt * f0[ITWIST] + wx * f0[IPITCH] - seat_rate)
+                d1 = h * (f1[IZ] + wy * f1[IROLL] + wt * f1[ITWIST] + wx * f1[IPITCH] - seat_rate)
                 inv_l = 1.0 / par[P_LEVER]
                 c0 = (q0 + par[P_E1 + i]) * inv_l
                 c1 = d0 * inv_l
@@ -917,7 +1199,9 @@ def reference_height(vehicle) -> float:
     )
 
 
-def pack_parameters(vehicle, rods_m=(0.0, 0.0, 0.0, 0.0), force_height: float = 0.0) -> np.ndarray:
+def pack_parameters(
+    vehicle, rods_m=(0.0, 0.0, 0.0, 0.0), force_height: float = 0.0, deflated: bool = False
+) -> np.ndarray:
     """Flat parameter vector of the compiled core (layout: the ``P_*`` constants).
 
     Parameters
@@ -927,6 +1211,18 @@ def pack_parameters(vehicle, rods_m=(0.0, 0.0, 0.0, 0.0), force_height: float = 
         Rod offsets e_1..e_4 as lever-tip displacement [m].
     force_height : float
         Height of the external lateral force above the CG [m].
+    deflated : bool
+        Air springs deflated: each carries the body on its emergency spring
+        (``vehicle.emergency_spring``) in series with the laminated rubber, and no
+        air flows.
+
+    Notes
+    -----
+    ``P_OPTIONS`` is 1 when any optional part is present (a DPV flow area, an
+    anti-roll bar, a lateral damper, a torsionally flexible body, a proportional
+    LV) or the springs are deflated; 0 keeps :func:`rhs` on the seed's model.
+    The body torsion mode takes I_t = Ixx/4 (two rigid halves, each with half the
+    roll inertia, twisting by +-tau/2) and c_t = 2 zeta sqrt(k_t I_t).
     """
     cb, sp, st = vehicle.car_body, vehicle.air_spring, vehicle.sub_tank
     pn, lv, sh, ls = (
@@ -970,6 +1266,31 @@ def pack_parameters(vehicle, rods_m=(0.0, 0.0, 0.0, 0.0), force_height: float = 
     par[P_HREF] = reference_height(vehicle)
     par[P_FORCE_HEIGHT] = force_height
     par[P_E1 : P_E4 + 1] = np.asarray(rods_m, dtype=float)
+    dpv, arb, ld = vehicle.differential_pressure_valve, vehicle.anti_roll_bar, vehicle.lateral_damper
+    tors, prop = vehicle.body_torsion, vehicle.proportional_valve
+    par[P_DPV_DP] = dpv.opening_pressure
+    par[P_DPV_AREA] = dpv.flow_area
+    par[P_ARB_K] = arb.roll_stiffness
+    par[P_LD_C] = ld.damping
+    par[P_LD_K] = ld.series_stiffness
+    par[P_LD_H] = ld.depth_below_cg
+    par[P_TORS_K] = tors.torsional_stiffness
+    par[P_TORS_I] = 0.25 * cb.roll_inertia
+    par[P_TORS_C] = 2.0 * tors.damping_ratio * math.sqrt(par[P_TORS_K] * par[P_TORS_I])
+    par[P_PROP_SPAN] = math.radians(prop.full_opening_angle_deg)
+    par[P_DEFLATED] = 1.0 if deflated else 0.0
+    par[P_EMERG_K] = vehicle.emergency_spring.stiffness
+    par[P_DEFL_LOAD] = static_corner_load(vehicle)
+    par[P_DEFL_H1] = sp.air_column_height
+    any_option = (
+        dpv.flow_area > 0.0
+        or arb.roll_stiffness > 0.0
+        or ld.damping > 0.0
+        or tors.torsional_stiffness > 0.0
+        or prop.full_opening_angle_deg > 0.0
+        or deflated
+    )
+    par[P_OPTIONS] = 1.0 if any_option else 0.0
     return par
 
 
@@ -998,4 +1319,7 @@ def tolerance_scales(vehicle) -> np.ndarray:
     scale[IH2 : IH2 + 4] = 1e-2
     scale[IH01 : IH01 + 4] = vehicle.air_spring.air_column_height
     scale[IPSUB : IPSUB + 4] = vehicle.pneumatics.atmospheric_pressure
+    scale[ITWIST] = 1e-3  # 1 mrad
+    scale[ITWIST_RATE] = 1e-2  # 10 mrad/s
+    scale[IDAMP : IDAMP + 2] = 1e-2  # 10 mm
     return scale
