@@ -18,8 +18,9 @@ idx   meaning                                    unit
 
 Entries 0-27 are the dynamic states; 28-35 are quadratures (they feed nothing
 back). The twist and damper states belong to optional parts (MODEL.md section
-11); with those parts off they stay at zero. The leveling valves' discrete states (lever region, request, valve
-state, pending opening time) live beside ``y`` in the integrator.
+11); with those parts off they stay at zero. The leveling valves' discrete
+states (lever region, request, valve state, pending opening time) live beside
+``y`` in the integrator.
 
 Integration method
 ------------------
@@ -1072,7 +1073,10 @@ def integrate(
                 wx = -corner_x(par, i)
                 wt = wy * twist_weight(i)  # the body twist moves the corner too
                 q0 = (
-                    y[IZ] + wy * y[IROLL] + wt * y[ITWIST] + wx * y[IPITCH]
+                    y[IZ]
+                    + wy * y[IROLL]
+                    + wt * y[ITWIST]
+                    + wx * y[IPITCH]
                     - drv_probe[D_SEAT_Z + i]
                 )
                 q1 = y1[IZ] + wy * y1[IROLL] + wt * y1[ITWIST] + wx * y1[IPITCH] - drv[D_SEAT_Z + i]
@@ -1266,7 +1270,11 @@ def pack_parameters(
     par[P_HREF] = reference_height(vehicle)
     par[P_FORCE_HEIGHT] = force_height
     par[P_E1 : P_E4 + 1] = np.asarray(rods_m, dtype=float)
-    dpv, arb, ld = vehicle.differential_pressure_valve, vehicle.anti_roll_bar, vehicle.lateral_damper
+    dpv, arb, ld = (
+        vehicle.differential_pressure_valve,
+        vehicle.anti_roll_bar,
+        vehicle.lateral_damper,
+    )
     tors, prop = vehicle.body_torsion, vehicle.proportional_valve
     par[P_DPV_DP] = dpv.opening_pressure
     par[P_DPV_AREA] = dpv.flow_area
