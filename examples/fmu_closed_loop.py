@@ -121,7 +121,7 @@ class CarBody:
 class FmuCorners:
     """The four corners as the lvsim FMU, loaded with FMPy (FMI 2.0 co-simulation)."""
 
-    def __init__(self, fmu_path: str | Path) -> None:
+    def __init__(self, fmu_path: str | Path, rods_mm=None) -> None:
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -145,6 +145,10 @@ class FmuCorners:
         )
         self._href = [self.vr[f"corner{n}.reference_height"] for n in ids]
         self.fmu.instantiate()
+        if rods_mm is not None:  # FMU parameters: rod offsets [m]
+            self.fmu.setReal(
+                [self.vr[f"corner{n}.rod_offset"] for n in ids], [e * 1e-3 for e in rods_mm]
+            )
 
     def reference_heights(self) -> np.ndarray:
         return np.array(self.fmu.getReal(self._href))
@@ -277,6 +281,79 @@ def run_closed_loop(
     }
 
 
+def compare_with_lvsim_run(
+    rods_mm=(4.9, 0.0, 0.0, 4.9),
+    fmu: str | Path | None = None,
+    dt: float = 0.01,
+    duration: float = 200.0,
+    direct: bool = False,
+    vehicle: lvsim.Vehicle | None = None,
+) -> dict:
+    """Closed loop through the FMU (or the corner model in-process) against ``lvsim run``.
+
+    Returns a dict with the variation amounts of both (``variation_pa``,
+    ``lvsim_variation_pa`` [Pa]), their relative difference per bogie
+    (``difference_pct``), and the wall times per simulated second [ms/s]:
+    ``cosim_ms_per_s`` (host body + FMU), ``fmu_ms_per_s`` (the FMU alone,
+    driven through the same run's heights), ``lvsim_ms_per_s``.
+    """
+    vehicle = vehicle if vehicle is not None else lvsim.Vehicle.default()
+    scenario = lvsim.LateralLoadTest(duration=duration)
+    if direct:
+        corners = ModelCorners(vehicle, rods_mm)
+    else:
+        if fmu is None:
+            from lvsim.fmu import build_fmu
+
+            fmu = build_fmu(Path(tempfile.mkdtemp()) / "lvsim_suspension.fmu", vehicle, rods_mm)
+        corners = FmuCorners(fmu, rods_mm)
+    loop = run_closed_loop(corners, vehicle, scenario, dt)
+    ref = lvsim.simulate(vehicle, scenario, rods_mm)
+    walls = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        lvsim.simulate(vehicle, scenario, rods_mm)
+        walls.append(time.perf_counter() - t0)
+    var_ref = ref.variation()
+    result = {
+        "rods_mm": tuple(rods_mm),
+        "dt_s": dt,
+        "duration_s": duration,
+        "variation_pa": loop["variation_pa"],
+        "lvsim_variation_pa": var_ref,
+        "difference_pct": 100.0 * (loop["variation_pa"] - var_ref) / np.abs(var_ref),
+        "cosim_ms_per_s": 1e3 * loop["wall_s"] / duration,
+        "lvsim_ms_per_s": 1e3 * min(walls) / duration,
+    }
+    if not direct:
+        result["fmu_ms_per_s"] = 1e3 * fmu_cost(fmu, ref, rods_mm, dt) / duration
+    return result
+
+
+def fmu_cost(fmu: str | Path, ref, rods_mm, dt: float = 0.01) -> float:
+    """Wall time [s] of the FMU alone through the heights of an lvsim run ``ref``.
+
+    The heights are those of the run, linear between its output samples; no host
+    body is integrated, so this is what the FMU costs a host per step.
+    """
+    corners = FmuCorners(fmu, rods_mm)
+    heights = ref.spring_heights
+    times = ref.time
+    n_steps = int(round(times[-1] / dt))
+    rates = np.diff(heights, axis=0) / np.diff(times)[:, None]
+    corners.start(0.0, heights[0], rates[0])
+    t0 = time.perf_counter()
+    for k in range(n_steps):
+        t = k * dt
+        j = min(int(np.searchsorted(times, t + 1e-9, side="right")) - 1, rates.shape[0] - 1)
+        h = heights[j] + rates[j] * (t - times[j])
+        corners.exchange(list(h), list(rates[j]))
+        corners.step(t, dt)
+    wall = time.perf_counter() - t0
+    corners.close()
+    return wall
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rods", default="4.9,0,0,4.9", help="E1,E2,E3,E4 [mm]")
@@ -288,35 +365,21 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     rods = tuple(float(x) for x in args.rods.split(","))
-    vehicle = lvsim.Vehicle.default()
-    scenario = lvsim.LateralLoadTest(duration=args.duration)
-    if args.direct:
-        corners = ModelCorners(vehicle, rods)
-    else:
-        fmu = args.fmu
-        if fmu is None:
-            from lvsim.fmu import build_fmu
-
-            fmu = build_fmu(Path(tempfile.mkdtemp()) / "lvsim_suspension.fmu", vehicle, rods)
-        corners = FmuCorners(fmu)
-    loop = run_closed_loop(corners, vehicle, scenario, args.dt)
-    ref = lvsim.simulate(vehicle, scenario, rods)
-    var_ref = ref.variation()
-    t_ref = time.perf_counter()
-    lvsim.simulate(vehicle, scenario, rods)
-    t_ref = time.perf_counter() - t_ref
+    res = compare_with_lvsim_run(rods, args.fmu, args.dt, args.duration, args.direct)
     print(f"rods {rods} mm, communication step {args.dt * 1e3:g} ms, {args.duration:g} s")
     for b in range(2):
-        v, r = loop["variation_pa"][b], var_ref[b]
         print(
-            f"bogie {b + 1}: variation co-simulation {v / 1e3:9.3f} kPa, lvsim run "
-            f"{r / 1e3:9.3f} kPa, difference {100 * (v - r) / abs(r):+.3f} %"
+            f"bogie {b + 1}: variation co-simulation {res['variation_pa'][b] / 1e3:9.3f} kPa, "
+            f"lvsim run {res['lvsim_variation_pa'][b] / 1e3:9.3f} kPa, "
+            f"difference {res['difference_pct'][b]:+.3f} %"
         )
-    print(
-        f"wall time: co-simulation {loop['wall_s']:.2f} s "
-        f"({loop['wall_s'] / args.duration * 1e3:.1f} ms per simulated s), "
-        f"lvsim run {t_ref:.3f} s"
+    line = (
+        f"wall time per simulated second: co-simulation {res['cosim_ms_per_s']:.2f} ms, "
+        f"lvsim run {res['lvsim_ms_per_s']:.2f} ms"
     )
+    if "fmu_ms_per_s" in res:
+        line += f", FMU alone {res['fmu_ms_per_s']:.2f} ms"
+    print(line)
     return 0
 
 
