@@ -51,6 +51,10 @@ class SolverOptions:
         The finite-difference Jacobian is reused for up to this many accepted
         steps, and renewed at once after a rejected step or a valve switch
         (1 renews it at every step).
+    structured_solve : bool, default True
+        Solve the linear stage equations through the corner blocks and a 6 x 6
+        Schur complement (same solution as the dense LU, fewer operations);
+        False forces the dense LU (a cross-check).
     """
 
     rtol: float = 1e-6
@@ -61,6 +65,7 @@ class SolverOptions:
     max_steps: int = 1_000_000
     valves_enabled: bool = True
     jacobian_age: int = 8
+    structured_solve: bool = True
 
     def __post_init__(self) -> None:
         checks = {
@@ -149,6 +154,7 @@ def simulate(
         int(options.max_steps),
         bool(options.valves_enabled),
         int(options.jacobian_age),
+        bool(options.structured_solve),
     )
     if status != solver.OK:
         raise SimulationError(

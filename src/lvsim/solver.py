@@ -24,13 +24,15 @@ states (lever region, request, valve state, pending opening time) live beside
 
 Integration method
 ------------------
-ROS2, the two-stage L-stable Rosenbrock method of Verwer, Spee, Blom and
-Hundsdorfer (1999), gamma = 1 + 1/sqrt(2), second order with an embedded first
-order solution for step control. It is linearly implicit, so the stiff parts
-(the laminated rubber, time constant about c/k = 10 ms, and the sub tank
-orifice, whose linearised band makes time constants near 1.5 ms) cost one LU
-decomposition per step and never limit the step size. The Jacobian of the 24
-dynamic states is formed by forward differences at every step.
+ROS34PW2, the Rosenbrock-W method of Rang and Angermann (2005): 4 stages,
+order 3 with an embedded order-2 solution for step control, L-stable, and of
+order 3 with any Jacobian approximation. It is linearly implicit, so the stiff
+parts (the laminated rubber, time constant about c/k = 10 ms, and the sub tank
+orifice, whose linearised band makes time constants near 1.5 ms) never limit
+the step size. The Jacobian of the dynamic states is formed by forward
+differences and reused for several steps; the stage equations are solved
+through the bogie blocks and a Schur complement on the body positions (see
+``_has_structure``), or by a dense LU where that structure does not hold.
 
 Valve timing: the leveling valve logic is event-exact. After each accepted
 step the lever angles are checked at the step end and at interior points of the
@@ -788,6 +790,165 @@ def _solve_stage(mat, piv, jac, hg, rhs_v, u):
         u[r] = hg * acc
 
 
+# ------------------------------------------------------------ structured stage matrix
+# M = I/(h gamma) - J has, for this model, the structure
+#   positions  p: dp/dt = v exactly           (J_pp = 0, J_pv = I, J_pc = 0)
+#   velocities v: any dependence              (A = J_vp, D = J_vv, G = J_vc)
+#   other      c: no velocity dependence, and (E = J_cp, J_cv = 0,
+#                 no coupling between bogies   J_cc block diagonal per bogie)
+# where the positions are the six body coordinates and the body twist, and the
+# "other" states of a bogie are its springs' pneumatic states and its lateral
+# damper. Eliminating the bogie blocks and the velocities leaves a Schur
+# complement on the positions,
+#   S = (I/hg - D)/hg - A - G B^-1 E,  B = I/hg - J_cc,
+# far cheaper than the dense LU. The structure is checked on every new
+# Jacobian; where it does not hold the dense LU is used.
+POS_STATES = np.array([IX, IY, IZ, IROLL, IPITCH, IYAW, ITWIST])
+VEL_STATES = np.array([IVEL, IVEL + 1, IVEL + 2, IVEL + 3, IVEL + 4, IVEL + 5, ITWIST_RATE])
+N_POS = 7
+GROUP_STATES = np.array(
+    [
+        [IH2 + 0, IH2 + 1, IH01 + 0, IH01 + 1, IPSUB + 0, IPSUB + 1, IDAMP + 0],
+        [IH2 + 2, IH2 + 3, IH01 + 2, IH01 + 3, IPSUB + 2, IPSUB + 3, IDAMP + 1],
+    ]
+)
+N_GROUP = 7
+_STATE_KIND = np.zeros(N_DYN, dtype=np.int64)  # 0 position, 1 velocity, 2 + g bogie group
+_STATE_PARTNER = np.full(N_DYN, -1)  # velocity of each position
+for _k in range(N_POS):
+    _STATE_KIND[VEL_STATES[_k]] = 1
+    _STATE_PARTNER[POS_STATES[_k]] = VEL_STATES[_k]
+for _g in range(2):
+    for _j in range(N_GROUP):
+        _STATE_KIND[GROUP_STATES[_g, _j]] = 2 + _g
+
+
+@njit(cache=True)
+def _has_structure(jac: np.ndarray, active: np.ndarray) -> bool:
+    """True if the Jacobian has the structure the Schur solver assumes (see above).
+
+    ``active[k]`` is set False for a position/velocity pair that is switched
+    off (both its rows of J zero, e.g. the body twist of a rigid body); such a
+    pair is solved first as u = hg r, and its columns go to the right-hand side.
+    """
+    for k in range(N_POS):
+        p = POS_STATES[k]
+        v = VEL_STATES[k]
+        if jac[p, v] == 0.0:
+            for c in range(N_DYN):
+                if jac[p, c] != 0.0 or jac[v, c] != 0.0:
+                    return False
+            active[k] = False
+        else:
+            active[k] = True
+    for r in range(N_DYN):
+        kind = _STATE_KIND[r]
+        if kind == 0:
+            partner = _STATE_PARTNER[r]
+            for c in range(N_DYN):
+                v = jac[r, c]
+                if c == partner:
+                    if v != 0.0 and abs(v - 1.0) > 1e-6:
+                        return False
+                elif v != 0.0:
+                    return False
+        elif kind >= 2:
+            for c in range(N_DYN):
+                kc = _STATE_KIND[c]
+                if (kc == 1 or (kc >= 2 and kc != kind)) and jac[r, c] != 0.0:
+                    return False
+    return True
+
+
+@njit(cache=True)
+def _factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv) -> bool:
+    """Factorise the stage matrix through its bogie blocks and the Schur complement."""
+    inv = 1.0 / hg
+    for g in range(2):
+        for a in range(N_GROUP):
+            ra = GROUP_STATES[g, a]
+            for b in range(N_GROUP):
+                bmat[g, a, b] = -jac[ra, GROUP_STATES[g, b]]
+            bmat[g, a, a] += inv
+        if not _lu_factor(bmat[g], bpiv[g], N_GROUP):
+            return False
+        # W_g = B_g^-1 E_g, E = J_cp
+        for p in range(N_POS):
+            col = wmat[g, :, p]
+            for a in range(N_GROUP):
+                col[a] = jac[GROUP_STATES[g, a], POS_STATES[p]]
+            _lu_solve(bmat[g], bpiv[g], col, N_GROUP)
+    for r in range(N_POS):
+        vr = VEL_STATES[r]
+        for c in range(N_POS):
+            acc = -jac[vr, POS_STATES[c]] - inv * jac[vr, VEL_STATES[c]]
+            for g in range(2):
+                for a in range(N_GROUP):
+                    acc -= jac[vr, GROUP_STATES[g, a]] * wmat[g, a, c]
+            smat[r, c] = acc
+        smat[r, r] += inv * inv
+    for k in range(N_POS):
+        if not active[k]:
+            for c in range(N_POS):
+                smat[k, c] = 0.0
+                smat[c, k] = 0.0
+            smat[k, k] = 1.0
+    return _lu_factor(smat, spiv, N_POS)
+
+
+@njit(cache=True)
+def _solve_structured(
+    jac, hg, active, bmat, bpiv, wmat, smat, spiv, rhs_in, u, zbuf, up, rhs_v
+) -> None:
+    """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_structured`."""
+    inv = 1.0 / hg
+    for r in range(N_STATE):
+        rhs_v[r] = rhs_in[r]
+    for k in range(N_POS):
+        if not active[k]:  # switched-off pair: known at once, moved to the right side
+            p = POS_STATES[k]
+            v = VEL_STATES[k]
+            u_p = hg * rhs_in[p]
+            u_v = hg * rhs_in[v]
+            u[p] = u_p
+            u[v] = u_v
+            for r in range(N_STATE):
+                rhs_v[r] += jac[r, p] * u_p + jac[r, v] * u_v
+            rhs_v[p] = 0.0
+            rhs_v[v] = 0.0
+    for g in range(2):
+        for a in range(N_GROUP):
+            zbuf[g, a] = rhs_v[GROUP_STATES[g, a]]
+        _lu_solve(bmat[g], bpiv[g], zbuf[g], N_GROUP)
+    for r in range(N_POS):
+        vr = VEL_STATES[r]
+        acc = rhs_v[vr] + inv * rhs_v[POS_STATES[r]]
+        for c in range(N_POS):
+            acc -= jac[vr, VEL_STATES[c]] * rhs_v[POS_STATES[c]]
+        for g in range(2):
+            for a in range(N_GROUP):
+                acc += jac[vr, GROUP_STATES[g, a]] * zbuf[g, a]
+        up[r] = acc
+    _lu_solve(smat, spiv, up, N_POS)
+    for r in range(N_POS):
+        if active[r]:
+            u[POS_STATES[r]] = up[r]
+            u[VEL_STATES[r]] = inv * up[r] - rhs_v[POS_STATES[r]]
+        else:
+            up[r] = 0.0
+    for g in range(2):
+        for a in range(N_GROUP):
+            acc = zbuf[g, a]
+            for p in range(N_POS):
+                acc += wmat[g, a, p] * up[p]
+            u[GROUP_STATES[g, a]] = acc
+    for r in range(N_DYN, N_STATE):
+        acc = rhs_in[r]
+        for c in range(N_DYN):
+            acc += jac[r, c] * u[c]
+        u[r] = hg * acc
+
+
 @njit(cache=True)
 def _fail_code(flag):
     return FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
@@ -820,6 +981,7 @@ def integrate(
     max_steps: int,
     valves_enabled: bool,
     jac_every: int,
+    use_structure: bool,
 ):
     """Integrate the model from t = 0 to ``t_end`` with event-exact valve logic.
 
@@ -851,6 +1013,10 @@ def integrate(
         to this many accepted steps (1: new at every step); it is renewed at once
         after a rejected step or a valve switch. The W-method keeps its order
         with an aged Jacobian.
+    use_structure : bool
+        Solve the stage equations through the corner blocks and the 6 x 6 Schur
+        complement of the body positions when the Jacobian has that structure
+        (checked at every new Jacobian); False always uses the dense LU.
 
     Returns
     -------
@@ -882,6 +1048,16 @@ def integrate(
     jac = np.zeros((ns, n))
     mat = np.empty((n, n))
     piv = np.zeros(n, dtype=np.int64)
+    bmat = np.empty((2, N_GROUP, N_GROUP))
+    bpiv = np.zeros((2, N_GROUP), dtype=np.int64)
+    wmat = np.empty((2, N_GROUP, N_POS))
+    smat = np.empty((N_POS, N_POS))
+    spiv = np.zeros(N_POS, dtype=np.int64)
+    zbuf = np.empty((2, N_GROUP))
+    upos = np.empty(N_POS)
+    rv2 = np.empty(ns)
+    active = np.ones(N_POS, dtype=np.bool_)
+    structured = False
 
     valve = np.zeros(4, dtype=np.int64)
     request = np.zeros(4, dtype=np.int64)
@@ -960,12 +1136,16 @@ def integrate(
             stats[3] += 1
             jac_age = 0
             h_lu = -1.0
+            structured = ok and use_structure and _has_structure(jac, active)
         if ok and h != h_lu:
-            for r in range(n):
-                for c in range(n):
-                    mat[r, c] = -jac[r, c]
-                mat[r, r] += 1.0 / hg
-            ok = _lu_factor(mat, piv, n)
+            if structured:
+                ok = _factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv)
+            else:
+                for r in range(n):
+                    for c in range(n):
+                        mat[r, c] = -jac[r, c]
+                    mat[r, r] += 1.0 / hg
+                ok = _lu_factor(mat, piv, n)
             stats[5] += 1
             h_lu = h
         if not ok:
@@ -1016,7 +1196,12 @@ def integrate(
                 for j in range(st):
                     acc += STAGE_C[st, j] / h * u[j, r]
                 rv[r] = acc
-            _solve_stage(mat, piv, jac, hg, rv, u[st])
+            if structured:
+                _solve_structured(
+                    jac, hg, active, bmat, bpiv, wmat, smat, spiv, rv, u[st], zbuf, upos, rv2
+                )
+            else:
+                _solve_stage(mat, piv, jac, hg, rv, u[st])
         if not ok:
             h_prop = 0.25 * h
             stats[1] += 1
