@@ -100,7 +100,9 @@ def plot_variation_vs_indicators(
     return ax_lr.figure
 
 
-def plot_variation_vs_peak_force(table: pd.DataFrame, axes: Sequence[Axes] | None = None) -> Figure:
+def plot_variation_vs_peak_force(
+    table: pd.DataFrame, axes: Sequence[Axes] | None = None, *, group: str | None = None
+) -> Figure:
     """Variation and variation / e_diag against the peak lateral force (seed Fig. 8).
 
     Parameters
@@ -111,33 +113,49 @@ def plot_variation_vs_peak_force(table: pd.DataFrame, axes: Sequence[Axes] | Non
         ``status`` other than ``"ok"`` are left out.
     axes : two Axes, optional
         Where to draw (variation, variation / e_diag); a new figure if omitted.
+    group : str, optional
+        A column (e.g. a rod offset) whose values are drawn as separate series,
+        points joined by lines in order of force; default one point cloud per bogie.
     """
     ax_v, ax_n = _axes(axes, 2)
     rows = _ok_rows(table)
-    f_kn = rows["peak_force_abs_n"].to_numpy(float) * 1e-3
-    for b in (1, 2):
-        style = _BOGIE_STYLE[b]
-        ax_v.plot(
-            f_kn,
-            rows[f"variation_pa_{b}"].to_numpy(float) * 1e-3,
-            ls="none",
-            **style,
-            label=f"bogie {b}",
-        )
-        ax_n.plot(
-            f_kn,
-            rows[f"variation_per_e_diag_pa_per_deg_{b}"].to_numpy(float) * 1e-3,
-            ls="none",
-            **style,
-            label=f"bogie {b}",
-        )
+    if group is None:
+        series = [("", rows, 1.0)]
+    else:
+        values = sorted(rows[group].unique())
+        series = [
+            (f", {group} = {v:g}", rows[rows[group] == v].sort_values("peak_force_abs_n"),
+             0.35 + 0.65 * (k + 1) / len(values))
+            for k, v in enumerate(values)
+        ]  # fmt: skip
+    for suffix, part, alpha in series:
+        f_kn = part["peak_force_abs_n"].to_numpy(float) * 1e-3
+        for b in (1, 2):
+            style = _BOGIE_STYLE[b]
+            ls = "none" if group is None else "-"
+            ax_v.plot(
+                f_kn,
+                part[f"variation_pa_{b}"].to_numpy(float) * 1e-3,
+                ls=ls,
+                alpha=alpha,
+                **style,
+                label=f"bogie {b}{suffix}",
+            )
+            ax_n.plot(
+                f_kn,
+                part[f"variation_per_e_diag_pa_per_deg_{b}"].to_numpy(float) * 1e-3,
+                ls=ls,
+                alpha=alpha,
+                **style,
+                label=f"bogie {b}{suffix}",
+            )
     ax_v.set_ylabel("variation of pressure difference [kPa]")
     ax_n.set_ylabel("variation / e_diag [kPa/deg]")
     for ax in (ax_v, ax_n):
         ax.axhline(0.0, color="0.7", lw=0.8)
         ax.set_xlabel("max. lateral force [kN]")
         ax.grid(True, alpha=0.3)
-        ax.legend()
+        ax.legend(fontsize="small" if group is not None else None)
     return ax_v.figure
 
 
