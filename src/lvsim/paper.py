@@ -741,7 +741,9 @@ def _figures(study: PaperStudy) -> dict[str, Any]:
         "fig_montecarlo.png": plots.plot_variation_vs_indicators(
             study.montecarlo, study.montecarlo_correlation
         ),
-        "fig8_peak_force.png": plots.plot_variation_vs_peak_force(study.peak_force),
+        "fig8_peak_force.png": plots.plot_variation_vs_peak_force(
+            study.peak_force, group="rod_offset_mm"
+        ),
     }
 
 
