@@ -34,6 +34,7 @@ def default_table(vehicle):
         {"event_tol": 5e-7},  # halve the valve timing resolution
         {"max_step": 1.0},  # halve the largest step
         {"jacobian_age": 1},  # a fresh Jacobian at every step
+        {"structured_solve": False},  # dense LU instead of the Schur complement
     ],
 )
 def test_table3_is_converged(vehicle, default_table, options):
