@@ -1,0 +1,1164 @@
+"""Calibration: fit vehicle parameters to measured stationary-test records.
+
+Pipeline: records -> targets (model inputs and measured channels on a grid)
+-> robust least squares over chosen parameters -> fitted vehicle, uncertainty,
+residuals, overlay plot.
+
+Each record is simulated with its own inputs, taken from the record: the
+measured lateral force (re-zeroed on the rest before loading, smoothed and
+reduced to a piecewise-linear pattern, see :func:`force_pattern_from_record`)
+and the rod offsets e_i from the lever readings at rest before loading
+(MODEL.md 4: at rest the lever reading is the rod offset). The model starts in
+static equilibrium, as the car does before the test.
+
+Residuals
+---------
+The valve logic (dead zone, on-delay) makes the model a hybrid system: a
+small parameter change moves the instants at which the valves open and close,
+and now and then adds or removes an opening. The residuals are therefore
+continuous in the parameters only piecewise, with small jumps, and a
+finite-difference derivative over a tiny step measures the jumps, not the
+trend. The residuals are defined to keep that roughness small:
+
+- both the measured and the simulated channels are averaged over the bins of a
+  fixed time grid (``grid_step_s``, default 0.5 s; trapezoid means on the
+  actual samples, so irregular sampling is fine and noise averages out); a
+  shift of a valve event by a fraction of a bin then changes a residual by a
+  fraction of it instead of moving a sample across a switching edge;
+- pressures enter as changes from their mean over the rest before loading,
+  ``p_i(t) - p_i(rest)``: this removes the transducers' zero offsets and the
+  static load distribution, which the model does not know; they are divided
+  by ``pressure_scale_pa`` (default 1 kPa);
+- lever channels enter as lever-tip displacement [mm] (zero = centre of the
+  dead zone), divided by ``lever_scale_mm`` (default 1 mm). With the default
+  scales a 1 % change of a valve area moves both channel groups by similar
+  amounts;
+- the least-squares loss is robust (``soft_l1`` by default, transition at
+  ``f_scale`` = 1 scaled unit), so the few bins where a valve event is
+  mismatched in time do not dominate the cost.
+
+Parameters and derivatives
+--------------------------
+Parameters are fitted in log space, ``u = ln(x / x_start)``, when their
+allowed range is positive (all areas, volumes, stiffnesses), else linearly
+in units of ``|x_start|`` (or 1). The search bounds are the parameter's allowed
+range (``Vehicle.numeric_fields()``) intersected with
+``[x_start / search_factor, x_start * search_factor]`` (default factor 10).
+The Jacobian is a forward difference with a *relative* step of
+``diff_step`` = 3 % (not the square root of machine epsilon that scipy would
+use): the step must be larger than the spacing of the residual's jumps so
+that the difference measures the trend. Its columns are evaluated in
+parallel in worker processes (:class:`Evaluator`), each of which loads the
+compiled model once.
+
+Optimizer: ``scipy.optimize.least_squares``, trust-region reflective
+(``trf``) with bounds and the robust loss. Uncertainty: the standard error of
+``u`` from ``s^2 (J^T J)^-1`` with ``J`` the finite-difference Jacobian at the
+optimum and ``s^2 = |r|^2 / (m - n)`` the residual variance; a relative
+standard error of ``x``. Residuals on neighbouring bins are correlated (model
+error is smooth in time), so these are lower bounds of the real uncertainty.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lvsim.measured import ColumnMapping, RecordError, analyze_record, read_record
+from lvsim.params import Vehicle, VehicleError
+from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError
+from lvsim.simulation import SimulationError, SolverOptions, simulate
+
+__all__ = [
+    "ALIASES",
+    "FitError",
+    "FitOptions",
+    "FitResult",
+    "FitTarget",
+    "fit_records",
+    "force_pattern_from_record",
+    "prepare_target",
+    "resolve_parameters",
+    "simulate_target",
+    "write_fit",
+]
+
+ALIASES: dict[str, str] = {
+    "alpha_in": "leveling_valve.inlet_area",
+    "alpha_ex": "leveling_valve.exhaust_area",
+    "alpha_sub": "sub_tank.orifice_area",
+}
+"""Short parameter names accepted by :func:`resolve_parameters` (seed symbols)."""
+
+_LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+
+STAGES: dict[str, str] = {
+    "ramp": "up to two thirds of the loading ramp (the first valve openings)",
+    "loading": "up to the end of the loading ramp plus settle_s",
+    "hold": "up to the end of the hold at peak force",
+    "unloading": "up to the end of the unloading ramp plus settle_s",
+    "all": "the whole record",
+}
+"""Fitting stages: each fits the residuals on a growing time window of every
+record, starting from the previous stage's optimum."""
+
+
+class FitError(ValueError):
+    """Invalid calibration input (unknown parameter, bad option, unusable record)."""
+
+
+# --------------------------------------------------------------------------- options
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """Settings of the calibration (see the module docstring for the method).
+
+    Parameters
+    ----------
+    grid_step_s : float, default 0.5
+        Bin width of the residual grid [s].
+    pressure_scale_pa : float, default 1000.0
+        Pressure residuals are divided by this [Pa].
+    lever_scale_mm : float, default 1.0
+        Lever residuals are divided by this [mm]; ``inf`` leaves the levers out.
+    diff_step : float, default 0.03
+        Relative finite-difference step of the Jacobian [-].
+    loss : str, default "soft_l1"
+        ``least_squares`` loss: linear, soft_l1, huber, cauchy, arctan.
+    f_scale : float, default 1.0
+        Residual size where the robust loss turns from quadratic to linear
+        [scaled units].
+    max_evaluations : int, default 40
+        Most residual evaluations by the optimizer (Jacobians not counted).
+    search_factor : float, default 10.0
+        Search bounds ``[x_start / f, x_start * f]`` within the allowed range [-].
+    x_tol : float, default 1e-3
+        Stop when the step in the scaled parameters is below this (0.1 %) [-].
+    f_tol : float, default 1e-4
+        Stop when the cost falls by less than this share [-].
+    force_tolerance_n : float, default 100.0
+        Breakpoint tolerance of the force pattern fitted to the measured force
+        (:func:`force_pattern_from_record`) [N].
+    end_window : float, default 10.0
+        End window of the record analysis [s] (reported, not fitted).
+    rtol : float, default 1e-6
+        Integrator tolerance of the model runs.
+    workers : int or None, default None
+        Worker processes; None uses one per CPU (at most the number of
+        parallel runs); 1 evaluates in this process.
+    stages : tuple of str, default ("ramp", "loading", "hold", "all")
+        Time windows fitted one after the other (:data:`STAGES`), each from the
+        previous optimum; ``max_evaluations`` applies to each.
+    settle_s : float, default 5.0
+        Time after the end of a ramp added to the ``loading`` and
+        ``unloading`` windows [s].
+    """
+
+    grid_step_s: float = 0.5
+    pressure_scale_pa: float = 1000.0
+    lever_scale_mm: float = 1.0
+    diff_step: float = 0.03
+    loss: str = "soft_l1"
+    f_scale: float = 1.0
+    max_evaluations: int = 40
+    search_factor: float = 10.0
+    x_tol: float = 1e-3
+    f_tol: float = 1e-4
+    force_tolerance_n: float = 100.0
+    end_window: float = 10.0
+    rtol: float = 1e-6
+    workers: int | None = None
+    stages: tuple[str, ...] = ("ramp", "loading", "hold", "all")
+    settle_s: float = 5.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "grid_step_s",
+            "pressure_scale_pa",
+            "lever_scale_mm",
+            "diff_step",
+            "f_scale",
+            "x_tol",
+            "f_tol",
+            "force_tolerance_n",
+            "end_window",
+            "rtol",
+        )
+        for name in positive:
+            v = getattr(self, name)
+            ok = isinstance(v, int | float) and not isinstance(v, bool) and v > 0
+            if not ok or (math.isinf(v) and name != "lever_scale_mm") or math.isnan(v):
+                raise FitError(f"fit option {name} = {v!r}: must be a finite number > 0")
+        if not self.diff_step <= 0.5:
+            raise FitError(f"fit option diff_step = {self.diff_step:g}: allowed up to 0.5")
+        if not (isinstance(self.search_factor, int | float) and self.search_factor > 1.0):
+            raise FitError(f"fit option search_factor = {self.search_factor!r}: must be > 1")
+        if self.loss not in _LOSSES:
+            raise FitError(f"fit option loss = {self.loss!r}: allowed {', '.join(_LOSSES)}")
+        if not isinstance(self.max_evaluations, int) or self.max_evaluations < 1:
+            raise FitError(
+                f"fit option max_evaluations = {self.max_evaluations!r}: must be an int >= 1"
+            )
+        if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 1):
+            raise FitError(f"fit option workers = {self.workers!r}: must be an int >= 1")
+        stages = tuple(self.stages)
+        object.__setattr__(self, "stages", stages)
+        if not stages or any(st not in STAGES for st in stages):
+            raise FitError(
+                f"fit option stages = {self.stages!r}: give one or more of {', '.join(STAGES)}"
+            )
+        if not (isinstance(self.settle_s, int | float) and 0.0 <= self.settle_s < 1e4):
+            raise FitError(f"fit option settle_s = {self.settle_s!r}: must be >= 0 [s]")
+
+
+def resolve_parameters(names: str | Iterable[str]) -> list[str]:
+    """Dotted vehicle parameter names from names or aliases (:data:`ALIASES`).
+
+    Parameters
+    ----------
+    names : str or iterable of str
+        Comma-separated text or a sequence, e.g. ``"alpha_in,alpha_ex"`` or
+        ``["sub_tank.orifice_area"]``.
+
+    Raises
+    ------
+    FitError
+        Unknown, repeated or empty names.
+    """
+    items = names.split(",") if isinstance(names, str) else list(names)
+    items = [str(n).strip() for n in items]
+    if not items or any(not n for n in items):
+        raise FitError(
+            f"parameters {names!r}: give comma-separated names such as alpha_in,alpha_ex,"
+            "alpha_sub or dotted vehicle fields (see `lvsim params`)"
+        )
+    known = Vehicle.numeric_fields()
+    out = []
+    for n in items:
+        dotted = ALIASES.get(n, n)
+        if dotted not in known:
+            raise FitError(
+                f"unknown parameter {n!r}; use an alias ({', '.join(ALIASES)}) or a dotted "
+                "vehicle field (`lvsim params` lists them), e.g. leveling_valve.inlet_area"
+            )
+        if dotted in out:
+            raise FitError(f"parameter {n!r} ({dotted}) is given twice")
+        out.append(dotted)
+    return out
+
+
+# --------------------------------------------------------------------------- targets
+
+
+@dataclass(frozen=True)
+class FitTarget:
+    """One record prepared for the fit: model inputs and measured channels on a grid.
+
+    Attributes
+    ----------
+    name, source : str
+    duration_s : float
+        Simulated time, the record's span [s]; model time 0 is the record's
+        first sample.
+    rods_mm : 4 floats
+        Rod offsets from the lever readings at rest before loading [mm].
+    pattern : ForcePattern
+        Lateral force, re-zeroed and simplified, on model time [N].
+    grid_s : array (g,)
+        Bin centres on model time [s].
+    pressure_change_pa : array (g, 4)
+        Measured p_i minus its mean over the rest before loading, bin means [Pa].
+    lever_mm : array (g, 4)
+        Measured lever-tip displacement, bin means [mm].
+    variation_pa : array (2,)
+        Measured variation per bogie (``analyze_record``) [Pa].
+    e_diag_deg : float
+        Measured diagonal rod indicator [deg].
+    stage_ends_s : dict
+        End of each fitting stage (:data:`STAGES`) on model time [s].
+    """
+
+    name: str
+    source: str
+    duration_s: float
+    rods_mm: tuple[float, float, float, float]
+    pattern: ForcePattern
+    grid_s: np.ndarray
+    pressure_change_pa: np.ndarray
+    lever_mm: np.ndarray
+    variation_pa: np.ndarray
+    e_diag_deg: float
+    stage_ends_s: dict[str, float] = field(default_factory=dict)
+
+    def n_bins(self, stage: str = "all") -> int:
+        """Number of grid bins inside a stage's window."""
+        end = self.stage_ends_s.get(stage, self.duration_s)
+        return int(np.searchsorted(self.grid_s, end, side="right"))
+
+
+def bin_means(t: np.ndarray, y: np.ndarray, centres: np.ndarray, width: float) -> np.ndarray:
+    """Means of ``y`` over the bins ``[c - width/2, c + width/2]`` (trapezoid, irregular t).
+
+    Parameters
+    ----------
+    t : array (n,)
+        Increasing sample times [s].
+    y : array (n,) or (n, k)
+    centres : array (g,)
+        Bin centres [s], bins inside ``[t[0], t[-1]]``.
+    width : float
+        Bin width [s].
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    y2 = y.reshape(t.size, -1)
+    seg = 0.5 * (y2[1:] + y2[:-1]) * np.diff(t)[:, None]
+    integral = np.vstack([np.zeros((1, y2.shape[1])), np.cumsum(seg, axis=0)])
+    lo = np.clip(centres - 0.5 * width, t[0], t[-1])
+    hi = np.clip(centres + 0.5 * width, t[0], t[-1])
+    out = np.empty((centres.size, y2.shape[1]))
+    for j in range(y2.shape[1]):
+        out[:, j] = np.interp(hi, t, integral[:, j]) - np.interp(lo, t, integral[:, j])
+    out /= (hi - lo)[:, None]
+    return out.reshape((centres.size,) + y.shape[1:])
+
+
+def _simplify(t: np.ndarray, y: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of a piecewise-linear reduction of (t, y) within ``tol`` (Douglas-Peucker)."""
+    keep = np.zeros(t.size, dtype=bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, t.size - 1)]
+    while stack:
+        a, b = stack.pop()
+        if b - a < 2:
+            continue
+        ts, ys = t[a + 1 : b], y[a + 1 : b]
+        line = y[a] + (y[b] - y[a]) * (ts - t[a]) / (t[b] - t[a])
+        dev = np.abs(ys - line)
+        k = int(np.argmax(dev))
+        if dev[k] > tol:
+            m = a + 1 + k
+            keep[m] = True
+            stack.append((a, m))
+            stack.append((m, b))
+    return np.flatnonzero(keep)
+
+
+def _hat_matrix(t: np.ndarray, knots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segment index and weights of linear interpolation between ``knots`` at ``t``."""
+    k = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, knots.size - 2)
+    w = (t - knots[k]) / (knots[k + 1] - knots[k])
+    return k, 1.0 - w, w
+
+
+def _spline_values(t: np.ndarray, knots: np.ndarray, values: np.ndarray) -> np.ndarray:
+    k, w0, w1 = _hat_matrix(t, knots)
+    return w0 * values[k] + w1 * values[k + 1]
+
+
+def _fit_knot_values(t: np.ndarray, y: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """Least-squares values at fixed knots of a linear spline through (t, y)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.linalg import lsqr
+
+    k, w0, w1 = _hat_matrix(t, knots)
+    rows = np.concatenate([np.arange(t.size), np.arange(t.size)])
+    a = csr_matrix(
+        (np.concatenate([w0, w1]), (rows, np.concatenate([k, k + 1]))), shape=(t.size, knots.size)
+    )
+    return lsqr(a, y, atol=1e-12, btol=1e-12)[0]
+
+
+def force_pattern_from_record(
+    time_s: np.ndarray,
+    force_n: np.ndarray,
+    tolerance_n: float = 100.0,
+    bin_s: float = 0.05,
+    refine: bool = True,
+) -> ForcePattern:
+    """A piecewise-linear force pattern fitted to a measured (re-zeroed) force series.
+
+    The model is very sensitive to its force input: a lever that drifts slowly
+    across the dead-zone boundary during the hold turns a few newtons of
+    input error into a different valve opening time, or an opening more or
+    less. Neither the raw noisy samples nor a smoothed copy (which rounds the
+    corners of the ramps) is good enough; the pattern is fitted instead:
+
+    1. bin means of the force over ``bin_s`` (noise averaged, irregular
+       sampling handled);
+    2. breakpoints (knots) by the Douglas-Peucker rule, the fewest that keep a
+       linear interpolation of the bin means within ``tolerance_n``;
+    3. the knot values by linear least squares on the bin means, and, with
+       ``refine``, knot times and values together by nonlinear least squares
+       (a free-knot linear spline: corners land on the ramps' real corners).
+
+    Few breakpoints also keep the model fast: the integrator ends a step on
+    every breakpoint.
+
+    Parameters
+    ----------
+    time_s : array (n,)
+        Increasing time on model time (0 at the record's start) [s].
+    force_n : array (n,)
+        Lateral force [N].
+    tolerance_n : float, default 100.0
+        Knot placement tolerance [N]; well above the noise of the bin means.
+    bin_s : float, default 0.05
+        Bin width [s].
+    refine : bool, default True
+        Also fit the knot times.
+    """
+    from scipy.optimize import least_squares
+    from scipy.sparse import lil_matrix
+
+    t = np.asarray(time_s, dtype=float)
+    f = np.asarray(force_n, dtype=float)
+    span = t[-1] - t[0]
+    n_bins = max(int(math.floor(span / bin_s)), 2)
+    width = span / n_bins
+    centres = t[0] + (np.arange(n_bins) + 0.5) * width
+    fb = bin_means(t, f, centres, width)
+    tb = np.concatenate([[t[0]], centres, [t[-1]]])
+    fb = np.concatenate([[fb[0]], fb, [fb[-1]]])
+    knots = tb[_simplify(tb, fb, tolerance_n)]
+    values = _fit_knot_values(tb, fb, knots)
+    n_in = knots.size - 2
+    if refine and n_in > 0:
+        # each inner knot stays between the midpoints to its neighbours: order kept
+        mids = 0.5 * (knots[1:] + knots[:-1])
+        lo_t, hi_t = mids[:-1], mids[1:]
+        x0 = np.concatenate([knots[1:-1], values])
+        scale = np.concatenate([np.full(n_in, width * 4), np.full(values.size, tolerance_n)])
+
+        def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return np.concatenate([[knots[0]], x[:n_in], [knots[-1]]]), x[n_in:]
+
+        def residual(x: np.ndarray) -> np.ndarray:
+            kn, vals = unpack(x)
+            return _spline_values(tb, kn, vals) - fb
+
+        # a bin depends on the knots of its segment in the start layout and their
+        # neighbours (a knot may move by up to half a segment)
+        seg = np.clip(np.searchsorted(knots, tb, side="right") - 1, 0, knots.size - 2)
+        sparsity = lil_matrix((tb.size, x0.size), dtype=int)
+        for j in range(-1, 3):
+            kk = np.clip(seg + j, 0, knots.size - 1)
+            sparsity[np.arange(tb.size), n_in + kk] = 1
+            inner = (kk >= 1) & (kk <= knots.size - 2)
+            sparsity[np.flatnonzero(inner), kk[inner] - 1] = 1
+        eps = 1e-6 * width
+        sol = least_squares(
+            residual,
+            x0,
+            bounds=(
+                np.concatenate([lo_t + eps, np.full(values.size, -np.inf)]),
+                np.concatenate([hi_t - eps, np.full(values.size, np.inf)]),
+            ),
+            x_scale=scale,
+            jac_sparsity=sparsity,
+            method="trf",
+            xtol=1e-8,
+            max_nfev=200,
+        )
+        knots, values = unpack(sol.x)
+    return ForcePattern(tuple(float(x) for x in knots), tuple(float(x) for x in values))
+
+
+def prepare_target(
+    path: str | Path,
+    vehicle: Vehicle,
+    options: FitOptions | None = None,
+    mapping: ColumnMapping | str | Path | Mapping | None = None,
+) -> FitTarget:
+    """Read and analyse a record and put its channels on the residual grid.
+
+    Parameters
+    ----------
+    path : str or Path
+        Record file (see :func:`lvsim.measured.read_record`).
+    vehicle : Vehicle
+        Its lever length converts lever angles to tip displacement.
+    options : FitOptions, optional
+    mapping : mapping file, ColumnMapping or dict, optional
+
+    Raises
+    ------
+    RecordError
+        The record cannot be read or analysed.
+    """
+    o = options or FitOptions()
+    mp = mapping
+    if isinstance(mapping, str | Path):
+        from lvsim.measured import read_mapping
+
+        mp = read_mapping(mapping)
+    rec = read_record(path, mp)
+    lever = vehicle.leveling_valve.lever_length
+    phases_opts = mp.phases if isinstance(mp, ColumnMapping) else None
+    an = analyze_record(rec, o.end_window, lever, phases_opts)
+    t = rec.time_s
+    t0 = float(t[0])
+    tm = t - t0
+    duration = float(tm[-1])
+    if duration < 4 * o.grid_step_s:
+        raise RecordError(f"{rec.source}: the record lasts {duration:g} s, too short to fit")
+    n_bins = int(math.floor(duration / o.grid_step_s))
+    grid = (np.arange(n_bins) + 0.5) * o.grid_step_s
+    p = rec.pressures_pa
+    t_load = an.phases.t_load_start_s
+    from lvsim.analysis import window_mean
+
+    p_rest = window_mean(t, p, t[0], t_load)
+    p_grid = bin_means(tm, p - p_rest, grid, o.grid_step_s)
+    lever_mm = np.radians(rec.lever_angles_deg(lever)) * lever * 1e3
+    l_grid = bin_means(tm, lever_mm, grid, o.grid_step_s)
+    rods = tuple(float(x) for x in np.radians(an.lever_rest_deg) * lever * 1e3)
+    pattern = force_pattern_from_record(tm, an.force_n, o.force_tolerance_n)
+    ph = an.phases
+    ends = {
+        "ramp": ph.t_load_start_s - t0 + 2.0 / 3.0 * (ph.t_hold_start_s - ph.t_load_start_s),
+        "loading": ph.t_hold_start_s - t0 + o.settle_s,
+        "hold": ph.t_hold_end_s - t0,
+        "unloading": ph.t_unload_end_s - t0 + o.settle_s,
+        "all": duration,
+    }
+    ends = {k: float(min(max(v, 4 * o.grid_step_s), duration)) for k, v in ends.items()}
+    return FitTarget(
+        name=rec.name,
+        source=rec.source,
+        duration_s=duration,
+        rods_mm=rods,  # type: ignore[arg-type]
+        pattern=pattern,
+        grid_s=grid,
+        pressure_change_pa=p_grid,
+        lever_mm=l_grid,
+        variation_pa=an.variation_pa,
+        e_diag_deg=an.e_diag_deg,
+        stage_ends_s=ends,
+    )
+
+
+def simulate_target(
+    vehicle: Vehicle, target: FitTarget, options: FitOptions | None = None, stage: str = "all"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The model's channels for a target, on its grid, up to the end of a stage.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    target : FitTarget
+    options : FitOptions, optional
+    stage : str, default "all"
+        Simulate only up to this stage's end (:data:`STAGES`).
+
+    Returns
+    -------
+    pressure_change_pa : array (g, 4)
+        p_i(t) - p_i(0) (static equilibrium), bin means [Pa].
+    lever_mm : array (g, 4)
+        Lever-tip displacement, bin means [mm].
+
+    Raises
+    ------
+    SimulationError
+    """
+    o = options or FitOptions()
+    n = target.n_bins(stage)
+    grid = target.grid_s[:n]
+    duration = min(target.duration_s, float(grid[-1]) + o.grid_step_s)
+    scenario = LateralLoadTest(
+        pattern=target.pattern, duration=duration, end_window=min(10.0, duration)
+    )
+    solver_opts = SolverOptions(rtol=o.rtol, output_step=o.grid_step_s / 5.0)
+    res = simulate(vehicle, scenario, target.rods_mm, solver_opts)
+    p = res.spring_pressures
+    lever = vehicle.leveling_valve.lever_length
+    lever_mm = np.radians(res.lever_angles_deg) * lever * 1e3
+    return (
+        bin_means(res.time, p - p[0], grid, o.grid_step_s),
+        bin_means(res.time, lever_mm, grid, o.grid_step_s),
+    )
+
+
+def _block_size(target: FitTarget, options: FitOptions, stage: str) -> int:
+    return target.n_bins(stage) * (8 if math.isfinite(options.lever_scale_mm) else 4)
+
+
+def _residual_block(
+    vehicle: Vehicle, target: FitTarget, options: FitOptions, stage: str = "all"
+) -> tuple[np.ndarray, bool]:
+    """Scaled residuals of one target in a stage (pressures then levers); whether it ran."""
+    try:
+        p, lv = simulate_target(vehicle, target, options, stage)
+    except (SimulationError, ScenarioError):
+        return np.full(_block_size(target, options, stage), _FAILED_RESIDUAL), False
+    n = p.shape[0]
+    parts = [((p - target.pressure_change_pa[:n]) / options.pressure_scale_pa).ravel()]
+    if math.isfinite(options.lever_scale_mm):
+        parts.append(((lv - target.lever_mm[:n]) / options.lever_scale_mm).ravel())
+    return np.concatenate(parts), True
+
+
+_FAILED_RESIDUAL = 30.0
+"""Residual [scaled units] put on every bin of a run that failed (a stopper
+singularity at extreme parameters): large, finite, so the trust region shrinks."""
+
+
+# --------------------------------------------------------------------------- evaluator
+
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_init(vehicle_data: dict, targets: list[FitTarget], options: FitOptions) -> None:
+    _WORKER["vehicle"] = Vehicle.from_dict(vehicle_data)
+    _WORKER["targets"] = targets
+    _WORKER["options"] = options
+    # load the compiled model now (numba cache), not during the first evaluation
+    simulate(_WORKER["vehicle"], LateralLoadTest(duration=1.0, end_window=1.0))
+
+
+def _worker_eval(task: tuple[dict[str, float], int, str]) -> tuple[np.ndarray, bool]:
+    values, k, stage = task
+    target, options = _WORKER["targets"][k], _WORKER["options"]
+    try:
+        veh = _WORKER["vehicle"].with_values(values)
+    except VehicleError:
+        return np.full(_block_size(target, options, stage), _FAILED_RESIDUAL), False
+    return _residual_block(veh, target, options, stage)
+
+
+class Evaluator:
+    """Residuals of parameter sets over all targets, in worker processes.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Base vehicle; the fitted values replace its fields.
+    targets : list of FitTarget
+    options : FitOptions
+    workers : int
+        Worker processes; 1 evaluates in this process.
+
+    Use as a context manager; :meth:`evaluate` takes a list of parameter
+    dicts (dotted name -> value) and returns one residual vector each.
+    """
+
+    def __init__(
+        self, vehicle: Vehicle, targets: list[FitTarget], options: FitOptions, workers: int
+    ) -> None:
+        self.vehicle = vehicle
+        self.targets = targets
+        self.options = options
+        self.workers = workers
+        self.runs = 0
+        self.failed_runs = 0
+        self._pool: ProcessPoolExecutor | None = None
+
+    def __enter__(self) -> Evaluator:
+        if self.workers > 1:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=get_context("spawn"),
+                initializer=_worker_init,
+                initargs=(self.vehicle.to_dict(), self.targets, self.options),
+            )
+        else:
+            _worker_init(self.vehicle.to_dict(), self.targets, self.options)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def evaluate(self, points: Sequence[dict[str, float]], stage: str = "all") -> list[np.ndarray]:
+        tasks = [(dict(v), k, stage) for v in points for k in range(len(self.targets))]
+        if self._pool is not None:
+            results = list(self._pool.map(_worker_eval, tasks))
+        else:
+            results = [_worker_eval(t) for t in tasks]
+        self.runs += len(results)
+        self.failed_runs += sum(1 for _, ok in results if not ok)
+        nt = len(self.targets)
+        return [
+            np.concatenate([r for r, _ in results[i * nt : (i + 1) * nt]])
+            for i in range(len(points))
+        ]
+
+
+# --------------------------------------------------------------------------- fit
+
+
+@dataclass
+class FitResult:
+    """Outcome of :func:`fit_records`.
+
+    Attributes
+    ----------
+    parameters : list of str
+        Dotted names of the fitted parameters.
+    start, fitted, std_error : dict
+        Values and standard errors by dotted name [SI units of each field].
+    lower, upper : dict
+        Search bounds [SI].
+    log_scaled : dict
+        Whether each parameter was fitted in log space.
+    vehicle : Vehicle
+        The fitted vehicle.
+    cost_start, cost : float
+        Robust cost at the start and at the optimum [scaled units^2].
+    rms : list of dict
+        Per record: RMS of pressure (Pa) and lever (mm) residuals per spring,
+        at the start and at the optimum.
+    evaluations, model_runs, failed_runs : int
+        Residual evaluations (parameter sets, Jacobian columns included),
+        model runs (sets x records) and failed runs.
+    wall_s : float
+        Wall time of the fit [s].
+    success : bool
+    message : str
+    correlation : ndarray (n, n)
+        Correlation matrix of the fitted parameters.
+    stages : list of dict
+        Per stage: its name, the values and robust cost at its end, its
+        evaluations and the optimizer's message.
+    targets : list of FitTarget
+    simulated : list of (pressure_change_pa, lever_mm)
+        The fitted model's channels per target, on its grid.
+    simulated_start : list of (pressure_change_pa, lever_mm)
+        The start vehicle's channels.
+    options : FitOptions
+    """
+
+    parameters: list[str]
+    start: dict[str, float]
+    fitted: dict[str, float]
+    std_error: dict[str, float]
+    lower: dict[str, float]
+    upper: dict[str, float]
+    log_scaled: dict[str, bool]
+    vehicle: Vehicle
+    cost_start: float
+    cost: float
+    rms: list[dict[str, Any]]
+    evaluations: int
+    model_runs: int
+    failed_runs: int
+    wall_s: float
+    success: bool
+    message: str
+    correlation: np.ndarray
+    stages: list[dict[str, Any]]
+    targets: list[FitTarget] = field(repr=False)
+    simulated: list[tuple[np.ndarray, np.ndarray]] = field(repr=False)
+    simulated_start: list[tuple[np.ndarray, np.ndarray]] = field(repr=False)
+    options: FitOptions = field(default_factory=FitOptions)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary (the content of ``fit_summary.json``)."""
+        inv = {v: k for k, v in ALIASES.items()}
+        params = []
+        for n in self.parameters:
+            x, se = self.fitted[n], self.std_error[n]
+            params.append(
+                {
+                    "name": n,
+                    "alias": inv.get(n),
+                    "start": self.start[n],
+                    "fitted": x,
+                    "std_error": _finite_or_none(se),
+                    "rel_std_error_pct": _finite_or_none(100.0 * se / abs(x) if x else math.nan),
+                    "change_pct": 100.0 * (x / self.start[n] - 1.0) if self.start[n] else None,
+                    "lower": self.lower[n],
+                    "upper": self.upper[n],
+                    "log_scaled": self.log_scaled[n],
+                }
+            )
+        from lvsim import __version__
+
+        return {
+            "parameters": params,
+            "correlation": [[_finite_or_none(float(c)) for c in row] for row in self.correlation],
+            "cost_start": self.cost_start,
+            "cost": self.cost,
+            "residual_rms": self.rms,
+            "evaluations": self.evaluations,
+            "model_runs": self.model_runs,
+            "failed_runs": self.failed_runs,
+            "wall_s": self.wall_s,
+            "success": self.success,
+            "message": self.message,
+            "stages": self.stages,
+            "records": [
+                {
+                    "name": t.name,
+                    "source": t.source,
+                    "rods_mm": list(t.rods_mm),
+                    "e_diag_deg": t.e_diag_deg,
+                    "variation_pa": [float(v) for v in t.variation_pa],
+                    "duration_s": t.duration_s,
+                    "pattern_breakpoints": len(t.pattern.times),
+                }
+                for t in self.targets
+            ],
+            "options": asdict(self.options),
+            "lvsim_version": __version__,
+        }
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _search_bounds(name: str, x0: float, factor: float) -> tuple[float, float, bool]:
+    lo, hi, _ = Vehicle.numeric_fields()[name]
+    lo = -math.inf if lo is None else lo
+    hi = math.inf if hi is None else hi
+    log = lo >= 0.0 and x0 > 0.0
+    if log:
+        a, b = max(lo, x0 / factor), min(hi, x0 * factor)
+    else:
+        span = abs(x0) if x0 != 0.0 else 1.0
+        a, b = max(lo, x0 - factor * span), min(hi, x0 + factor * span)
+    if a <= lo:  # a strict lower bound (gt) must not be reached
+        a = lo + 1e-9 * max(abs(lo), abs(x0), 1e-300)
+    return a, b, log
+
+
+def _rms(p: np.ndarray, lv: np.ndarray, target: FitTarget) -> dict[str, Any]:
+    dp = p - target.pressure_change_pa
+    dl = lv - target.lever_mm
+    return {
+        "pressure_pa": [float(x) for x in np.sqrt(np.mean(dp**2, axis=0))],
+        "pressure_all_pa": float(np.sqrt(np.mean(dp**2))),
+        "lever_mm": [float(x) for x in np.sqrt(np.mean(dl**2, axis=0))],
+        "lever_all_mm": float(np.sqrt(np.mean(dl**2))),
+    }
+
+
+ProgressCallback = Callable[[str, int, float], None]
+"""Called after each evaluation with (stage, evaluations so far, robust cost of it)."""
+
+
+def _robust_cost(r: np.ndarray, loss: str, f_scale: float) -> float:
+    z = (r / f_scale) ** 2
+    if loss == "linear":
+        rho = z
+    elif loss == "soft_l1":
+        rho = 2.0 * (np.sqrt(1.0 + z) - 1.0)
+    elif loss == "huber":
+        rho = np.where(z <= 1.0, z, 2.0 * np.sqrt(z) - 1.0)
+    elif loss == "cauchy":
+        rho = np.log1p(z)
+    else:
+        rho = np.arctan(z)
+    return float(0.5 * f_scale**2 * np.sum(rho))
+
+
+def fit_records(
+    paths: Sequence[str | Path],
+    parameters: str | Iterable[str],
+    vehicle: Vehicle | None = None,
+    options: FitOptions | None = None,
+    mapping: ColumnMapping | str | Path | Mapping | None = None,
+    progress: ProgressCallback | None = None,
+) -> FitResult:
+    """Fit vehicle parameters to measured records by robust least squares.
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+        Record files; each is simulated with its own force and rods.
+    parameters : str or iterable of str
+        Dotted names or aliases (``alpha_in``, ``alpha_ex``, ``alpha_sub``).
+    vehicle : Vehicle, optional
+        Start values and every other parameter; default vehicle if omitted.
+    options : FitOptions, optional
+    mapping : optional
+        Column mapping shared by the records.
+    progress : callable, optional
+        ``progress(stage, evaluations, cost)`` after each evaluation.
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    FitError
+        Bad parameter names or options, no record, or the start vehicle fails.
+    RecordError
+        A record cannot be read or analysed.
+    """
+    from scipy.optimize import least_squares
+
+    t_wall = time.perf_counter()
+    o = options or FitOptions()
+    veh = vehicle if vehicle is not None else Vehicle.default()
+    names = resolve_parameters(parameters)
+    plist = [Path(p) for p in paths]
+    if not plist:
+        raise FitError("no record to fit; give one or more record files")
+    targets = [prepare_target(p, veh, o, mapping) for p in plist]
+    x0 = np.array([veh.value(n) for n in names])
+    lower, upper, log_scaled, unit = {}, {}, {}, np.empty(len(names))
+    u_lo, u_hi = np.empty(len(names)), np.empty(len(names))
+    for j, n in enumerate(names):
+        a, b, log = _search_bounds(n, x0[j], o.search_factor)
+        lower[n], upper[n], log_scaled[n] = a, b, log
+        if log:
+            unit[j] = math.nan
+            u_lo[j], u_hi[j] = math.log(a / x0[j]), math.log(b / x0[j])
+        else:
+            unit[j] = abs(x0[j]) if x0[j] != 0.0 else 1.0
+            u_lo[j], u_hi[j] = (a - x0[j]) / unit[j], (b - x0[j]) / unit[j]
+    is_log = np.array([log_scaled[n] for n in names])
+
+    def to_x(u: np.ndarray) -> np.ndarray:
+        return np.where(is_log, x0 * np.exp(np.where(is_log, u, 0.0)), x0 + u * unit)
+
+    def values(u: np.ndarray) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(names, to_x(u), strict=True)}
+
+    workers = o.workers
+    if workers is None:
+        workers = max(1, min(os.cpu_count() or 1, len(names) * len(targets)))
+    cache: dict[tuple[str, bytes], np.ndarray] = {}
+    counter = {"evaluations": 0}
+    stages_log: list[dict[str, Any]] = []
+
+    with Evaluator(veh, targets, o, workers) as ev:
+
+        def evaluate(us: list[np.ndarray], stage: str) -> list[np.ndarray]:
+            todo, seen = [], set()
+            for u in us:
+                key = (stage, u.tobytes())
+                if key not in cache and key not in seen:
+                    todo.append(u)
+                    seen.add(key)
+            if todo:
+                for u, r in zip(todo, ev.evaluate([values(u) for u in todo], stage), strict=True):
+                    cache[(stage, u.tobytes())] = r
+                    counter["evaluations"] += 1
+                    if progress is not None:
+                        progress(stage, counter["evaluations"], _robust_cost(r, o.loss, o.f_scale))
+            return [cache[(stage, u.tobytes())] for u in us]
+
+        def steps(u: np.ndarray) -> np.ndarray:
+            h = np.where(is_log, math.log1p(o.diff_step), o.diff_step)
+            return np.where(u + h > u_hi, -h, h)  # step away from a bound that is too close
+
+        def jacobian(u: np.ndarray, stage: str) -> np.ndarray:
+            u = np.asarray(u, dtype=float)
+            h = steps(u)
+            pts = [u.copy() for _ in names]
+            for j in range(len(names)):
+                pts[j][j] += h[j]
+            f0, *fs = evaluate([u, *pts], stage)
+            return np.column_stack([(f - f0) / h[j] for j, f in enumerate(fs)])
+
+        u = np.zeros(len(names))
+        r0 = evaluate([u], "all")[0]
+        if np.any(r0 == _FAILED_RESIDUAL):
+            raise FitError("the model fails with the start vehicle; check the vehicle file")
+        sol = None
+        for stage in o.stages:
+            n_before = counter["evaluations"]
+            sol = least_squares(
+                lambda v, st=stage: evaluate([np.asarray(v, dtype=float)], st)[0],
+                u,
+                jac=lambda v, st=stage: jacobian(v, st),
+                bounds=(u_lo, u_hi),
+                method="trf",
+                loss=o.loss,
+                f_scale=o.f_scale,
+                x_scale=1.0,
+                xtol=o.x_tol,
+                ftol=o.f_tol,
+                gtol=1e-10,
+                max_nfev=o.max_evaluations,
+            )
+            u = np.asarray(sol.x, dtype=float)
+            stages_log.append(
+                {
+                    "stage": stage,
+                    "values": values(u),
+                    "cost": float(sol.cost),
+                    "evaluations": counter["evaluations"] - n_before,
+                    "message": str(sol.message),
+                }
+            )
+        r_opt = evaluate([u], "all")[0]
+        j_opt = jacobian(u, "all")
+    n_par = len(names)
+    dof = max(r_opt.size - n_par, 1)
+    s2 = float(r_opt @ r_opt) / dof
+    cov_u = s2 * np.linalg.pinv(j_opt.T @ j_opt)
+    se_u = np.sqrt(np.clip(np.diag(cov_u), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov_u / np.outer(se_u, se_u)
+    x_opt = to_x(u)
+    fitted = {n: float(v) for n, v in zip(names, x_opt, strict=True)}
+    std_error = {
+        n: float(x_opt[j] * se_u[j] if is_log[j] else unit[j] * se_u[j])
+        for j, n in enumerate(names)
+    }
+    fitted_vehicle = veh.with_values(fitted)
+    sim = [simulate_target(fitted_vehicle, t, o) for t in targets]
+    sim0 = [simulate_target(veh, t, o) for t in targets]
+    rms = []
+    for t, (p, lv), (p0, lv0) in zip(targets, sim, sim0, strict=True):
+        rms.append({"record": t.name, "start": _rms(p0, lv0, t), "fitted": _rms(p, lv, t)})
+    assert sol is not None
+    return FitResult(
+        parameters=names,
+        start={n: float(v) for n, v in zip(names, x0, strict=True)},
+        fitted=fitted,
+        std_error=std_error,
+        lower=lower,
+        upper=upper,
+        log_scaled=log_scaled,
+        vehicle=fitted_vehicle,
+        cost_start=_robust_cost(r0, o.loss, o.f_scale),
+        cost=_robust_cost(r_opt, o.loss, o.f_scale),
+        rms=rms,
+        evaluations=counter["evaluations"],
+        model_runs=ev.runs,
+        failed_runs=ev.failed_runs,
+        wall_s=time.perf_counter() - t_wall,
+        success=bool(sol.success),
+        message=str(sol.message),
+        correlation=corr,
+        stages=stages_log,
+        targets=targets,
+        simulated=sim,
+        simulated_start=sim0,
+        options=o,
+    )
+
+
+def write_fit(result: FitResult, out_dir: str | Path) -> dict[str, Any]:
+    """Write the calibration report to a folder.
+
+    Files: ``fit_summary.json`` (:meth:`FitResult.summary`),
+    ``fitted_vehicle.toml`` (``Vehicle.to_toml``), ``fit_channels.parquet``
+    (measured, start and fitted channels on the grid, per record),
+    ``fit_overlay.png`` (measured and simulated channels) and ``fit.html``.
+
+    Parameters
+    ----------
+    result : FitResult
+    out_dir : str or Path
+        Created if missing.
+
+    Returns
+    -------
+    dict
+        The summary.
+    """
+    import pandas as pd
+
+    from lvsim.report import figure_png, html_page, img_tag
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = result.summary()
+    (out / "fit_summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    result.vehicle.to_toml(out / "fitted_vehicle.toml")
+    frames = []
+    for t, (p, lv), (p0, lv0) in zip(
+        result.targets, result.simulated, result.simulated_start, strict=True
+    ):
+        cols: dict[str, Any] = {"record": t.name, "time_s": t.grid_s}
+        for k in range(4):
+            cols[f"p{k + 1}_change_measured_pa"] = t.pressure_change_pa[:, k]
+            cols[f"p{k + 1}_change_fitted_pa"] = p[:, k]
+            cols[f"p{k + 1}_change_start_pa"] = p0[:, k]
+        for k in range(4):
+            cols[f"lever{k + 1}_measured_mm"] = t.lever_mm[:, k]
+            cols[f"lever{k + 1}_fitted_mm"] = lv[:, k]
+            cols[f"lever{k + 1}_start_mm"] = lv0[:, k]
+        frames.append(pd.DataFrame(cols))
+    pd.concat(frames, ignore_index=True).to_parquet(out / "fit_channels.parquet", index=False)
+    fig = plot_fit_overlay(result)
+    png = figure_png(fig)
+    (out / "fit_overlay.png").write_bytes(png)
+    params = pd.DataFrame(summary["parameters"]).drop(columns=["log_scaled"])
+    rms_rows = []
+    for r in result.rms:
+        for stage in ("start", "fitted"):
+            rms_rows.append(
+                {
+                    "record": r["record"],
+                    "vehicle": stage,
+                    **{f"p{k + 1} [Pa]": v for k, v in enumerate(r[stage]["pressure_pa"])},
+                    **{f"lever{k + 1} [mm]": v for k, v in enumerate(r[stage]["lever_mm"])},
+                }
+            )
+    text = [
+        f"{len(result.targets)} record(s), {len(result.parameters)} parameter(s); "
+        f"{result.evaluations} evaluations ({result.model_runs} model runs, "
+        f"{result.failed_runs} failed) in {result.wall_s:.1f} s; cost "
+        f"{result.cost_start:.4g} -> {result.cost:.4g}; optimizer: {result.message}",
+        "Residuals: pressure changes from the rest before loading and lever-tip "
+        "displacements, bin means on a fixed grid; standard errors from the "
+        "finite-difference Jacobian at the optimum (lower bounds: the residuals of "
+        "neighbouring bins are correlated).",
+    ]
+    page = html_page(
+        "lvsim: calibration",
+        [
+            ("Summary", text),
+            ("Fitted parameters", [params]),
+            ("Residual RMS per channel", [pd.DataFrame(rms_rows)]),
+            ("Measured and simulated channels", [img_tag(png, "overlay")]),
+        ],
+    )
+    (out / "fit.html").write_text(page, encoding="utf-8")
+    return summary
+
+
+def plot_fit_overlay(result: FitResult):
+    """Measured, start and fitted channels of every record (one row per record).
+
+    Left: pressure changes from the rest before loading [kPa]; right: lever-tip
+    displacement [mm]. Returns a matplotlib Figure.
+    """
+    from matplotlib.figure import Figure
+
+    n = len(result.targets)
+    fig = Figure(figsize=(13.0, 3.6 * n), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(n, 2, squeeze=False))
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+    for i, (t, (p, lv), (p0, lv0)) in enumerate(
+        zip(result.targets, result.simulated, result.simulated_start, strict=True)
+    ):
+        ax_p, ax_l = axes[i]
+        for k in range(4):
+            c = colors[k]
+            ax_p.plot(t.grid_s, t.pressure_change_pa[:, k] * 1e-3, ".", ms=2, color=c)
+            ax_p.plot(t.grid_s, p[:, k] * 1e-3, "-", lw=1.0, color=c, label=f"p{k + 1}")
+            ax_p.plot(t.grid_s, p0[:, k] * 1e-3, ":", lw=0.8, color=c)
+            ax_l.plot(t.grid_s, t.lever_mm[:, k], ".", ms=2, color=c)
+            ax_l.plot(t.grid_s, lv[:, k], "-", lw=1.0, color=c, label=f"lever {k + 1}")
+            ax_l.plot(t.grid_s, lv0[:, k], ":", lw=0.8, color=c)
+        ax_p.set_ylabel("p - p(rest) [kPa]")
+        ax_l.set_ylabel("lever tip [mm]")
+        for ax in (ax_p, ax_l):
+            ax.set_xlabel("time [s]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize="small", ncol=4, title=". measured, - fitted, : start")
+        ax_p.set_title(f"{t.name}: pressures")
+        ax_l.set_title(f"{t.name}: levers")
+    return fig
