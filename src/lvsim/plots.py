@@ -17,6 +17,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 __all__ = [
+    "plot_channel_overlay",
     "plot_dp_force_loop",
     "plot_dp_force_loops",
     "plot_force_phases",
@@ -277,3 +278,55 @@ def plot_dp_force_loops(
     for ax in axes[n:]:
         ax.set_visible(False)
     return fig
+
+
+def plot_channel_overlay(
+    time_s: np.ndarray,
+    measured: np.ndarray,
+    simulated: np.ndarray,
+    *,
+    start: np.ndarray | None = None,
+    scale: float = 1.0,
+    ylabel: str = "",
+    labels: Sequence[str] = ("1", "2", "3", "4"),
+    title: str | None = None,
+    ax: Axes | None = None,
+) -> Figure:
+    """Measured channels (dots) against simulated ones (lines), e.g. a calibration.
+
+    Parameters
+    ----------
+    time_s : array (n,)
+        Time [s].
+    measured, simulated : array (n, k)
+        One column per channel, in SI units.
+    start : array (n, k), optional
+        A second simulation (e.g. before the fit), drawn dotted.
+    scale : float, default 1.0
+        Display factor (e.g. 1e-3 for kPa from Pa).
+    ylabel : str
+        Axis label with the display unit.
+    labels : sequence of str
+        Channel names.
+    title : str, optional
+    ax : Axes, optional
+    """
+    (ax,) = _axes(ax, 1, width=6.5)
+    t = np.asarray(time_s, dtype=float)
+    m = np.asarray(measured, dtype=float) * scale
+    s = np.asarray(simulated, dtype=float) * scale
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+    for k in range(m.shape[1]):
+        c = colors[k % len(colors)]
+        ax.plot(t, m[:, k], ".", ms=2.5, color=c, alpha=0.6)
+        ax.plot(t, s[:, k], "-", lw=1.0, color=c, label=labels[k])
+        if start is not None:
+            ax.plot(t, np.asarray(start, dtype=float)[:, k] * scale, ":", lw=0.8, color=c)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    note = ". measured, - simulated" + (", : start" if start is not None else "")
+    ax.legend(fontsize="small", ncol=min(4, m.shape[1]), title=note, title_fontsize="small")
+    if title:
+        ax.set_title(title)
+    return ax.figure
