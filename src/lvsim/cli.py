@@ -40,6 +40,20 @@ def _fail(message: str, code: int) -> None:
     raise typer.Exit(code)
 
 
+_LAZY_INPUT_ERRORS = (("lvsim.measured", "RecordError"), ("lvsim.fit", "FitError"))
+"""Input error classes of modules the commands import lazily (exit code 2)."""
+
+
+def _lazy_input_errors() -> tuple[type[BaseException], ...]:
+    # a module that is not loaded cannot have raised its error: no import needed
+    found = []
+    for module, name in _LAZY_INPUT_ERRORS:
+        mod = sys.modules.get(module)
+        if mod is not None:
+            found.append(getattr(mod, name))
+    return tuple(found)
+
+
 def handle_errors(func):
     """Turn user mistakes into exit code 2 and failed simulations into exit code 1."""
 
@@ -53,6 +67,10 @@ def handle_errors(func):
             _fail(str(exc), EXIT_FAILED)
         except OSError as exc:
             _fail(f"{exc.strerror or exc}: {exc.filename or ''}".strip(), EXIT_INVALID)
+        except Exception as exc:
+            if isinstance(exc, _lazy_input_errors()):  # RecordError, FitError
+                _fail(str(exc), EXIT_INVALID)
+            raise
 
     return wrapper
 
