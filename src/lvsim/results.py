@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from lvsim import solver
+from lvsim import wheel_loads as wl
 from lvsim.analysis import pressure_differences, rod_angles_deg, rod_indicators, window_mean
 
 __all__ = ["Result"]
@@ -36,7 +37,7 @@ class Result:
     ----------
     time : ndarray (n,)
         Output times [s].
-    states : ndarray (n, 32)
+    states : ndarray (n, N_STATE)
         Model states (layout: :mod:`lvsim.solver`).
     valve_states : ndarray (n, 4)
         Valve state during the step holding each sample: +1 inlet, 0, -1 exhaust.
@@ -141,6 +142,54 @@ class Result:
         return spring + sub
 
     @cached_property
+    def body_on_bogie_forces(self) -> np.ndarray:
+        """Forces of the car body on each bogie (n, 2, 6), :func:`lvsim.solver.bogie_forces`."""
+        return solver.bogie_forces_series(
+            np.ascontiguousarray(self.states),
+            self.parameters,
+            np.ascontiguousarray(self.drive),
+        )
+
+    @cached_property
+    def bogie_kinematics(self) -> dict[str, np.ndarray]:
+        """Track inputs of the bogies at the output times (zeros for bogies fixed level).
+
+        Keys ``lateral_acceleration`` (n, 2) [m/s^2], ``bogie_roll`` (n, 2) [rad],
+        ``wheelset_roll`` (n, 4) [rad], ``roll_acceleration`` (n, 2) [rad/s^2];
+        see :func:`lvsim.wheel_loads.wheel_loads`.
+        """
+        provider = getattr(self.scenario, "bogie_kinematics", None)
+        given = provider(self.vehicle, self.time) if provider is not None else {}
+        n = self.time.size
+        return {
+            "lateral_acceleration": given.get("lateral_acceleration", np.zeros((n, 2))),
+            "bogie_roll": given.get("bogie_roll", np.zeros((n, 2))),
+            "wheelset_roll": given.get("wheelset_roll", np.zeros((n, 4))),
+            "roll_acceleration": given.get("roll_acceleration", np.zeros((n, 2))),
+        }
+
+    @cached_property
+    def wheel_loads(self) -> np.ndarray:
+        """The eight wheel loads Q [N] (n, 8), order :data:`lvsim.wheel_loads.WHEEL_LABELS`."""
+        return wl.wheel_loads(self.vehicle, self.body_on_bogie_forces, **self.bogie_kinematics)
+
+    @cached_property
+    def wheel_imbalance(self) -> np.ndarray:
+        """Wheel load imbalance per axle (Q_L - Q_R)/(Q_L + Q_R) [-] (n, 4)."""
+        return wl.axle_imbalance(self.wheel_loads)
+
+    @cached_property
+    def wheel_unloading(self) -> np.ndarray:
+        """Largest dQ/Q0 of each bogie's wheels, Q0 the wheel loads at t = 0 [-] (n, 2)."""
+        return wl.max_unloading(self.wheel_loads, self.wheel_loads[0])
+
+    def wheel_loads_end(self, end_window: float | None = None) -> np.ndarray:
+        """Mean wheel loads over the last ``end_window`` seconds of the run [N] (8,)."""
+        window = self.scenario.end_window if end_window is None else end_window
+        t_end = float(self.time[-1])
+        return window_mean(self.time, self.wheel_loads, t_end - window, t_end)
+
+    @cached_property
     def pressure_differences(self) -> np.ndarray:
         """dP_1 = p_1 - p_2 and dP_2 = p_3 - p_4 [Pa] (n, 2)."""
         return pressure_differences(self.spring_pressures)
@@ -174,6 +223,13 @@ class Result:
             cols[f"air_out{n}_kg"] = s[:, solver.IAIROUT + i]
         cols["dp1_pa"] = self.pressure_differences[:, 0]
         cols["dp2_pa"] = self.pressure_differences[:, 1]
+        cols["twist_deg"] = np.degrees(s[:, solver.ITWIST])
+        for k, label in enumerate(wl.WHEEL_LABELS):
+            cols[f"wheel_load_{label}_n"] = self.wheel_loads[:, k]
+        for a in range(4):
+            cols[f"wheel_imbalance_axle{a + 1}"] = self.wheel_imbalance[:, a]
+        for b in range(2):
+            cols[f"unloading_bogie{b + 1}"] = self.wheel_unloading[:, b]
         return pd.DataFrame(cols)
 
     # ------------------------------------------------------------------ summary
@@ -219,7 +275,11 @@ class Result:
         pattern with a single peak point gives the value at that instant.
         """
         window = self.scenario.end_window if end_window is None else end_window
-        start, stop = self.scenario.force_pattern.peak_hold()
+        interval = getattr(self.scenario, "peak_interval", None)
+        if interval is not None:
+            start, stop = interval()
+        else:
+            start, stop = self.scenario.force_pattern.peak_hold()
         stop = min(stop, float(self.time[-1]))
         t0 = max(start, stop - window)
         if stop - t0 < 1e-9:
@@ -257,8 +317,33 @@ class Result:
             "duration_s": float(self.time[-1]),
             "end_window_s": float(window),
             "solver": dict(self.stats),
+            **self._wheel_summary(window),
             "lvsim_version": _version(),
         }
+
+    def _wheel_summary(self, window: float) -> dict:
+        """Wheel load keys of the summary (MODEL.md section 11)."""
+        limits = self.vehicle.wheel_load_limits
+        q_start = self.wheel_loads[0]
+        q_end = self.wheel_loads_end(window)
+        imbalance_end = wl.axle_imbalance(q_end)
+        unloading = self.wheel_unloading.max(axis=0)
+        out = {
+            "wheel_load_n": {"start": _floats(q_start), "end": _floats(q_end)},
+            "wheel_imbalance_start": _floats(wl.axle_imbalance(q_start)),
+            "wheel_imbalance_end": _floats(imbalance_end),
+            "max_unloading": _floats(unloading),
+            "wheel_load_checks": {
+                "imbalance_limit": float(limits.imbalance),
+                "imbalance_end_ok": bool(np.all(np.abs(imbalance_end) <= limits.imbalance)),
+                "unloading_limit": float(limits.unloading),
+                "unloading_ok": bool(np.all(unloading <= limits.unloading)),
+            },
+        }
+        extra = getattr(self.scenario, "summary_extra", None)
+        if extra is not None:
+            out.update(extra(self, window))
+        return out
 
     # ------------------------------------------------------------------ export
     def write(

@@ -12,14 +12,39 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["ForcePattern", "LateralLoadTest", "ScenarioError", "default_pattern"]
+__all__ = ["ForcePattern", "LateralLoadTest", "Scenario", "ScenarioError", "default_pattern"]
 
 
 class ScenarioError(ValueError):
     """Invalid scenario input; the message names the field and the value."""
+
+
+@runtime_checkable
+class Scenario(Protocol):
+    """What :func:`lvsim.simulate` needs from a scenario.
+
+    Required: ``duration`` [s], ``end_window`` [s], ``force_height`` [m],
+    ``force_pattern`` (the lateral force at the CG, a :class:`ForcePattern`) and
+    ``drive_table(vehicle)``, the breakpoints [s] and the solver's input table
+    (m, N_DRIVE). Optional, looked up with ``getattr``: ``deflated`` (air
+    springs deflated, bool), ``peak_interval()`` (start, stop of the phase whose
+    end gives dP at peak [s]), ``bogie_kinematics(vehicle, times)`` (track inputs
+    of the wheel load model, see :func:`lvsim.wheel_loads.wheel_loads`) and
+    ``summary_extra(result, end_window)`` (a dict merged into the summary).
+    """
+
+    duration: float
+    end_window: float
+    force_height: float
+
+    @property
+    def force_pattern(self) -> ForcePattern: ...
+
+    def drive_table(self, vehicle: Any = None) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -218,8 +243,11 @@ class LateralLoadTest:
         """The pattern actually applied [N]."""
         return self._pattern
 
-    def drive_table(self) -> tuple[np.ndarray, np.ndarray]:
-        """Breakpoints [s] and the solver's input table (m, N_DRIVE): bogies fixed."""
+    def drive_table(self, vehicle: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Breakpoints [s] and the solver's input table (m, N_DRIVE): bogies fixed.
+
+        ``vehicle`` is not needed here (the scenario protocol passes it).
+        """
         from lvsim.solver import D_FORCE_Y, N_DRIVE
 
         times, forces = self._pattern.arrays()

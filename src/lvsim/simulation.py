@@ -113,8 +113,10 @@ def simulate(
     ----------
     vehicle : Vehicle, optional
         Vehicle data; the default (assumed) vehicle when omitted.
-    scenario : LateralLoadTest, optional
+    scenario : LateralLoadTest or any :class:`lvsim.scenarios.Scenario`, optional
         Force pattern and duration; 20 kN default pattern, 200 s when omitted.
+        A curve passage (:class:`lvsim.track.CurvePassage`) or a twist test
+        (:class:`lvsim.track.TwistTest`) moves the bogies as well.
     rods_mm : sequence of 4 float
         LV rod offsets e_1..e_4 at the lever tip [mm], e > 0 for a longer rod
         (MODEL.md section 4).
@@ -130,9 +132,12 @@ def simulate(
     scenario = scenario if scenario is not None else LateralLoadTest()
     options = options if options is not None else SolverOptions()
     rods = validate_rods(rods_mm)
-    par = solver.pack_parameters(vehicle, np.asarray(rods) * 1e-3, scenario.force_height)
+    deflated = bool(getattr(scenario, "deflated", False))
+    par = solver.pack_parameters(
+        vehicle, np.asarray(rods) * 1e-3, scenario.force_height, deflated=deflated
+    )
     y0 = solver.static_state(vehicle)
-    pt, pd = scenario.drive_table()
+    pt, pd = scenario.drive_table(vehicle)
     duration = scenario.duration
     n_out = int(math.floor(duration / options.output_step + 1e-9)) + 1
     out_times = np.arange(n_out) * options.output_step
@@ -152,7 +157,7 @@ def simulate(
         float(options.max_step),
         float(options.event_tol),
         int(options.max_steps),
-        bool(options.valves_enabled),
+        bool(options.valves_enabled) and not deflated,  # deflated springs take no air
         int(options.jacobian_age),
         bool(options.structured_solve),
     )

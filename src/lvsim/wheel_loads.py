@@ -21,6 +21,9 @@ RR; s the wheel contact spacing; heights above the rails):
 - primary forces of the rigid frame, P_j = V/4 - y_j M / (4 b_p^2)
   + x_j N / (4 (w/2)^2) + k_p d t_j, with the track twist under the bogie
   d = b_p (delta_front - delta_rear) / 2 and t = (+1, -1, -1, +1);
+- a bogie rolled by delta against the body's frame (cant difference, twist)
+  sees the seat loads with the lateral component -(F_L + F_R) delta, added to
+  Y at the seat height;
 - each wheelset takes half the frame's lateral force, Y_w = (Y + m_f a_y +
   m_f h_f alpha) / 2, at axle height, and
   Q_L + Q_R = P_L + P_R + m_w g,
@@ -81,6 +84,7 @@ def wheel_loads(
     vehicle: Vehicle,
     forces: np.ndarray,
     lateral_acceleration: np.ndarray | None = None,
+    bogie_roll: np.ndarray | None = None,
     wheelset_roll: np.ndarray | None = None,
     roll_acceleration: np.ndarray | None = None,
 ) -> np.ndarray:
@@ -96,8 +100,13 @@ def wheel_loads(
         depth below the body CG times lateral force [N m], anti-roll bar moment
         [N m], longitudinal force at the spring tops [N].
     lateral_acceleration : ndarray (..., 2), optional
-        Lateral field on the bogie masses, +y [m/s^2]: in a curve
-        -(V^2 kappa + g phi_track) in the car body's track-plane frame. Default 0.
+        Lateral field on the bogie masses in the bogie's own track plane, +y
+        [m/s^2]: in a curve -(V^2 kappa + g phi_track) at the bogie. Default 0.
+    bogie_roll : ndarray (..., 2), optional
+        Roll of each bogie frame relative to the car body's track-plane frame
+        [rad] (cant difference, twist). The body's vertical seat loads then have
+        the component -(F_L + F_R) delta along the bogie's lateral axis, at the
+        seat height. Default 0.
     wheelset_roll : ndarray (..., 4), optional
         Roll of each wheelset (its track cant) relative to the car body's
         track-plane frame [rad], axles 1-4. Only the difference within a bogie
@@ -114,6 +123,7 @@ def wheel_loads(
     f = np.asarray(forces, dtype=float)
     shape = f.shape[:-2]
     acc = _broadcast(lateral_acceleration, shape, 2)
+    delta = _broadcast(bogie_roll, shape, 2)
     roll = _broadcast(wheelset_roll, shape, 4)
     alpha = _broadcast(roll_acceleration, shape, 2)
     bg, cb = vehicle.bogie, vehicle.car_body
@@ -121,6 +131,7 @@ def wheel_loads(
     h_c = body_cg_height_above_rail(vehicle)
     h_a = bg.axle_height
     h_f = bg.frame_cg_height
+    h_seat = bg.spring_seat_height
     b = cb.spring_half_spacing
     bp = bg.primary_half_spacing
     half_w = 0.5 * bg.wheelbase
@@ -131,7 +142,12 @@ def wheel_loads(
         a_y = acc[..., k]
         al = alpha[..., k]
         vertical = fb[..., _FZ_LEFT] + fb[..., _FZ_RIGHT] + bg.frame_mass * g
-        lateral_moment = (h_c - h_a) * fb[..., _FY] - fb[..., _DEPTH_FY]
+        # body loads in the bogie's own frame, rolled by delta against the body's frame
+        seat_lateral = -(fb[..., _FZ_LEFT] + fb[..., _FZ_RIGHT]) * delta[..., k]
+        body_lateral = fb[..., _FY] + seat_lateral
+        lateral_moment = (
+            (h_c - h_a) * fb[..., _FY] - fb[..., _DEPTH_FY] + (h_seat - h_a) * seat_lateral
+        )
         moment = (
             -b * (fb[..., _FZ_LEFT] - fb[..., _FZ_RIGHT])
             - lateral_moment
@@ -141,7 +157,7 @@ def wheel_loads(
         )
         pitch = (h_c - cb.cg_height - h_a) * fb[..., _FX]
         twist = bg.primary_stiffness * bp * 0.5 * (roll[..., 2 * k] - roll[..., 2 * k + 1])
-        lateral = 0.5 * (fb[..., _FY] + bg.frame_mass * a_y + bg.frame_mass * h_f * al)
+        lateral = 0.5 * (body_lateral + bg.frame_mass * a_y + bg.frame_mass * h_f * al)
         for axle, x_sign, t_left in ((0, 1.0, 1.0), (1, -1.0, -1.0)):
             p_common = 0.25 * vertical + x_sign * half_w * pitch / (4.0 * half_w**2)
             p_roll = -bp * moment / (4.0 * bp**2)
