@@ -452,6 +452,313 @@ def fmu_cmd(
         )
 
 
+MapOpt = Annotated[
+    Path | None, typer.Option("--map", help="column mapping TOML (names, units, offsets)")
+]
+
+
+def _parse_assignments(items: list[str] | None) -> dict[str, float]:
+    """``NAME=VALUE`` pairs (dotted vehicle fields or fit aliases) -> dict."""
+    from lvsim.fit import resolve_parameters
+
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise InputError(f"--set {item!r}: write NAME=VALUE, e.g. alpha_in=2.2e-6")
+        try:
+            value = float(text)
+        except ValueError:
+            raise InputError(f"--set {item!r}: {text!r} is not a number") from None
+        out[resolve_parameters([name.strip()])[0]] = value
+    return out
+
+
+@app.command("analyze")
+@handle_errors
+def analyze_cmd(
+    records: Annotated[
+        list[Path], typer.Argument(help="measured records (.csv, .txt, .xlsx)", show_default=False)
+    ],
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    map_file: MapOpt = None,
+    end_window: Annotated[
+        float,
+        typer.Option("--end-window", help="'after' dP: mean over the last ... of the rest [s]"),
+    ] = 10.0,
+    lever_length: Annotated[
+        float, typer.Option("--lever-length", help="LV lever length, mm -> angle [m]")
+    ] = 0.150,
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Analyse measured stationary-test records: dP before/after, variation, e_LR, e_diag.
+
+    Writes DIR/records.parquet, DIR/correlation.json, figures and
+    DIR/analysis.html. A record that cannot be analysed is kept in the table
+    (status failed, with its message) and named on stderr; the exit code is
+    then 2, after the good records are written.
+    """
+    from lvsim import measured
+
+    _positive("--end-window", end_window)
+    _positive("--lever-length", lever_length)
+    table, corr = measured.write_analysis(records, out, map_file, end_window, lever_length)
+    failed = table[table["status"] != "ok"]
+    for _, row in failed.iterrows():
+        typer.echo(f"lvsim: error: {row['message']}", err=True)
+    if not quiet:
+        ok = table[table["status"] == "ok"]
+        from rich.console import Console
+        from rich.table import Table
+
+        view = Table(title="lvsim analyze", show_header=True)
+        for col in (
+            "record",
+            "peak (kN)",
+            "e_LR (deg)",
+            "e_diag (deg)",
+            "var 1 (kPa)",
+            "var 2 (kPa)",
+        ):
+            view.add_column(col, justify="right")
+        for _, r in ok.iterrows():
+            view.add_row(
+                str(r["record"]),
+                f"{r['peak_force_n'] / 1e3:.2f}",
+                f"{r['e_lr_deg']:+.3f}",
+                f"{r['e_diag_deg']:+.3f}",
+                f"{r['variation_pa_1'] / 1e3:+.3f}",
+                f"{r['variation_pa_2'] / 1e3:+.3f}",
+            )
+        console = Console()
+        console.print(view)
+        console.print(
+            f"{len(table)} record(s), {len(ok)} analysed, {len(failed)} failed; written: "
+            f"{out / 'records.parquet'}, {out / 'correlation.json'}, {out / 'analysis.html'}"
+        )
+    if len(failed):
+        raise typer.Exit(EXIT_INVALID)
+
+
+@app.command("synth")
+@handle_errors
+def synth_cmd(
+    out: Annotated[Path, typer.Option("--out", help="record file to write (.csv)")],
+    rods: RodsOpt = "0,0,0,0",
+    vehicle: VehicleOpt = None,
+    set_values: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="change a vehicle value: NAME=VALUE (dotted or alpha_in ...)"),
+    ] = None,
+    peak_force: Annotated[
+        float, typer.Option("--peak-force", help="peak lateral force [N], negative to the right")
+    ] = 20e3,
+    pattern: Annotated[
+        Path | None,
+        typer.Option("--pattern", help="force shape CSV time_s,lateral_force_n (scaled to peak)"),
+    ] = None,
+    duration: Annotated[float, typer.Option("--duration", help="record length [s]")] = 200.0,
+    seed: Annotated[int, typer.Option("--seed", help="seed of every random draw")] = 0,
+    rate: Annotated[float, typer.Option("--rate", help="sampling rate [Hz]")] = 100.0,
+    jitter: Annotated[
+        float, typer.Option("--jitter", help="timing jitter, share of the interval [0, 1)")
+    ] = 0.3,
+    noise_pa: Annotated[
+        float, typer.Option("--noise-pa", help="pressure sensor noise, std [Pa]")
+    ] = 100.0,
+    noise_n: Annotated[float, typer.Option("--noise-n", help="load cell noise, std [N]")] = 50.0,
+    noise_mm: Annotated[
+        float, typer.Option("--noise-mm", help="lever sensor noise, std [mm]")
+    ] = 0.02,
+    pressure_offset: Annotated[
+        float, typer.Option("--pressure-offset", help="pressure zero offsets, +- range [Pa]")
+    ] = 500.0,
+    force_offset: Annotated[
+        float, typer.Option("--force-offset", help="load cell zero offset [N]")
+    ] = 120.0,
+    dropouts: Annotated[
+        int, typer.Option("--dropouts", help="isolated empty samples (the reader fills them)")
+    ] = 0,
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Write a synthetic measured record: the model seen through noisy sensors.
+
+    Columns time [s], force [kN], p1..p4 [kPa] (gauge), lever1..4 [mm]; the
+    truth (rods, e_diag, the model's variation, sensor settings) is in a
+    '# truth:' comment line on top. `lvsim analyze` and `lvsim fit` read it.
+    """
+    from lvsim import synth
+
+    rods_mm = parse_rods(rods)
+    _check_finite("--peak-force", peak_force)
+    _positive("--duration", duration)
+    if seed < 0:
+        raise InputError(f"--seed = {seed}: must be >= 0")
+    veh = load_vehicle(vehicle)
+    changes = _parse_assignments(set_values)
+    if changes:
+        veh = veh.with_values(changes)
+    force_pattern = ForcePattern.from_csv(pattern) if pattern is not None else None
+    sensors = synth.SensorModel(
+        rate_hz=rate,
+        jitter=jitter,
+        noise_pa=noise_pa,
+        pressure_offset_pa=pressure_offset,
+        noise_n=noise_n,
+        force_offset_n=force_offset,
+        noise_mm=noise_mm,
+        dropouts=dropouts,
+    )
+    record = synth.synthesize_record(
+        veh, rods_mm, peak_force, force_pattern, duration, sensors, seed=seed
+    )
+    synth.write_record(record, out)
+    if not quiet:
+        tr = record.truth
+        typer.echo(
+            f"written: {out} ({len(record.table)} samples at {rate:g} Hz); rods {list(rods_mm)} "
+            f"mm, e_diag {tr['e_diag_deg']:+.3f} deg, model variation "
+            f"{tr['variation_pa'][0] / 1e3:+.3f} / {tr['variation_pa'][1] / 1e3:+.3f} kPa"
+        )
+
+
+@app.command("fit")
+@handle_errors
+def fit_cmd(
+    records: Annotated[
+        list[Path], typer.Argument(help="measured records (.csv, .txt, .xlsx)", show_default=False)
+    ],
+    params: Annotated[
+        str,
+        typer.Option(
+            "--params",
+            help="parameters to fit: alpha_in, alpha_ex, alpha_sub or dotted vehicle fields",
+        ),
+    ],
+    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    vehicle: VehicleOpt = None,
+    map_file: MapOpt = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="worker processes (default: all cores)")
+    ] = None,
+    max_evaluations: Annotated[
+        int, typer.Option("--max-evaluations", help="optimizer evaluations per stage")
+    ] = 40,
+    stages: Annotated[
+        str, typer.Option("--stages", help="time windows fitted in turn: ramp,loading,hold,all")
+    ] = "ramp,loading,hold,all",
+    diff_step: Annotated[
+        float, typer.Option("--diff-step", help="relative finite-difference step")
+    ] = 0.03,
+    loss: Annotated[
+        str, typer.Option("--loss", help="linear, soft_l1, huber, cauchy or arctan")
+    ] = "soft_l1",
+    grid_step: Annotated[float, typer.Option("--grid-step", help="residual bin width [s]")] = 0.5,
+    pressure_scale: Annotated[
+        float, typer.Option("--pressure-scale", help="pressure residual scale [Pa]")
+    ] = 1000.0,
+    lever_scale: Annotated[
+        float, typer.Option("--lever-scale", help="lever residual scale [mm]; inf: no levers")
+    ] = 1.0,
+    end_window: Annotated[
+        float, typer.Option("--end-window", help="end window of the record analysis [s]")
+    ] = 10.0,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress, no summary")] = False,
+) -> None:
+    """Fit vehicle parameters to measured records by robust least squares.
+
+    Each record is simulated with its own measured force and the rod offsets
+    read from its levers at rest; the residuals are the pressure changes and
+    lever displacements on a fixed grid. Writes DIR/fit_summary.json,
+    DIR/fitted_vehicle.toml, DIR/fit_channels.parquet, DIR/fit_overlay.png and
+    DIR/fit.html.
+    """
+    from lvsim import fit
+
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers = {workers}: must be >= 1")
+    names = fit.resolve_parameters(params)
+    veh = load_vehicle(vehicle)
+    options = fit.FitOptions(
+        grid_step_s=grid_step,
+        pressure_scale_pa=pressure_scale,
+        lever_scale_mm=lever_scale,
+        diff_step=diff_step,
+        loss=loss,
+        max_evaluations=max_evaluations,
+        end_window=end_window,
+        workers=workers,
+        stages=tuple(st.strip() for st in stages.split(",") if st.strip()),
+    )
+    if quiet:
+        result = fit.fit_records(records, names, veh, options, map_file)
+    else:
+        result = _fit_with_progress(fit, records, names, veh, options, map_file)
+    fit.write_fit(result, out)
+    if not quiet:
+        _print_fit(result, out)
+
+
+def _fit_with_progress(fit, records, names, veh, options, map_file):
+    from rich.console import Console
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    best = {"cost": math.inf, "stage": ""}
+    with Progress(
+        SpinnerColumn(),
+        TextColumn("fit {task.fields[stage]:>9}: {task.completed:>4.0f} evaluations"),
+        TextColumn("cost {task.fields[cost]:>10}, best {task.fields[best]:>10}"),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+    ) as progress:
+        task = progress.add_task("fit", total=None, stage="setup", cost="-", best="-")
+
+        def report(stage: str, evaluations: int, cost: float) -> None:
+            if stage != best["stage"]:  # costs of different windows do not compare
+                best.update(cost=math.inf, stage=stage)
+            best["cost"] = min(best["cost"], cost)
+            progress.update(
+                task,
+                completed=evaluations,
+                stage=stage,
+                cost=f"{cost:.4g}",
+                best=f"{best['cost']:.4g}",
+            )
+
+        return fit.fit_records(records, names, veh, options, map_file, progress=report)
+
+
+def _print_fit(result, out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="lvsim fit", show_header=True)
+    for col in ("parameter", "start", "fitted", "std error", "change"):
+        table.add_column(col, justify="right")
+    for p in result.summary()["parameters"]:
+        rel = p["rel_std_error_pct"]
+        table.add_row(
+            p["alias"] or p["name"],
+            f"{p['start']:.5g}",
+            f"{p['fitted']:.5g}",
+            "n/a" if rel is None else f"{rel:.2g} %",
+            "n/a" if p["change_pct"] is None else f"{p['change_pct']:+.2f} %",
+        )
+    console = Console()
+    console.print(table)
+    for r in result.rms:
+        console.print(
+            f"{r['record']}: residual RMS pressure {r['start']['pressure_all_pa']:.0f} -> "
+            f"{r['fitted']['pressure_all_pa']:.0f} Pa, lever {r['start']['lever_all_mm']:.3f} "
+            f"-> {r['fitted']['lever_all_mm']:.3f} mm"
+        )
+    console.print(
+        f"{result.evaluations} evaluations ({result.model_runs} model runs) in "
+        f"{result.wall_s:.1f} s; {result.message}"
+    )
+    console.print(f"written: {out / 'fit_summary.json'}, {out / 'fitted_vehicle.toml'}, ...")
+
+
 def main() -> None:
     """Console-script entry point."""
     try:

@@ -1,62 +1,80 @@
 """Calibration: fit vehicle parameters to measured stationary-test records.
 
 Pipeline: records -> targets (model inputs and measured channels on a grid)
--> robust least squares over chosen parameters -> fitted vehicle, uncertainty,
-residuals, overlay plot.
+-> staged robust least squares over chosen parameters -> fitted vehicle,
+uncertainty, residuals, overlay plot (:func:`fit_records`, :func:`write_fit`).
 
-Each record is simulated with its own inputs, taken from the record: the
-measured lateral force (re-zeroed on the rest before loading, smoothed and
-reduced to a piecewise-linear pattern, see :func:`force_pattern_from_record`)
-and the rod offsets e_i from the lever readings at rest before loading
-(MODEL.md 4: at rest the lever reading is the rod offset). The model starts in
-static equilibrium, as the car does before the test.
+Model inputs from the record
+----------------------------
+Each record is simulated with its own inputs: the measured lateral force
+(re-zeroed on the rest before loading, then *fitted* by a piecewise-linear
+pattern, :func:`force_pattern_from_record`) and the rod offsets e_i from the
+lever readings at rest before loading (MODEL.md 4: at rest the lever reading
+is the rod offset). The model starts in static equilibrium, as the car does
+before the test.
+
+Why the force is fitted and not copied: the lightly damped lateral/roll mode
+of the car body keeps the levers swinging across the dead-zone boundary
+during the hold, and whether a valve opens (the request must last the dead
+time without interruption) then hangs on a few newtons of input. The raw
+samples (load cell noise) or a smoothed copy (rounded ramp corners) change the
+valve events and the whole later trajectory; a fitted spline with few knots
+does not.
 
 Residuals
 ---------
 The valve logic (dead zone, on-delay) makes the model a hybrid system: a
-small parameter change moves the instants at which the valves open and close,
-and now and then adds or removes an opening. The residuals are therefore
-continuous in the parameters only piecewise, with small jumps, and a
-finite-difference derivative over a tiny step measures the jumps, not the
-trend. The residuals are defined to keep that roughness small:
+parameter change moves the instants at which the valves open and close, and
+now and then adds or removes an opening; after that the trajectories part
+for the rest of the record. The residuals are therefore continuous in the
+parameters only piecewise, with jumps, and near the optimum the cost is a
+narrow valley (a few percent wide in the valve areas over a 200 s record)
+between plateaus. Three choices keep the fit in it:
 
-- both the measured and the simulated channels are averaged over the bins of a
-  fixed time grid (``grid_step_s``, default 0.5 s; trapezoid means on the
-  actual samples, so irregular sampling is fine and noise averages out); a
-  shift of a valve event by a fraction of a bin then changes a residual by a
-  fraction of it instead of moving a sample across a switching edge;
+- residuals on a fixed time grid: both the measured and the simulated
+  channels are averaged over bins of ``grid_step_s`` (default 0.5 s;
+  trapezoid means on the actual samples, so irregular sampling is fine and
+  noise averages out); a valve event shifted by a fraction of a bin changes a
+  residual by a fraction of its step, instead of moving a sample across a
+  switching edge;
 - pressures enter as changes from their mean over the rest before loading,
-  ``p_i(t) - p_i(rest)``: this removes the transducers' zero offsets and the
-  static load distribution, which the model does not know; they are divided
-  by ``pressure_scale_pa`` (default 1 kPa);
-- lever channels enter as lever-tip displacement [mm] (zero = centre of the
-  dead zone), divided by ``lever_scale_mm`` (default 1 mm). With the default
-  scales a 1 % change of a valve area moves both channel groups by similar
-  amounts;
-- the least-squares loss is robust (``soft_l1`` by default, transition at
-  ``f_scale`` = 1 scaled unit), so the few bins where a valve event is
-  mismatched in time do not dominate the cost.
+  ``p_i(t) - p_i(rest)`` (this removes the transducers' zero offsets and the
+  static load distribution, which the model does not know), divided by
+  ``pressure_scale_pa`` (default 1 kPa); levers as lever-tip displacement
+  [mm] (zero = centre of the dead zone), divided by ``lever_scale_mm``
+  (default 1 mm): with these scales a 1 % change of a valve area moves both
+  groups by similar amounts; the loss is robust (``soft_l1``, transition at
+  ``f_scale`` = 1 scaled unit), so bins with a mismatched valve event do not
+  dominate;
+- growing time windows (``stages``, :data:`STAGES`): first up to two thirds
+  of the loading ramp, where only the first valve openings have happened and
+  the cost is smooth over +-20 % of the valve areas; then to the end of the
+  ramp, the end of the hold and the whole record, each stage starting from
+  the previous optimum, which lies in the next stage's valley. Early windows
+  are also cheap: the model is run only up to the window's end.
 
 Parameters and derivatives
 --------------------------
 Parameters are fitted in log space, ``u = ln(x / x_start)``, when their
-allowed range is positive (all areas, volumes, stiffnesses), else linearly
-in units of ``|x_start|`` (or 1). The search bounds are the parameter's allowed
+allowed range is positive (areas, volumes, stiffnesses), else linearly in
+units of ``|x_start|`` (or 1). The search bounds are the parameter's allowed
 range (``Vehicle.numeric_fields()``) intersected with
-``[x_start / search_factor, x_start * search_factor]`` (default factor 10).
-The Jacobian is a forward difference with a *relative* step of
-``diff_step`` = 3 % (not the square root of machine epsilon that scipy would
-use): the step must be larger than the spacing of the residual's jumps so
-that the difference measures the trend. Its columns are evaluated in
-parallel in worker processes (:class:`Evaluator`), each of which loads the
-compiled model once.
+``[x_start / search_factor, x_start * search_factor]`` (default 10). The
+Jacobian is a forward difference with a *relative* step of ``diff_step`` = 3 %
+(not the square root of machine epsilon that scipy would use): the step must
+span the small jumps so that the difference measures the trend, not a jump.
+Its columns (times the records) are evaluated in parallel in worker processes
+(:class:`Evaluator`, ``spawn`` start method: a script that calls
+:func:`fit_records` needs the usual ``if __name__ == "__main__":`` guard),
+each of which loads the compiled model once.
 
-Optimizer: ``scipy.optimize.least_squares``, trust-region reflective
-(``trf``) with bounds and the robust loss. Uncertainty: the standard error of
-``u`` from ``s^2 (J^T J)^-1`` with ``J`` the finite-difference Jacobian at the
-optimum and ``s^2 = |r|^2 / (m - n)`` the residual variance; a relative
-standard error of ``x``. Residuals on neighbouring bins are correlated (model
-error is smooth in time), so these are lower bounds of the real uncertainty.
+Optimizer: ``scipy.optimize.least_squares``, trust-region reflective (``trf``)
+with bounds and the robust loss. Uncertainty: the standard error of ``u``
+from ``s^2 (J^T J)^-1``, ``J`` the finite-difference Jacobian at the optimum
+(whole record), ``s^2 = |r|^2 / (m - n)`` the residual variance; as a
+relative error of ``x`` for log-scaled parameters. Residuals of neighbouring
+bins are correlated (model error is smooth in time), so these are lower
+bounds of the real uncertainty.
 """
 
 from __future__ import annotations
@@ -81,12 +99,16 @@ from lvsim.simulation import SimulationError, SolverOptions, simulate
 
 __all__ = [
     "ALIASES",
+    "STAGES",
+    "Evaluator",
     "FitError",
     "FitOptions",
     "FitResult",
     "FitTarget",
+    "bin_means",
     "fit_records",
     "force_pattern_from_record",
+    "plot_fit_overlay",
     "prepare_target",
     "resolve_parameters",
     "simulate_target",
@@ -380,6 +402,96 @@ def _fit_knot_values(t: np.ndarray, y: np.ndarray, knots: np.ndarray) -> np.ndar
     return lsqr(a, y, atol=1e-12, btol=1e-12)[0]
 
 
+def _prune_knots(
+    t: np.ndarray, y: np.ndarray, knots: np.ndarray, values: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the knots that noise put there (a BIC rule on the least-squares fit).
+
+    A knot (a time and a value) stays if removing it raises the sum of squared
+    errors by more than ``2 ln(n) s^2``, with ``s^2`` the error variance of the
+    fit with all knots. The cheapest knot is removed first, its neighbours'
+    values kept for the test, and the values refitted after each removal.
+    """
+    n = t.size
+    resid = _spline_values(t, knots, values) - y
+    s2 = float(resid @ resid) / max(n - 2 * knots.size, 1)
+    penalty = 2.0 * math.log(n) * s2
+    while knots.size > 2:
+        costs = np.empty(knots.size - 2)
+        for j in range(1, knots.size - 1):
+            m = (t >= knots[j - 1]) & (t <= knots[j + 1])
+            tt, yy = t[m], y[m]
+            old = _spline_values(tt, knots[j - 1 : j + 2], values[j - 1 : j + 2]) - yy
+            line = values[j - 1] + (values[j + 1] - values[j - 1]) * (tt - knots[j - 1]) / (
+                knots[j + 1] - knots[j - 1]
+            )
+            costs[j - 1] = float((line - yy) @ (line - yy) - old @ old)
+        j = int(np.argmin(costs))
+        if costs[j] > penalty:
+            break
+        knots = np.delete(knots, j + 1)
+        values = _fit_knot_values(t, y, knots)
+    return knots, values
+
+
+def _refine_knots(
+    t: np.ndarray,
+    y: np.ndarray,
+    knots: np.ndarray,
+    values: np.ndarray,
+    time_scale: float,
+    value_scale: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Knot times and values of a linear spline fitted together (nonlinear least squares).
+
+    Each inner knot stays between the midpoints to its neighbours, so the order
+    is kept; the end knots stay where they are.
+    """
+    from scipy.optimize import least_squares
+    from scipy.sparse import lil_matrix
+
+    n_in = knots.size - 2
+    if n_in < 1:
+        return knots, values
+    mids = 0.5 * (knots[1:] + knots[:-1])
+    lo_t, hi_t = mids[:-1], mids[1:]
+    x0 = np.concatenate([knots[1:-1], values])
+    scale = np.concatenate([np.full(n_in, time_scale), np.full(values.size, value_scale)])
+
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.concatenate([[knots[0]], x[:n_in], [knots[-1]]]), x[n_in:]
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        kn, vals = unpack(x)
+        return _spline_values(t, kn, vals) - y
+
+    # a sample depends on the knots of its segment and their neighbours (a knot
+    # moves by at most half a segment)
+    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, knots.size - 2)
+    sparsity = lil_matrix((t.size, x0.size), dtype=int)
+    rows = np.arange(t.size)
+    for j in range(-1, 3):
+        kk = np.clip(seg + j, 0, knots.size - 1)
+        sparsity[rows, n_in + kk] = 1
+        inner = (kk >= 1) & (kk <= knots.size - 2)
+        sparsity[rows[inner], kk[inner] - 1] = 1
+    eps = 1e-6 * time_scale
+    sol = least_squares(
+        residual,
+        x0,
+        bounds=(
+            np.concatenate([lo_t + eps, np.full(values.size, -np.inf)]),
+            np.concatenate([hi_t - eps, np.full(values.size, np.inf)]),
+        ),
+        x_scale=scale,
+        jac_sparsity=sparsity,
+        method="trf",
+        xtol=1e-8,
+        max_nfev=200,
+    )
+    return unpack(sol.x)
+
+
 def force_pattern_from_record(
     time_s: np.ndarray,
     force_n: np.ndarray,
@@ -399,9 +511,12 @@ def force_pattern_from_record(
        sampling handled);
     2. breakpoints (knots) by the Douglas-Peucker rule, the fewest that keep a
        linear interpolation of the bin means within ``tolerance_n``;
-    3. the knot values by linear least squares on the bin means, and, with
-       ``refine``, knot times and values together by nonlinear least squares
-       (a free-knot linear spline: corners land on the ramps' real corners).
+    3. the knot values by linear least squares on the bin means; knots that
+       only follow the noise are dropped (:func:`_prune_knots`, a BIC rule),
+       so that a hold is one straight segment averaged over all its samples;
+    4. with ``refine``, knot times and values together by nonlinear least
+       squares (a free-knot linear spline: corners land on the ramps' real
+       corners).
 
     Few breakpoints also keep the model fast: the integrator ends a step on
     every breakpoint.
@@ -419,9 +534,6 @@ def force_pattern_from_record(
     refine : bool, default True
         Also fit the knot times.
     """
-    from scipy.optimize import least_squares
-    from scipy.sparse import lil_matrix
-
     t = np.asarray(time_s, dtype=float)
     f = np.asarray(force_n, dtype=float)
     span = t[-1] - t[0]
@@ -433,45 +545,12 @@ def force_pattern_from_record(
     fb = np.concatenate([[fb[0]], fb, [fb[-1]]])
     knots = tb[_simplify(tb, fb, tolerance_n)]
     values = _fit_knot_values(tb, fb, knots)
-    n_in = knots.size - 2
-    if refine and n_in > 0:
-        # each inner knot stays between the midpoints to its neighbours: order kept
-        mids = 0.5 * (knots[1:] + knots[:-1])
-        lo_t, hi_t = mids[:-1], mids[1:]
-        x0 = np.concatenate([knots[1:-1], values])
-        scale = np.concatenate([np.full(n_in, width * 4), np.full(values.size, tolerance_n)])
-
-        def unpack(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return np.concatenate([[knots[0]], x[:n_in], [knots[-1]]]), x[n_in:]
-
-        def residual(x: np.ndarray) -> np.ndarray:
-            kn, vals = unpack(x)
-            return _spline_values(tb, kn, vals) - fb
-
-        # a bin depends on the knots of its segment in the start layout and their
-        # neighbours (a knot may move by up to half a segment)
-        seg = np.clip(np.searchsorted(knots, tb, side="right") - 1, 0, knots.size - 2)
-        sparsity = lil_matrix((tb.size, x0.size), dtype=int)
-        for j in range(-1, 3):
-            kk = np.clip(seg + j, 0, knots.size - 1)
-            sparsity[np.arange(tb.size), n_in + kk] = 1
-            inner = (kk >= 1) & (kk <= knots.size - 2)
-            sparsity[np.flatnonzero(inner), kk[inner] - 1] = 1
-        eps = 1e-6 * width
-        sol = least_squares(
-            residual,
-            x0,
-            bounds=(
-                np.concatenate([lo_t + eps, np.full(values.size, -np.inf)]),
-                np.concatenate([hi_t - eps, np.full(values.size, np.inf)]),
-            ),
-            x_scale=scale,
-            jac_sparsity=sparsity,
-            method="trf",
-            xtol=1e-8,
-            max_nfev=200,
-        )
-        knots, values = unpack(sol.x)
+    knots, values = _prune_knots(tb, fb, knots, values)
+    if refine:
+        # a misplaced corner needs helper knots; once it sits right they go
+        for _ in range(2):
+            knots, values = _refine_knots(tb, fb, knots, values, 4.0 * width, tolerance_n)
+            knots, values = _prune_knots(tb, fb, knots, values)
     return ForcePattern(tuple(float(x) for x in knots), tuple(float(x) for x in values))
 
 
@@ -825,7 +904,7 @@ def _search_bounds(name: str, x0: float, factor: float) -> tuple[float, float, b
     lo, hi, _ = Vehicle.numeric_fields()[name]
     lo = -math.inf if lo is None else lo
     hi = math.inf if hi is None else hi
-    log = lo >= 0.0 and x0 > 0.0
+    log = bool(lo >= 0.0 and x0 > 0.0)
     if log:
         a, b = max(lo, x0 / factor), min(hi, x0 * factor)
     else:
@@ -1133,32 +1212,38 @@ def plot_fit_overlay(result: FitResult):
     """Measured, start and fitted channels of every record (one row per record).
 
     Left: pressure changes from the rest before loading [kPa]; right: lever-tip
-    displacement [mm]. Returns a matplotlib Figure.
+    displacement [mm] (:func:`lvsim.plots.plot_channel_overlay`). Returns a
+    matplotlib Figure.
     """
     from matplotlib.figure import Figure
 
+    from lvsim.plots import plot_channel_overlay
+
     n = len(result.targets)
-    fig = Figure(figsize=(13.0, 3.6 * n), layout="constrained")
-    axes = np.atleast_2d(fig.subplots(n, 2, squeeze=False))
-    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+    fig = Figure(figsize=(13.0, 3.8 * n), layout="constrained")
+    axes = fig.subplots(n, 2, squeeze=False)
     for i, (t, (p, lv), (p0, lv0)) in enumerate(
         zip(result.targets, result.simulated, result.simulated_start, strict=True)
     ):
-        ax_p, ax_l = axes[i]
-        for k in range(4):
-            c = colors[k]
-            ax_p.plot(t.grid_s, t.pressure_change_pa[:, k] * 1e-3, ".", ms=2, color=c)
-            ax_p.plot(t.grid_s, p[:, k] * 1e-3, "-", lw=1.0, color=c, label=f"p{k + 1}")
-            ax_p.plot(t.grid_s, p0[:, k] * 1e-3, ":", lw=0.8, color=c)
-            ax_l.plot(t.grid_s, t.lever_mm[:, k], ".", ms=2, color=c)
-            ax_l.plot(t.grid_s, lv[:, k], "-", lw=1.0, color=c, label=f"lever {k + 1}")
-            ax_l.plot(t.grid_s, lv0[:, k], ":", lw=0.8, color=c)
-        ax_p.set_ylabel("p - p(rest) [kPa]")
-        ax_l.set_ylabel("lever tip [mm]")
-        for ax in (ax_p, ax_l):
-            ax.set_xlabel("time [s]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(fontsize="small", ncol=4, title=". measured, - fitted, : start")
-        ax_p.set_title(f"{t.name}: pressures")
-        ax_l.set_title(f"{t.name}: levers")
+        plot_channel_overlay(
+            t.grid_s,
+            t.pressure_change_pa,
+            p,
+            start=p0,
+            scale=1e-3,
+            ylabel="p - p(rest) [kPa]",
+            labels=[f"p{k}" for k in range(1, 5)],
+            title=f"{t.name}: air spring pressures",
+            ax=axes[i, 0],
+        )
+        plot_channel_overlay(
+            t.grid_s,
+            t.lever_mm,
+            lv,
+            start=lv0,
+            ylabel="lever tip [mm]",
+            labels=[f"lever {k}" for k in range(1, 5)],
+            title=f"{t.name}: LV levers",
+            ax=axes[i, 1],
+        )
     return fig
