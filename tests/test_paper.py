@@ -24,6 +24,7 @@ from lvsim.paper import (
     compare_with_paper,
     hysteresis_index,
     peak_force_cases,
+    run_paper_study,
     saturation_force,
 )
 from lvsim.report import html_page, img_tag
@@ -131,6 +132,20 @@ def test_comparison_numbers_come_from_the_tables(study_dir):
     }
     assert again["correlation_table3"].verdict == "not reproduced"
     assert again["correlation_montecarlo"].verdict == "not reproduced"
+
+
+def test_api_study_without_output_folder_keeps_loops_and_table_consistent():
+    plan = PaperPlan(montecarlo_cases=3, peak_forces_n=(5e3, 10e3, 20e3), peak_force_rods_mm=(4.9,))
+    study = run_paper_study(plan=plan, workers=1)
+    assert study.out_dir is None and study.files == ()
+    assert sorted(study.loops) == list(range(1, 12))
+    row = study.table3[study.table3["case"] == 8].iloc[0]
+    # The loops are the very runs behind the table rows (same settings): equal to the bit.
+    loop = study.loops[8]
+    assert list(loop["dp_after_pa"]) == [row["dp_end_pa_1"], row["dp_end_pa_2"]]
+    assert list(loop["dp_before_pa"]) == [row["dp_start_pa_1"], row["dp_start_pa_2"]]
+    assert len(study.montecarlo) == 3 and len(study.peak_force) == 3
+    assert {f.key for f in study.findings} >= {"hysteresis", "saturation", "scatter"}
 
 
 # ----------------------------------------------------------------------------- browser

@@ -95,15 +95,12 @@ class PaperPlan:
         How much longer rods 2 and 3 are in the peak-force study [mm]; the
         largest is the main series, several let the report check whether
         dividing by e_diag reduces the scatter.
-    loop_output_step : float, default 0.25
-        Sampling of the Fig. 4 loops [s].
     """
 
     montecarlo_cases: int = 1000
     seed: int = 0
     peak_forces_n: tuple[float, ...] = tuple(2500.0 * k for k in range(1, 13))
     peak_force_rods_mm: tuple[float, ...] = (2.5, 3.7, 4.9)
-    loop_output_step: float = 0.25
 
     @classmethod
     def quick(cls, seed: int = 0) -> PaperPlan:
@@ -570,11 +567,10 @@ def _finding_scatter(peak: pd.DataFrame) -> Finding:
 
 # ----------------------------------------------------------------------------- the study
 def _loops(
-    vehicle: Vehicle, cases: pd.DataFrame, settings: SweepSettings, step: float
+    vehicle: Vehicle, cases: pd.DataFrame, settings: SweepSettings
 ) -> dict[int, dict[str, Any]]:
-    from dataclasses import replace
-
-    options = replace(settings.options, output_step=step)
+    """The time series behind the Table 3 rows (same settings: the same runs), for Fig. 4."""
+    options = settings.options
     scenario = LateralLoadTest(
         peak_force=settings.peak_force, duration=settings.duration, end_window=settings.end_window
     )
@@ -650,7 +646,7 @@ def run_paper_study(
 
     t3 = sweep("table3", table3_cases())
     t = time.perf_counter()
-    loops = _loops(vehicle, t3.table, settings, plan.loop_output_step)
+    loops = _loops(vehicle, t3.table, settings)
     timings["table3_loops"] = time.perf_counter() - t
     table3 = t3.table.copy()
     table3["hysteresis_index"] = hysteresis_index(table3)
