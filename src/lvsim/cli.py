@@ -759,6 +759,167 @@ def _print_fit(result, out: Path) -> None:
     console.print(f"written: {out / 'fit_summary.json'}, {out / 'fitted_vehicle.toml'}, ...")
 
 
+# ------------------------------------------------------------ curve passage, twist test
+@app.command("curve")
+@handle_errors
+def curve_cmd(
+    radius: Annotated[
+        float, typer.Option("--radius", help="circular curve radius [m], negative turns right")
+    ],
+    cant: Annotated[float, typer.Option("--cant", help="cant of the circular curve [mm]")],
+    speed: Annotated[float, typer.Option("--speed", help="running speed [km/h]")],
+    vehicle: VehicleOpt = None,
+    rods: RodsOpt = "0,0,0,0",
+    transition: Annotated[
+        float, typer.Option("--transition", help="length of each transition curve [m]")
+    ] = 80.0,
+    straight: Annotated[
+        float, typer.Option("--straight", help="straight before and after the curve [m]")
+    ] = 50.0,
+    curve_length: Annotated[
+        float, typer.Option("--curve-length", help="length of the circular curve [m]")
+    ] = 200.0,
+    stop: Annotated[
+        float | None,
+        typer.Option("--stop", help="stop with the CG mid-curve for this long [s] (0.5 m/s^2)"),
+    ] = None,
+    settle: Annotated[
+        float, typer.Option("--settle", help="time on straight track after the curve [s]")
+    ] = 60.0,
+    end_window: Annotated[
+        float, typer.Option("--end-window", help="window of the end means [s]")
+    ] = 10.0,
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("lvsim-out"),
+    csv: Annotated[bool, typer.Option("--csv", help="also write timeseries.csv")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Run the car through a curve (straight, transition, curve, transition, straight)."""
+    from lvsim.track import CurvePassage, Track, stopping_profile
+
+    rods_mm = parse_rods(rods)
+    for name, value in (("--radius", radius), ("--cant", cant), ("--speed", speed)):
+        _check_finite(name, value)
+    _positive("--end-window", end_window)
+    if speed < 0.0:
+        raise InputError(f"--speed = {speed:g}: must be >= 0 km/h")
+    if stop is not None and (not math.isfinite(stop) or stop < 0.0):
+        raise InputError(f"--stop = {stop}: must be a time >= 0 s")
+    veh = load_vehicle(vehicle)
+    track = Track(
+        radius=radius,
+        cant=cant * 1e-3,
+        transition=transition,
+        straight=straight,
+        curve_length=curve_length,
+    )
+    if stop is not None:
+        if speed <= 0.0:
+            raise InputError("--stop needs a running speed --speed > 0")
+        profile = stopping_profile(track, speed / 3.6, dwell=stop)
+    else:
+        if speed <= 0.0:
+            raise InputError("--speed = 0: the car would never reach the curve")
+        profile = speed / 3.6
+    scenario = CurvePassage(track, profile, settle=settle, end_window=end_window)
+    result = simulate(veh, scenario, rods_mm)
+    summary = result.write(out, csv=csv)
+    if not quiet:
+        _print_summary(summary, out)
+        _print_wheel_loads(summary)
+
+
+@app.command("twist")
+@handle_errors
+def twist_cmd(
+    vehicle: VehicleOpt = None,
+    rods: RodsOpt = "0,0,0,0",
+    car_twist: Annotated[
+        float,
+        typer.Option("--car-twist", help="cant difference between the bogie centres [per mille]"),
+    ] = 3.0,
+    wheelbase_twist: Annotated[
+        float,
+        typer.Option("--wheelbase-twist", help="cant difference over the wheelbase [per mille]"),
+    ] = 7.0,
+    deflated: Annotated[
+        bool, typer.Option("--deflated", help="air springs deflated (emergency springs)")
+    ] = False,
+    ramp: Annotated[float, typer.Option("--ramp", help="ramp time of the twist [s]")] = 10.0,
+    hold: Annotated[float, typer.Option("--hold", help="time held at full twist [s]")] = 150.0,
+    end_window: Annotated[
+        float, typer.Option("--end-window", help="window of the end means [s]")
+    ] = 10.0,
+    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("lvsim-out"),
+    csv: Annotated[bool, typer.Option("--csv", help="also write timeseries.csv")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Stationary twisted-track test (EN 14363 spirit): wheel unloading dQ/Q0."""
+    from lvsim.track import TwistTest
+
+    rods_mm = parse_rods(rods)
+    for name, value in (("--car-twist", car_twist), ("--wheelbase-twist", wheelbase_twist)):
+        _check_finite(name, value)
+    _positive("--ramp", ramp)
+    _positive("--end-window", end_window)
+    veh = load_vehicle(vehicle)
+    scenario = TwistTest(
+        car_twist=car_twist * 1e-3,
+        wheelbase_twist=wheelbase_twist * 1e-3,
+        deflated=deflated,
+        ramp=ramp,
+        hold=hold,
+        end_window=end_window,
+    )
+    result = simulate(veh, scenario, rods_mm)
+    summary = result.write(out, csv=csv)
+    if not quiet:
+        _print_wheel_loads(summary)
+        from rich.console import Console
+
+        limit = summary["wheel_load_checks"]["unloading_limit"]
+        after = summary["unloading_after_ramp"]
+        end = summary["unloading_end"]
+        Console().print(
+            f"dQ/Q0 after the ramp {after[0]:.3f} / {after[1]:.3f}, at the end "
+            f"{end[0]:.3f} / {end[1]:.3f} (bogie 1 / 2; limit {limit:g}); "
+            f"{'deflated' if deflated else 'inflated, LVs acting'}; "
+            f"written: {out / 'timeseries.parquet'}, {out / 'summary.json'}"
+        )
+
+
+def _print_wheel_loads(summary: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="wheel loads", show_header=True)
+    for col in ("axle", "Q left start", "Q right start", "Q left end", "Q right end"):
+        table.add_column(col, justify="right")
+    table.add_column("imbalance start", justify="right")
+    table.add_column("imbalance end", justify="right")
+    q0 = summary["wheel_load_n"]["start"]
+    q1 = summary["wheel_load_n"]["end"]
+    for a in range(4):
+        table.add_row(
+            str(a + 1),
+            f"{q0[2 * a] / 1e3:.2f} kN",
+            f"{q0[2 * a + 1] / 1e3:.2f} kN",
+            f"{q1[2 * a] / 1e3:.2f} kN",
+            f"{q1[2 * a + 1] / 1e3:.2f} kN",
+            f"{summary['wheel_imbalance_start'][a] * 100:+.2f} %",
+            f"{summary['wheel_imbalance_end'][a] * 100:+.2f} %",
+        )
+    console = Console()
+    console.print(table)
+    checks = summary["wheel_load_checks"]
+    unl = summary["max_unloading"]
+    console.print(
+        f"largest unloading dQ/Q0: bogie 1 {unl[0]:.3f}, bogie 2 {unl[1]:.3f} "
+        f"(limit {checks['unloading_limit']:g}: {'ok' if checks['unloading_ok'] else 'EXCEEDED'}); "
+        f"imbalance at the end within {checks['imbalance_limit'] * 100:g} %: "
+        f"{'ok' if checks['imbalance_end_ok'] else 'EXCEEDED'}"
+    )
+
+
 def main() -> None:
     """Console-script entry point."""
     try:
