@@ -704,12 +704,15 @@ def _fit_with_progress(fit, records, names, veh, options, map_file):
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     best = {"cost": math.inf, "stage": ""}
+    console = Console(stderr=True)
     with Progress(
         SpinnerColumn(),
         TextColumn("fit {task.fields[stage]:>9}: {task.completed:>4.0f} evaluations"),
         TextColumn("cost {task.fields[cost]:>10}, best {task.fields[best]:>10}"),
         TimeElapsedColumn(),
-        console=Console(stderr=True),
+        console=console,
+        transient=True,
+        disable=not console.is_terminal,  # no stray progress lines in logs and pipes
     ) as progress:
         task = progress.add_task("fit", total=None, stage="setup", cost="-", best="-")
 

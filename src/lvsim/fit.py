@@ -330,30 +330,40 @@ class FitTarget:
 
 
 def bin_means(t: np.ndarray, y: np.ndarray, centres: np.ndarray, width: float) -> np.ndarray:
-    """Means of ``y`` over the bins ``[c - width/2, c + width/2]`` (trapezoid, irregular t).
+    """Means of ``y`` over the bins ``[c - width/2, c + width/2]`` (irregular samples).
+
+    ``y`` is taken as linear between its samples, and its integral over each
+    bin is exact for that interpolant (bins may cut through sample intervals).
 
     Parameters
     ----------
     t : array (n,)
-        Increasing sample times [s].
+        Strictly increasing sample times [s].
     y : array (n,) or (n, k)
     centres : array (g,)
-        Bin centres [s], bins inside ``[t[0], t[-1]]``.
+        Bin centres [s]; bins are clipped to ``[t[0], t[-1]]``.
     width : float
         Bin width [s].
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     y2 = y.reshape(t.size, -1)
-    seg = 0.5 * (y2[1:] + y2[:-1]) * np.diff(t)[:, None]
+    dt = np.diff(t)
+    slope = np.diff(y2, axis=0) / dt[:, None]
+    seg = 0.5 * (y2[1:] + y2[:-1]) * dt[:, None]
     integral = np.vstack([np.zeros((1, y2.shape[1])), np.cumsum(seg, axis=0)])
-    lo = np.clip(centres - 0.5 * width, t[0], t[-1])
-    hi = np.clip(centres + 0.5 * width, t[0], t[-1])
-    out = np.empty((centres.size, y2.shape[1]))
-    for j in range(y2.shape[1]):
-        out[:, j] = np.interp(hi, t, integral[:, j]) - np.interp(lo, t, integral[:, j])
-    out /= (hi - lo)[:, None]
-    return out.reshape((centres.size,) + y.shape[1:])
+
+    def integral_at(x: np.ndarray) -> np.ndarray:
+        k = np.clip(np.searchsorted(t, x, side="right") - 1, 0, t.size - 2)
+        tau = (x - t[k])[:, None]
+        return integral[k] + y2[k] * tau + 0.5 * slope[k] * tau**2
+
+    c = np.asarray(centres, dtype=float)
+    lo = np.clip(c - 0.5 * width, t[0], t[-1])
+    hi = np.clip(c + 0.5 * width, t[0], t[-1])
+    span = np.where(hi > lo, hi - lo, 1.0)[:, None]
+    out = (integral_at(hi) - integral_at(lo)) / span
+    return out.reshape((c.size,) + y.shape[1:])
 
 
 def _simplify(t: np.ndarray, y: np.ndarray, tol: float) -> np.ndarray:
