@@ -122,6 +122,8 @@ ALIASES: dict[str, str] = {
 }
 """Short parameter names accepted by :func:`resolve_parameters` (seed symbols)."""
 
+ALIAS_OF: dict[str, str] = {v: k for k, v in ALIASES.items()}
+
 _LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
 
 STAGES: dict[str, str] = {
@@ -856,14 +858,13 @@ class FitResult:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (the content of ``fit_summary.json``)."""
-        inv = {v: k for k, v in ALIASES.items()}
         params = []
         for n in self.parameters:
             x, se = self.fitted[n], self.std_error[n]
             params.append(
                 {
                     "name": n,
-                    "alias": inv.get(n),
+                    "alias": ALIAS_OF.get(n),
                     "start": self.start[n],
                     "fitted": x,
                     "std_error": _finite_or_none(se),
@@ -1103,7 +1104,13 @@ def fit_records(
         n: float(x_opt[j] * se_u[j] if is_log[j] else unit[j] * se_u[j])
         for j, n in enumerate(names)
     }
-    fitted_vehicle = veh.with_values(fitted)
+    label = ", ".join(ALIAS_OF.get(n, n) for n in names)
+    fitted_vehicle = Vehicle.from_dict(
+        {
+            **veh.with_values(fitted).to_dict(),
+            "name": f"{veh.name}; {label} fitted to {', '.join(t.name for t in targets)}",
+        }
+    )
     sim = [simulate_target(fitted_vehicle, t, o) for t in targets]
     sim0 = [simulate_target(veh, t, o) for t in targets]
     rms = []
