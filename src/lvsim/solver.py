@@ -237,11 +237,17 @@ def _add_force_moment(rx, ry, rz, fx, fy, fz, phi, theta, psi, acc):
 
 
 @njit(cache=True)
-def _roll_moment(rx, ry, rz, fy, fz, phi, theta, psi):
-    """Roll moment about the CG of force (0, fy, fz) at body point r0, displaced as in
-    :func:`_add_force_moment` [N m]."""
-    ry2 = ry + psi * rx - phi * rz
-    rz2 = rz + phi * ry - theta * rx
+def _roll_moment(ry, rz, fy, fz, phi):
+    """Moment of force (0, fy, fz) at body point (., ry, rz) about the body's own longitudinal
+    axis [N m], the generalised force of the body twist.
+
+    The axis turns with the body's yaw and pitch, so only the roll displaces the
+    lever arm: M = (r_y - phi r_z) f_z - (r_z + phi r_y) f_y. (Taken about the
+    fixed x axis instead, the yaw would add psi r_x f_z, a spurious twist moment of
+    the end's vertical load, which does not cancel within one end.)
+    """
+    ry2 = ry - phi * rz
+    rz2 = rz + phi * ry
     return ry2 * fz - rz2 * fy
 
 
@@ -399,7 +405,7 @@ def rhs(
         fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
         _add_force_moment(xi, yi, -hg, fx, fy, f_vert, phi_i, theta, psi, work)
         if torsion:
-            m_twist += twist_weight(i) * _roll_moment(xi, yi, -hg, fy, f_vert, phi_i, theta, psi)
+            m_twist += twist_weight(i) * _roll_moment(yi, -hg, fy, f_vert, phi_i)
     # lateral stoppers at the bogie centres
     hst = par[P_HST]
     q_limit = 0.5 * math.pi * par[P_A2]
@@ -416,9 +422,7 @@ def rhs(
                 fst = -fst
             _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi_b, theta, psi, work)
             if torsion:
-                m_twist += twist_weight(2 * b) * _roll_moment(
-                    xb, 0.0, -hst, fst, 0.0, phi_b, theta, psi
-                )
+                m_twist += twist_weight(2 * b) * _roll_moment(0.0, -hst, fst, 0.0, phi_b)
     if options:
         m_twist = _optional_parts(y, par, drive, dydt, work, m_twist, deflated)
         if torsion:
@@ -481,7 +485,7 @@ def _optional_parts(y, par, drive, dydt, work, m_twist, deflated):
             f_bush = par[P_LD_K] * stretch
             dydt[IDAMP + b] = f_bush / par[P_LD_C]
             _add_force_moment(xb, 0.0, -hd, 0.0, -f_bush, 0.0, phi_b, theta, psi, work)
-            m_twist += w_b * _roll_moment(xb, 0.0, -hd, -f_bush, 0.0, phi_b, theta, psi)
+            m_twist += w_b * _roll_moment(0.0, -hd, -f_bush, 0.0, phi_b)
         else:
             dydt[IDAMP + b] = 0.0
     if par[P_DPV_AREA] > 0.0 and not deflated:
