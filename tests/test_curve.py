@@ -1,0 +1,238 @@
+"""Curve passage and twist test: track kinematics, cant equilibrium, twist, symmetry, CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import lvsim
+from lvsim import solver
+from lvsim import wheel_loads as wl
+from lvsim.cli import app
+from lvsim.track import (
+    CurvePassage,
+    SpeedProfile,
+    Track,
+    TwistTest,
+    equilibrium_speed,
+    stopping_profile,
+)
+
+RADIUS = 400.0
+CANT = 0.105  # [m]: the seed's 105 mm
+SPACING = 1.120  # [m] wheel contact spacing of the default bogie
+
+
+def _at(scenario, vehicle, s_cg):
+    """The drive table row and the kinematics with the CG at track position s_cg."""
+    t = float(scenario.profile.time_at(np.array([s_cg]))[0])
+    pt, pd = scenario.drive_table(vehicle)
+    row = np.array([np.interp(t, pt, pd[:, j]) for j in range(solver.N_DRIVE)])
+    return row, scenario._kinematics(vehicle, np.array([t]))
+
+
+def test_body_force_is_the_unbalanced_lateral_acceleration(vehicle):
+    speed = 90 / 3.6
+    sc = CurvePassage(Track(RADIUS, CANT), speed)
+    mid_curve = 0.5 * (sc.track.kinks[1] + sc.track.kinks[2])
+    row, _ = _at(sc, vehicle, mid_curve)
+    # a left-hand curve: -m (V^2/R - g C / 2s) at the CG (the issue's V^2/R - g C/1.12)
+    expected = -vehicle.car_body.mass * (speed**2 / RADIUS - vehicle.gravity * CANT / SPACING)
+    assert row[solver.D_FORCE_Y] == pytest.approx(expected, rel=1e-9)  # exact algebra
+    # on the circular curve both bogies sit at the body's cant: no twist, no roll input
+    assert np.max(np.abs(row[solver.D_SEAT_Z : solver.D_SEAT_Z + 4])) < 1e-12
+    assert row[solver.D_MOMENT_X] == 0.0
+
+
+def test_bogies_roll_differently_in_the_transitions(vehicle):
+    transition = 80.0
+    sc = CurvePassage(Track(RADIUS, CANT, transition=transition), 60 / 3.6)
+    mid_transition = 0.5 * (sc.track.kinks[0] + sc.track.kinks[1])
+    row, kin = _at(sc, vehicle, mid_transition)
+    delta = kin["bogie_roll"][0]
+    # both bogies on the cant ramp: their roll differs by 2a dphi/ds = 2a C / (2s L_t);
+    # the front bogie is further in (right rail up in a left curve: negative roll)
+    a = vehicle.car_body.bogie_half_spacing
+    assert delta[0] - delta[1] == pytest.approx(-2 * a * CANT / (SPACING * transition), rel=1e-9)
+    b = vehicle.car_body.spring_half_spacing
+    seat_z = row[solver.D_SEAT_Z : solver.D_SEAT_Z + 4]
+    assert seat_z == pytest.approx([b * delta[0], -b * delta[0], b * delta[1], -b * delta[1]])
+    # the twist seen by the LVs is b a C / (2s L_t) = 7.9 mm here: beyond the 5 mm dead zone
+    assert seat_z[0] == pytest.approx(-b * a * CANT / (SPACING * transition), rel=1e-9)
+
+
+def test_bogies_yaw_against_the_body_in_the_curve(vehicle):
+    sc = CurvePassage(Track(RADIUS, CANT), 60 / 3.6)
+    mid_curve = 0.5 * (sc.track.kinks[1] + sc.track.kinks[2])
+    row, kin = _at(sc, vehicle, mid_curve)
+    a = vehicle.car_body.bogie_half_spacing
+    b = vehicle.car_body.spring_half_spacing
+    # each bogie follows the track tangent, the body the chord: +-a/R. 1e-6: the track
+    # heading and offset are integrated on a 5 cm grid
+    assert kin["bogie_yaw"][0] == pytest.approx([a / RADIUS, -a / RADIUS], rel=1e-6)
+    seat_x = row[solver.D_SEAT_X : solver.D_SEAT_X + 4]
+    assert seat_x == pytest.approx(np.array([-b, b, b, -b]) * a / RADIUS, rel=1e-6)
+
+
+def test_cant_equilibrium_passage_leaves_no_variation(vehicle):
+    # 150 m transitions keep the twist between the bogies, b a C / (2s L_t) = 4.2 mm,
+    # inside the 5 mm dead zone; at the equilibrium speed the body feels no lateral force
+    track = Track(RADIUS, CANT, transition=150.0)
+    speed = equilibrium_speed(RADIUS, CANT, SPACING, vehicle.gravity)
+    sc = CurvePassage(track, speed)
+    assert np.max(np.abs(sc.lateral_force_pattern(vehicle).forces)) < 1e-9
+    res = lvsim.simulate(vehicle, sc, (0, 0, 0, 0))
+    assert len(res.events) == 0  # no valve ever opened
+    # 100 Pa: the kinks of the cant ramps leave the lightly damped lateral-roll mode
+    # ringing (0.2 kPa rms at the end, decaying over minutes); its 10 s mean stays within
+    # a few tens of Pa. 100 Pa is 0.2 % of the 44 kPa of the 20 kN stationary test.
+    assert np.max(np.abs(res.variation())) < 100.0
+    summary = res.summary()
+    assert np.max(np.abs(summary["wheel_imbalance_end"])) < 1e-4  # 100 Pa -> 2e-5
+    # while the twist lasts the wheels do unload (the diagonal of the rigid body)
+    assert min(summary["max_unloading"]) > 0.02
+
+
+def test_slow_passage_with_diagonal_rods_unbalances_the_wheels(vehicle):
+    """Creeping through the curve: the LVs act on the lateral force and on the twist."""
+    track = Track(RADIUS, CANT, transition=80.0, curve_length=100.0, straight=20.0)
+    sc = CurvePassage(track, 10 / 3.6, settle=40.0)
+    nominal = lvsim.simulate(vehicle, sc, (0, 0, 0, 0)).summary()
+    diagonal = lvsim.simulate(vehicle, sc, (4.9, 0, 0, 4.9)).summary()
+    imb_n = np.array(nominal["wheel_imbalance_end"])
+    imb_d = np.array(diagonal["wheel_imbalance_end"])
+    # wheel loads balanced before the curve, a diagonal support after it
+    assert np.all(np.array(diagonal["wheel_imbalance_start"]) == 0.0)
+    assert np.all(imb_d[:2] < 0) and np.all(imb_d[2:] > 0)
+    # the longer rods 1 and 4 make it much worse than the twist alone
+    assert abs(imb_d[0]) > 2 * abs(imb_n[0])
+    assert diagonal["scenario"]["kind"] == "curve"
+
+
+def test_right_hand_curve_mirrors_the_left_hand_one(vehicle):
+    rods = (4.9, 0.0, 1.0, 3.0)
+    mirrored = (rods[1], rods[0], rods[3], rods[2])
+    track = dict(cant=CANT, transition=60.0, curve_length=80.0, straight=20.0)
+    a = lvsim.simulate(vehicle, CurvePassage(Track(RADIUS, **track), 40 / 3.6), rods)
+    b = lvsim.simulate(vehicle, CurvePassage(Track(-RADIUS, **track), 40 / 3.6), mirrored)
+    swap = [1, 0, 3, 2]
+    # 100 Pa of ~2.7e5 Pa: solver tolerance accumulated over the valve actions of two runs
+    # that take different rounding paths (the stationary mirror test allows 50 Pa)
+    assert np.max(np.abs(a.spring_pressures - b.spring_pressures[:, swap])) < 100.0
+    assert a.valve_openings()[swap].tolist() == b.valve_openings().tolist()
+    # 40 N: 100 Pa on 0.2 m^2 reaches a wheel about 1:1
+    q_swap = [1, 0, 3, 2, 5, 4, 7, 6]
+    assert np.max(np.abs(a.wheel_loads - b.wheel_loads[:, q_swap])) < 40.0
+
+
+def test_speed_profile_and_stop_in_the_curve():
+    prof = SpeedProfile.from_points([(0, 10.0), (10, 10.0), (20, 0.0), (30, 0.0), (40, 5.0)])
+    t = np.array([0.0, 5.0, 15.0, 25.0, 35.0, 50.0])
+    d = prof.distance(t)
+    assert d == pytest.approx([0, 50, 137.5, 150, 156.25, 150 + 25 + 50])  # exact areas
+    back = prof.time_at(d[[1, 2, 4, 5]])
+    assert back == pytest.approx(t[[1, 2, 4, 5]], abs=1e-9)  # bisection to 2^-60 of 40 s
+    track = Track(RADIUS, CANT)
+    stop = stopping_profile(track, 15.0, deceleration=0.5, dwell=30.0)
+    t_stop = stop.times[2]
+    assert stop.speed(np.array([t_stop + 10.0]))[0] == 0.0
+    mid_curve = 0.5 * (track.kinks[1] + track.kinks[2])
+    assert stop.distance(np.array([t_stop]))[0] == pytest.approx(mid_curve, rel=1e-12)
+    with pytest.raises(lvsim.ScenarioError, match="radius"):
+        Track(5.0, CANT)
+    with pytest.raises(lvsim.ScenarioError, match="speed profile"):
+        SpeedProfile.from_points([(0, 10.0), (5, -1.0)])
+
+
+# ------------------------------------------------------------------ twist test
+def test_deflated_twist_matches_a_rigid_body_on_springs(vehicle):
+    twist = 1e-3
+    res = lvsim.simulate(
+        vehicle, TwistTest(car_twist=twist, wheelbase_twist=0.0, deflated=True, hold=30.0)
+    )
+    f = res.body_on_bogie_forces
+    # each spring: emergency spring in series with the laminated rubber; the rigid body
+    # cannot follow the twist b delta, delta = twist a / 2s
+    k = 1 / (1 / vehicle.emergency_spring.stiffness + 1 / vehicle.air_spring.rubber_stiffness)
+    a = vehicle.car_body.bogie_half_spacing
+    b = vehicle.car_body.spring_half_spacing
+    delta = twist * a / SPACING
+    change = f[-1, 0, 0] - f[0, 0, 0]
+    assert change == pytest.approx(k * b * delta, rel=1e-6)  # settled: round-off level
+    # no air moved: the deflated springs take none
+    assert np.all(res.states[:, solver.IAIRIN : solver.IAIROUT + 4] == 0.0)
+    assert len(res.events) == 0
+
+
+def test_wheelbase_twist_unloads_through_the_primary_springs(vehicle):
+    twist = 7e-3
+    res = lvsim.simulate(vehicle, TwistTest(car_twist=0.0, wheelbase_twist=twist, hold=10.0))
+    bg = vehicle.bogie
+    # bogie roll is the mean of its wheelsets: zero, so the air springs see nothing ...
+    assert np.max(np.abs(res.pressure_differences)) < 1e-6
+    # ... and each axle box spring changes by k_p b_p (twist w / 2s) / 2
+    d = bg.primary_half_spacing * twist * bg.wheelbase / SPACING / 2
+    dq = 2 * bg.primary_half_spacing * bg.primary_stiffness * d / SPACING
+    q0 = wl.static_wheel_loads(vehicle)
+    expected = dq / q0[1]
+    summary = res.summary()
+    assert summary["unloading_end"] == pytest.approx([expected, expected], rel=1e-6)
+
+
+def test_leveling_valves_make_the_twist_worse_over_time(vehicle):
+    """On a twisted track the LVs fill the compressed diagonal and empty the other."""
+    res = lvsim.simulate(vehicle, TwistTest(car_twist=1e-3, wheelbase_twist=0.0, hold=60.0))
+    s = res.summary()
+    after, end = np.array(s["unloading_after_ramp"]), np.array(s["unloading_end"])
+    assert np.all(end > 5 * after)  # from a few per cent to tens of per cent
+    assert s["dp_end_pa"][0] * s["dp_end_pa"][1] < 0  # a diagonal pattern
+    assert np.all(np.array(s["valve_openings"]) > 0)
+
+
+# ------------------------------------------------------------------ command line
+runner = CliRunner()
+
+
+def test_curve_command_writes_wheel_loads_before_and_after(tmp_path):
+    out = tmp_path / "curve"
+    res = runner.invoke(
+        app,
+        ["curve", "--radius", "400", "--cant", "105", "--speed", "69", "--rods", "4.9,0,0,4.9"]
+        + ["--transition", "60", "--straight", "20", "--out", str(out), "--quiet"],
+    )
+    assert res.exit_code == 0, res.output
+    s = json.loads((out / "summary.json").read_text())
+    assert len(s["wheel_load_n"]["start"]) == 8 and len(s["wheel_load_n"]["end"]) == 8
+    assert s["scenario"]["equilibrium_speed_kmh"] == pytest.approx(
+        3.6 * math.sqrt(9.80665 * RADIUS * CANT / SPACING)
+    )
+    assert (out / "timeseries.parquet").exists()
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--radius", "5", "--cant", "105", "--speed", "60"], "radius"),
+        (["--radius", "400", "--cant", "-5", "--speed", "60"], "cant"),
+        (["--radius", "400", "--cant", "105", "--speed", "-3"], "--speed"),
+        (["--radius", "400", "--cant", "105"], "--speed"),
+        (["--radius", "400", "--cant", "105", "--speed", "60", "--rods", "1,2"], "--rods"),
+    ],
+)
+def test_curve_command_rejects_bad_input(tmp_path, args, needle):
+    res = runner.invoke(app, ["curve", *args, "--out", str(tmp_path)])
+    assert res.exit_code == 2
+    assert needle in res.output
+
+
+def test_twist_command(tmp_path):
+    out = tmp_path / "twist"
+    res = runner.invoke(app, ["twist", "--deflated", "--hold", "20", "--out", str(out), "--quiet"])
+    assert res.exit_code == 0, res.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["scenario"]["deflated"] is True
+    assert len(s["unloading_after_ramp"]) == 2 and len(s["max_unloading"]) == 2
+    bad = runner.invoke(app, ["twist", "--car-twist", "80", "--out", str(out)])
+    assert bad.exit_code == 2 and "car_twist" in bad.output
