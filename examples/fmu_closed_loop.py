@@ -36,6 +36,7 @@ import numpy as np
 
 import lvsim
 from lvsim.corner import CornerModel
+from lvsim.fmu.host import guard_pythonfmu_exit
 from lvsim.physics import shear_spring_force, stopper_force
 from lvsim.results import window_mean
 
@@ -145,6 +146,8 @@ class FmuCorners:
         )
         self._href = [self.vr[f"corner{n}.reference_height"] for n in ids]
         self.fmu.instantiate()
+        # pythonfmu 0.7 on Linux: release its interpreter guard before exit (lvsim.fmu.host)
+        guard_pythonfmu_exit(self.fmu.dll)
         if rods_mm is not None:  # FMU parameters: rod offsets [m]
             self.fmu.setReal(
                 [self.vr[f"corner{n}.rod_offset"] for n in ids], [e * 1e-3 for e in rods_mm]
@@ -288,6 +291,7 @@ def compare_with_lvsim_run(
     duration: float = 200.0,
     direct: bool = False,
     vehicle: lvsim.Vehicle | None = None,
+    measure_cost: bool = True,
 ) -> dict:
     """Closed loop through the FMU (or the corner model in-process) against ``lvsim run``.
 
@@ -295,7 +299,7 @@ def compare_with_lvsim_run(
     ``lvsim_variation_pa`` [Pa]), their relative difference per bogie
     (``difference_pct``), and the wall times per simulated second [ms/s]:
     ``cosim_ms_per_s`` (host body + FMU), ``fmu_ms_per_s`` (the FMU alone,
-    driven through the same run's heights), ``lvsim_ms_per_s``.
+    driven through the same run's heights, if ``measure_cost``), ``lvsim_ms_per_s``.
     """
     vehicle = vehicle if vehicle is not None else lvsim.Vehicle.default()
     scenario = lvsim.LateralLoadTest(duration=duration)
@@ -325,7 +329,7 @@ def compare_with_lvsim_run(
         "cosim_ms_per_s": 1e3 * loop["wall_s"] / duration,
         "lvsim_ms_per_s": 1e3 * min(walls) / duration,
     }
-    if not direct:
+    if measure_cost and not direct:
         result["fmu_ms_per_s"] = 1e3 * fmu_cost(fmu, ref, rods_mm, dt) / duration
     return result
 

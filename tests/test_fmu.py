@@ -1,0 +1,413 @@
+"""The suspension FMU (issue 7) and the corner model behind it.
+
+- the corner model (lvsim.corner) driven by the heights of an lvsim run
+  reproduces the run's pneumatics and valve timing;
+- the FMU, loaded with FMPy, has a valid FMI 2.0 model description with units
+  and the vehicle's values as start values;
+- driven with a prescribed height history it gives the corner model's forces
+  and pressures to solver tolerance;
+- closed loop: a rigid car body integrated on the host side
+  (examples/fmu_closed_loop.py) carrying the four FMU corners through the
+  stationary lateral-force test reproduces ``lvsim run``'s variation amounts
+  within 2 % at a 10 ms communication step.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lvsim
+from lvsim import solver
+from lvsim.corner import CornerError, CornerModel, simulate_corners
+
+fmpy = pytest.importorskip("fmpy")
+pytest.importorskip("pythonfmu")
+
+from fmpy import extract, read_model_description  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+
+from lvsim.fmu import build_fmu  # noqa: E402
+from lvsim.fmu.host import guard_pythonfmu_exit  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "fmu_closed_loop.py"
+DIAGONAL = (4.9, 0.0, 0.0, 4.9)
+NOMINAL = (0.0, 0.0, 0.0, 0.0)
+
+
+def _load_example():
+    spec = importlib.util.spec_from_file_location("fmu_closed_loop", EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def nominal_fmu(tmp_path_factory) -> Path:
+    return build_fmu(tmp_path_factory.mktemp("fmu") / "lvsim_suspension.fmu", rods_mm=NOMINAL)
+
+
+@pytest.fixture(scope="module")
+def diagonal_fmu(tmp_path_factory) -> Path:
+    return build_fmu(tmp_path_factory.mktemp("fmu") / "diagonal.fmu", rods_mm=DIAGONAL)
+
+
+@pytest.fixture(scope="module")
+def diagonal_run():
+    """lvsim run of the diagonal case, sampled every 10 ms (heights and rates of the body)."""
+    return lvsim.simulate(
+        lvsim.Vehicle.default(),
+        lvsim.LateralLoadTest(),
+        DIAGONAL,
+        lvsim.SolverOptions(output_step=0.01),
+    )
+
+
+def _heights_and_rates(res):
+    veh = res.vehicle
+    a, b = veh.car_body.bogie_half_spacing, veh.car_body.spring_half_spacing
+    xs = np.array([a, a, -a, -a])
+    ys = np.array([b, -b, b, -b])
+    s = res.states
+    rates = (
+        s[:, solver.IVEL + 2, None]
+        + ys * s[:, solver.IVEL + 3, None]
+        - xs * s[:, solver.IVEL + 4, None]
+    )
+    return res.spring_heights, rates
+
+
+class _Fmu:
+    """Thin FMPy wrapper: instantiate, set inputs by name, step."""
+
+    def __init__(self, path: Path, name: str = "lvsim") -> None:
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=extract(str(path)),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.fmu.instantiate()
+        guard_pythonfmu_exit(self.fmu.dll)
+        self.inputs = [self.vr[f"corner{n}.height"] for n in range(1, 5)] + [
+            self.vr[f"corner{n}.height_rate"] for n in range(1, 5)
+        ]
+
+    def real(self, names):
+        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
+
+    def corner(self, suffix):
+        return self.real([f"corner{n}.{suffix}" for n in range(1, 5)])
+
+    def valves(self):
+        return np.array(
+            self.fmu.getInteger([self.vr[f"corner{n}.valve_state"] for n in range(1, 5)])
+        )
+
+    def start(self, heights, rates, parameters=None):
+        self.fmu.setupExperiment(startTime=0.0)
+        if parameters:
+            self.fmu.setReal([self.vr[k] for k in parameters], list(parameters.values()))
+        self.fmu.enterInitializationMode()
+        self.fmu.setReal(self.inputs, list(heights) + list(rates))
+        self.fmu.exitInitializationMode()
+
+    def set_inputs(self, heights, rates):
+        self.fmu.setReal(self.inputs, list(heights) + list(rates))
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+# ------------------------------------------------------------------ corner model
+def test_corner_model_reproduces_lvsim_pneumatics(diagonal_run):
+    """Given lvsim's body motion, the stand-alone corners give lvsim's pressures and valves."""
+    res = diagonal_run
+    heights, rates = _heights_and_rates(res)
+    out = simulate_corners(res.time, heights, rates, res.vehicle, DIAGONAL)
+    # 20 Pa (7.5e-5 of the 267 kPa static pressure): lvsim integrates to rtol 1e-6 and the
+    # corners see its body motion as cubic pieces between 10 ms samples; observed 4 Pa
+    assert np.max(np.abs(out.pressures_pa - res.spring_pressures)) < 20.0
+    assert np.max(np.abs(out.sub_tank_pressures_pa - res.sub_tank_pressures)) < 20.0
+    # the valve logic is the same: identical states at every sample, same crossings
+    assert np.array_equal(out.valve_states, res.valve_states)
+    assert out.stats["lever_crossings"] == res.stats["lever_crossings"]
+    assert np.allclose(out.lever_angles_deg, res.lever_angles_deg, atol=1e-9)
+    # and the valves did act (else the comparison would prove little)
+    assert res.valve_openings().sum() >= 10
+
+
+def test_corner_valve_opens_exactly_one_dead_time_after_the_crossing(vehicle):
+    model = CornerModel(vehicle)
+    href = model.reference_heights_m
+    tip = vehicle.leveling_valve.lever_length * vehicle.leveling_valve.dead_zone
+    rate = -2e-3  # corner 1 sinks at 2 mm/s
+    t_cross = tip / -rate  # leaves the dead zone (corner low) here [s]
+    t_open = t_cross + vehicle.leveling_valve.dead_time
+
+    def valves_at(t_end):
+        m = CornerModel(vehicle)
+        m.start(0.0, href)
+        # a single advance: the crossing and the opening fall inside it
+        m.advance(t_end, href, [rate, 0, 0, 0])
+        return m.outputs().valve_states, m.outputs().air_from_main_tank_kg[0]
+
+    before, air_before = valves_at(t_open - 1e-6)
+    after, air_after = valves_at(t_open + 1e-6)
+    assert before[0] == 0 and air_before == 0.0
+    assert after[0] == 1 and 0.0 < air_after < 1e-8  # 1 us of choked inflow (~4e-9 kg)
+    # a short excursion (shorter than the dead time) never opens the valve
+    m = CornerModel(vehicle)
+    m.start(0.0, href)
+    h = href.copy()
+    h[0] -= 1.2 * tip
+    m.advance(2.9, h, np.zeros(4))  # height jumps below the dead zone for 2.9 s
+    m.advance(10.0, href, np.zeros(4))
+    assert m.outputs().valve_states[0] == 0 and m.outputs().air_from_main_tank_kg[0] == 0.0
+
+
+def test_corner_air_mass_balances_valve_flows(diagonal_run):
+    res = diagonal_run
+    heights, rates = _heights_and_rates(res)
+    model = CornerModel(res.vehicle, DIAGONAL)
+    model.start(0.0, heights[0])
+    m0 = model.air_masses_kg()
+    for k in range(0, res.time.size - 1, 10):
+        k1 = min(k + 10, res.time.size - 1)
+        model.advance(res.time[k1], heights[k], rates[k], heights[k1], rates[k1])
+    out = model.outputs()
+    balance = model.air_masses_kg() - m0 - out.air_from_main_tank_kg + out.air_to_atmosphere_kg
+    # 1e-9 relative: mass conservation is linear, kept by the method to round-off
+    assert np.max(np.abs(balance / m0)) < 1e-9
+    assert np.all(out.air_from_main_tank_kg + out.air_to_atmosphere_kg > 0.0)
+
+
+def test_corner_rejects_bad_input(vehicle):
+    model = CornerModel(vehicle)
+    with pytest.raises(CornerError, match="start"):
+        model.advance(1.0, model.reference_heights_m, np.zeros(4))
+    with pytest.raises(CornerError, match="no air column"):
+        model.start(0.0, [0.01, 0.2, 0.2, 0.2])
+    model.start(0.0, model.reference_heights_m)
+    with pytest.raises(ValueError, match="four finite"):
+        model.advance(1.0, [math.nan, 0.2, 0.2, 0.2], np.zeros(4))
+    with pytest.raises(CornerError, match="corner 2"):
+        model.advance(1.0, model.reference_heights_m, [0.0, -1.0, 0.0, 0.0])
+
+
+# ------------------------------------------------------------------ model description
+def test_model_description_is_valid_fmi2_with_units(diagonal_fmu, vehicle):
+    assert validate_fmu(str(diagonal_fmu)) == []  # schema, structure, start values, units
+    md = read_model_description(str(diagonal_fmu), validate=True)
+    assert md.fmiVersion == "2.0"
+    assert md.coSimulation is not None and md.modelExchange is None
+    assert md.coSimulation.modelIdentifier == "lvsim_suspension"
+    assert md.coSimulation.canHandleVariableCommunicationStepSize
+    var = {v.name: v for v in md.modelVariables}
+    for n in range(1, 5):
+        assert var[f"corner{n}.height"].causality == "input"
+        assert var[f"corner{n}.height"].unit == "m"
+        assert var[f"corner{n}.height_rate"].unit == "m/s"
+        for suffix, unit in (
+            ("force", "N"),
+            ("pressure", "Pa"),
+            ("sub_tank_pressure", "Pa"),
+            ("lever_angle", "deg"),
+            ("air_from_main_tank", "kg"),
+            ("force_height_gradient", "N/m"),
+        ):
+            v = var[f"corner{n}.{suffix}"]
+            assert (v.causality, v.type, v.unit) == ("output", "Real", unit)
+        valve = var[f"corner{n}.valve_state"]
+        assert (valve.causality, valve.type, valve.variability) == ("output", "Integer", "discrete")
+        assert var[f"corner{n}.reference_height"].causality == "calculatedParameter"
+    # parameters carry the vehicle's values and the rods as start values
+    for name, dotted in (
+        ("sub_tank.volume", "sub_tank.volume"),
+        ("air_spring.effective_area", "air_spring.effective_area"),
+        ("pneumatics.main_tank_pressure", "pneumatics.main_tank_pressure"),
+        ("leveling_valve.dead_time", "leveling_valve.dead_time"),
+        ("leveling_valve.dead_zone_deg", "leveling_valve.dead_zone_deg"),
+    ):
+        assert var[name].causality == "parameter"
+        assert float(var[name].start) == pytest.approx(vehicle.value(dotted), rel=1e-15)
+    assert var["leveling_valve.dead_zone_deg"].unit == "deg"
+    starts = [float(var[f"corner{n}.rod_offset"].start) for n in range(1, 5)]
+    assert starts == pytest.approx([e * 1e-3 for e in DIAGONAL], abs=1e-15)
+    assert var["corner1.rod_offset"].displayUnit == "mm"
+    w = vehicle.car_body.mass * vehicle.gravity / 4
+    assert float(var["corner3.static_load"].start) == pytest.approx(w, rel=1e-15)
+    # force depends directly on its own corner's height, the sub tank pressure on no input
+    index = {v.name: k for k, v in enumerate(md.modelVariables)}
+    deps = {u.variable.name: [d.name for d in (u.dependencies or [])] for u in md.outputs}
+    assert deps["corner2.force"] == ["corner2.height"]
+    assert deps["corner2.sub_tank_pressure"] == []
+    assert {u.variable.name for u in md.outputs} == {
+        v.name for v in md.modelVariables if v.causality == "output"
+    }
+    assert index["corner1.height"] < index["corner1.force"]
+
+
+def test_cli_builds_fmu_from_vehicle_toml(tmp_path):
+    from typer.testing import CliRunner
+
+    from lvsim.cli import app
+
+    veh = lvsim.Vehicle.default().with_values(
+        {"sub_tank.volume": 0.05, "leveling_valve.dead_time": 2.5}
+    )
+    toml = tmp_path / "car.toml"
+    veh.to_toml(toml)
+    out = tmp_path / "car.fmu"
+    runner = CliRunner()
+    res = runner.invoke(
+        app, ["fmu", "--out", str(out), "--vehicle", str(toml), "--rods", "1,-2,0,3"]
+    )
+    assert res.exit_code == 0, res.output
+    var = {v.name: v for v in read_model_description(str(out)).modelVariables}
+    assert float(var["sub_tank.volume"].start) == 0.05
+    assert float(var["leveling_valve.dead_time"].start) == 2.5
+    assert float(var["corner2.rod_offset"].start) == pytest.approx(-2e-3)
+    for args, text in (
+        (["fmu", "--out", str(tmp_path / "x.zip")], "must end in .fmu"),
+        (["fmu", "--out", str(out), "--rods", "1,2"], "--rods"),
+        (["fmu", "--out", str(out), "--vehicle", str(tmp_path / "none.toml")], "not found"),
+    ):
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2 and text in res.output, res.output
+
+
+# ------------------------------------------------------------------ FMU vs corner model
+def test_fmu_matches_corner_model_on_prescribed_heights(nominal_fmu, diagonal_run):
+    """FMU at 10 ms steps vs one corner-model run with 0.5 s samples on the same height path."""
+    res = diagonal_run
+    sample = 50  # every 0.5 s
+    tb = res.time[::sample]
+    hb = res.spring_heights[::sample]
+    slopes = np.diff(hb, axis=0) / np.diff(tb)[:, None]
+    ref = simulate_corners(tb, hb, None, res.vehicle, DIAGONAL)
+    tight = simulate_corners(tb, hb, None, res.vehicle, DIAGONAL, rtol=1e-9)
+    fmu = _Fmu(nominal_fmu)
+    rods = {f"corner{n}.rod_offset": e * 1e-3 for n, e in zip(range(1, 5), DIAGONAL, strict=True)}
+    fmu.start(hb[0], slopes[0], parameters=rods)
+    dt = 0.01
+    n_steps = int(round(tb[-1] / dt))
+    rec = {k: [] for k in ("force", "pressure", "sub_tank_pressure", "valve")}
+    for k in range(n_steps + 1):
+        t = k * dt
+        j = min(int(math.floor(t / 0.5 + 1e-9)), slopes.shape[0] - 1)
+        fmu.set_inputs(hb[j] + slopes[j] * (t - tb[j]), slopes[j])
+        if k % sample == 0:
+            rec["force"].append(fmu.corner("force"))
+            rec["pressure"].append(fmu.corner("pressure"))
+            rec["sub_tank_pressure"].append(fmu.corner("sub_tank_pressure"))
+            rec["valve"].append(fmu.valves())
+        if k < n_steps:
+            fmu.fmu.doStep(t, dt)
+    fmu.close()
+    force = np.array(rec["force"])
+    pressure = np.array(rec["pressure"])
+    psub = np.array(rec["sub_tank_pressure"])
+    # same height path, same valve logic: identical valve states at every sample
+    assert np.array_equal(np.array(rec["valve"]), ref.valve_states)
+    assert ref.stats["valve_switches"] >= 10
+    # solver tolerance: both integrate to rtol 1e-6 (absolute 1e-6 P0 = 0.1 Pa per step on
+    # Psub); the step sequences differ (10 ms vs free steps), so 5 Pa / 1 N (= 5 Pa A0)
+    # bounds the global error; observed 0.5 Pa
+    assert np.max(np.abs(pressure - ref.pressures_pa)) < 5.0
+    assert np.max(np.abs(psub - ref.sub_tank_pressures_pa)) < 5.0
+    assert np.max(np.abs(force - ref.forces_n)) < 1.0
+    # and against the rtol 1e-9 reference the FMU is as close as its own tolerance allows
+    assert np.max(np.abs(pressure - tight.pressures_pa)) < 5.0
+    assert np.max(np.abs(force - tight.forces_n)) < 1.0
+
+
+def test_fmu_outputs_follow_a_newly_set_height(nominal_fmu, vehicle):
+    fmu = _Fmu(nominal_fmu)
+    href = fmu.corner("reference_height")
+    fmu.start(href, np.zeros(4))
+    f0 = fmu.corner("force")
+    k = fmu.corner("force_height_gradient")
+    w = vehicle.car_body.mass * vehicle.gravity / 4
+    assert f0 == pytest.approx(np.full(4, w), rel=1e-12)
+    h = href + np.array([1e-4, 0.0, 0.0, 0.0])
+    fmu.set_inputs(h, np.zeros(4))  # direct feedthrough: no step needed
+    f1 = fmu.corner("force")
+    assert f1[0] - f0[0] == pytest.approx(k[0] * 1e-4, rel=1e-3)
+    assert f1[1:] == pytest.approx(f0[1:], rel=1e-15)
+    tip_deg = math.degrees(1e-4 / vehicle.leveling_valve.lever_length)
+    assert fmu.corner("lever_angle")[0] == pytest.approx(tip_deg, rel=1e-9)
+    # within a step the height runs on the line height + rate (t - t_set)
+    fmu.set_inputs(href, [1e-3, 0.0, 0.0, 0.0])
+    fmu.fmu.doStep(0.0, 0.5)
+    expected = math.degrees(0.5e-3 / vehicle.leveling_valve.lever_length)
+    assert fmu.corner("lever_angle")[0] == pytest.approx(expected, rel=1e-9)
+    fmu.close()
+
+
+def test_fmu_instances_keep_their_own_parameters(nominal_fmu, diagonal_fmu):
+    a = _Fmu(nominal_fmu, "a")
+    b = _Fmu(diagonal_fmu, "b")
+    assert a.corner("rod_offset") == pytest.approx(np.zeros(4))
+    assert b.corner("rod_offset") == pytest.approx(np.array(DIAGONAL) * 1e-3)
+    href = a.corner("reference_height")
+    for f in (a, b):
+        f.start(href, np.zeros(4))
+    # rods 1 and 4 longer by 4.9 mm: their levers stand 1.87 deg off the centre
+    assert b.corner("lever_angle")[[0, 3]] == pytest.approx([1.8716] * 2, abs=1e-3)
+    assert a.corner("lever_angle") == pytest.approx(np.zeros(4), abs=1e-12)
+    for f in (a, b):
+        f.close()
+
+
+def test_fmu_reports_bad_parameters_and_heights(nominal_fmu):
+    fmu = _Fmu(nominal_fmu)
+    href = fmu.corner("reference_height")
+    with pytest.raises(FMICallException):
+        fmu.start(href, np.zeros(4), parameters={"sub_tank.volume": -1.0})
+    fmu.fmu.freeInstance()
+    fmu = _Fmu(nominal_fmu)
+    fmu.start(href, np.zeros(4))
+    fmu.set_inputs(href, [0.0, -1.0, 0.0, 0.0])  # corner 2 collapses within 0.5 s
+    with pytest.raises(FMICallException):
+        fmu.fmu.doStep(0.0, 0.5)
+    fmu.fmu.freeInstance()
+
+
+# ------------------------------------------------------------------ closed loop
+@pytest.mark.parametrize("rods", [DIAGONAL, NOMINAL], ids=["diagonal", "nominal"])
+def test_closed_loop_through_fmu_reproduces_lvsim_run(nominal_fmu, rods):
+    """Issue 7: host body + four FMU corners, default pattern, 200 s, 10 ms steps."""
+    example = _load_example()
+    res = example.compare_with_lvsim_run(rods, fmu=nominal_fmu, dt=0.01, measure_cost=False)
+    # the issue's bound; observed -0.17 % / +0.20 % (diagonal) and -0.41 % (nominal)
+    assert np.all(np.abs(res["difference_pct"]) < 2.0), res
+    if rods == DIAGONAL:
+        # the case of the issue: about -38.6 kPa on bogie 1 and +36.7 kPa on bogie 2
+        assert res["lvsim_variation_pa"] == pytest.approx([-38.6e3, 36.7e3], rel=0.01)
+
+
+def test_example_runs_as_a_script(tmp_path):
+    """The example builds its own FMU and runs (a short scenario, to keep the suite fast)."""
+    proc = subprocess.run(
+        [sys.executable, str(EXAMPLE), "--rods", "4.9,0,0,4.9", "--duration", "30"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "bogie 1: variation co-simulation" in proc.stdout
+    assert "FMU alone" in proc.stdout
