@@ -36,7 +36,6 @@ import numpy as np
 
 import lvsim
 from lvsim.corner import CornerModel
-from lvsim.fmu.host import guard_pythonfmu_exit
 from lvsim.physics import shear_spring_force, stopper_force
 from lvsim.results import window_mean
 
@@ -146,8 +145,6 @@ class FmuCorners:
         )
         self._href = [self.vr[f"corner{n}.reference_height"] for n in ids]
         self.fmu.instantiate()
-        # pythonfmu 0.7 on Linux: release its interpreter guard before exit (lvsim.fmu.host)
-        guard_pythonfmu_exit(self.fmu.dll)
         if rods_mm is not None:  # FMU parameters: rod offsets [m]
             self.fmu.setReal(
                 [self.vr[f"corner{n}.rod_offset"] for n in ids], [e * 1e-3 for e in rods_mm]

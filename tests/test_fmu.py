@@ -36,7 +36,6 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from lvsim.fmu import build_fmu  # noqa: E402
-from lvsim.fmu.host import guard_pythonfmu_exit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "fmu_closed_loop.py"
@@ -99,7 +98,6 @@ class _Fmu:
             instanceName=name,
         )
         self.fmu.instantiate()
-        guard_pythonfmu_exit(self.fmu.dll)
         self.inputs = [self.vr[f"corner{n}.height"] for n in range(1, 5)] + [
             self.vr[f"corner{n}.height_rate"] for n in range(1, 5)
         ]

@@ -35,8 +35,11 @@ parameters
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
+import os
+import sys
 from pathlib import Path
 
 from pythonfmu import (
@@ -131,6 +134,58 @@ CORNER_PARAMETERS: dict[str, tuple[str, str]] = {
     "rod_offset": ("m", "LV rod offset e at the lever tip, > 0 for a longer rod"),
     "static_load": ("N", "static load carried at the start (sets the initial air mass)"),
 }
+
+
+_EXIT_FIXED: set[str] = set()
+
+
+def fix_pythonfmu_exit(resources: str | Path | None) -> bool:
+    """Make pythonfmu 0.7's Linux binary release its interpreter guard safely at exit.
+
+    The binary keeps a static ``std::shared_ptr`` to its interpreter guard and
+    resets it again from a library destructor. The library holds
+    ``STB_GNU_UNIQUE`` symbols (libstdc++), so ``dlclose`` never unloads it and
+    it stays loaded until the process exits. At exit the C++ static destructors
+    run first and free the guard; the library destructor then resets the
+    destroyed pointer and decrements a counter in freed memory (valgrind:
+    invalid read in ``finalizePythonInterpreter``, block freed by
+    ``__run_exit_handlers``). The heap corruption ends the host process with
+    "corrupted double-linked list" or a segmentation fault after all work is
+    done.
+
+    The fix: register the binary's exported ``finalizePythonInterpreter`` with
+    ``__cxa_atexit`` after the library is loaded. Exit handlers run last in,
+    first out, so it runs before the static destructor and releases the guard
+    properly; the later calls find an empty pointer. A reference to the
+    library taken here keeps the function valid until then. Windows calls it
+    from ``DllMain`` in the right order: nothing to do there.
+
+    Returns True if the handler was registered (once per library and process).
+    """
+    if not sys.platform.startswith("linux") or resources is None:
+        return False
+    lib_path = os.path.realpath(
+        Path(resources).parent / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
+    )
+    if lib_path in _EXIT_FIXED:
+        return True
+    try:
+        # only the copy the host has loaded; the handle is kept until exit
+        lib = ctypes.CDLL(lib_path, mode=os.RTLD_NOLOAD | os.RTLD_LOCAL)
+        func = ctypes.cast(lib.finalizePythonInterpreter, ctypes.c_void_p)
+        cxa_atexit = ctypes.CDLL(None).__cxa_atexit
+    except (OSError, AttributeError):
+        return False
+    cxa_atexit.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    cxa_atexit.restype = ctypes.c_int
+    if cxa_atexit(func, None, None) != 0:
+        return False
+    _EXIT_FIXED.add(lib_path)
+    _KEEP_LOADED.append(lib)
+    return True
+
+
+_KEEP_LOADED: list = []
 
 
 def read_config(resources: str | Path | None) -> dict:
@@ -260,6 +315,8 @@ class LvsimSuspension(Fmi2Slave):
         self._model = None
         self._cache = None
         self._cache_key = None
+        if kwargs.get("instance_name") != "dummyInstance":  # not while pythonfmu builds
+            fix_pythonfmu_exit(self.resources)
 
     # ------------------------------------------------------------------ variables
     def _register_value(self, name, causality, variability, doc) -> None:
