@@ -146,6 +146,54 @@ def test_speed_profile_and_stop_in_the_curve():
         SpeedProfile.from_points([(0, 10.0), (5, -1.0)])
 
 
+def test_curve_passage_agrees_with_scipy_radau(vehicle):
+    """The compiled integrator on the curve's drive (seat x, yaw moment, frame pulses)
+    and the optional states, against solve_ivp (Radau) on the same right-hand side."""
+    from scipy.integrate import solve_ivp
+
+    veh = vehicle.with_values(
+        {
+            "body_torsion.torsional_stiffness": 2e7,
+            "anti_roll_bar.roll_stiffness": 5e5,
+            "lateral_damper.damping": 3e4,
+        }
+    )
+    track = Track(RADIUS, CANT, transition=40.0, straight=20.0, curve_length=40.0)
+    sc = CurvePassage(track, 90 / 3.6, settle=5.0)
+    res = lvsim.simulate(veh, sc, (0, 0, 0, 0), lvsim.SolverOptions(valves_enabled=False))
+    pt, pd = sc.drive_table(veh)
+    n = solver.N_DYN
+    valve = np.zeros(4, dtype=np.int64)
+    drive = np.empty(solver.N_DRIVE)
+    state = np.zeros(solver.N_STATE)
+    out = np.empty(solver.N_STATE)
+    work = np.empty(6)
+
+    def f(t, y):
+        solver.drive_at(pt, pd, t, drive)
+        state[:n] = y
+        solver.rhs(t, state, res.parameters, valve, drive, out, work)
+        return out[:n].copy()
+
+    y = solver.static_state(veh)[:n]
+    times, ref = [], []
+    for k in range(pt.size - 1):  # piece by piece: the drive has kinks at its breakpoints
+        sol = solve_ivp(f, (pt[k], pt[k + 1]), y, "Radau", rtol=1e-8, atol=1e-11, dense_output=True)
+        te = res.time[(res.time >= pt[k]) & (res.time < pt[k + 1])]
+        if te.size:
+            times.append(te)
+            ref.append(sol.sol(te).T)
+        y = sol.y[:, -1]
+    ref = np.concatenate(ref)
+    ours = res.states[np.isin(res.time, np.concatenate(times)), :n]
+    for idx in (solver.IY, solver.IROLL, solver.IYAW, solver.ITWIST, solver.IDAMP):
+        scale = np.max(np.abs(ref[:, idx]))
+        assert scale > 0.0
+        # 1e-4 of the largest value: lvsim runs at its default rtol 1e-6 (the runs agree
+        # to about 1e-5 of it)
+        assert np.max(np.abs(ours[:, idx] - ref[:, idx])) < 1e-4 * scale
+
+
 # ------------------------------------------------------------------ twist test
 def test_deflated_twist_matches_a_rigid_body_on_springs(vehicle):
     twist = 1e-3
