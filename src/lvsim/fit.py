@@ -187,6 +187,13 @@ class FitOptions:
     settle_s : float, default 5.0
         Time after the end of a ramp added to the ``loading`` and
         ``unloading`` windows [s].
+    stage_prior : float or None, default 0.2
+        Width of a weak pull of the parameters back to each stage's start
+        values, in every stage but the last (one residual ``(u - u_start) /
+        stage_prior`` per parameter; ``u`` is ``ln x`` for log-scaled
+        parameters, so 0.2 is about 20 %). It keeps a parameter that a short
+        window hardly sees (the sub tank orifice during the first valve
+        openings) from drifting far; None switches it off [scaled units].
     """
 
     grid_step_s: float = 0.5
@@ -205,6 +212,7 @@ class FitOptions:
     workers: int | None = None
     stages: tuple[str, ...] = ("ramp", "loading", "hold", "all")
     settle_s: float = 5.0
+    stage_prior: float | None = 0.2
 
     def __post_init__(self) -> None:
         positive = (
@@ -244,6 +252,13 @@ class FitOptions:
             )
         if not (isinstance(self.settle_s, int | float) and 0.0 <= self.settle_s < 1e4):
             raise FitError(f"fit option settle_s = {self.settle_s!r}: must be >= 0 [s]")
+        p = self.stage_prior
+        if p is not None and not (isinstance(p, int | float) and math.isfinite(p) and p > 0):
+            raise FitError(f"fit option stage_prior = {p!r}: must be a number > 0 or None")
+        try:
+            SolverOptions(rtol=self.rtol, output_step=self.grid_step_s / 5.0)
+        except ScenarioError as exc:
+            raise FitError(f"fit option rtol or grid_step_s: {exc}") from None
 
 
 def resolve_parameters(names: str | Iterable[str]) -> list[str]:
@@ -414,20 +429,32 @@ def _fit_knot_values(t: np.ndarray, y: np.ndarray, knots: np.ndarray) -> np.ndar
     return lsqr(a, y, atol=1e-12, btol=1e-12)[0]
 
 
+def _noise_std(y: np.ndarray) -> float:
+    """Robust noise estimate of a sampled signal: MAD of its second differences.
+
+    Second differences cancel a linear trend (the ramps); for white noise of
+    standard deviation s their standard deviation is ``sqrt(6) s``.
+    """
+    d2 = np.diff(y, 2)
+    if d2.size == 0:
+        return 0.0
+    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0))
+
+
 def _prune_knots(
-    t: np.ndarray, y: np.ndarray, knots: np.ndarray, values: np.ndarray
+    t: np.ndarray, y: np.ndarray, knots: np.ndarray, values: np.ndarray, sigma: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Drop the knots that noise put there (a BIC rule on the least-squares fit).
+    """Drop the knots that noise put there.
 
     A knot (a time and a value) stays if removing it raises the sum of squared
-    errors by more than ``2 ln(n) s^2``, with ``s^2`` the error variance of the
-    fit with all knots. The cheapest knot is removed first, its neighbours'
+    errors by more than ``4 ln(n) sigma^2``: twice the BIC price of two
+    parameters, because a noise knot sits where the noise happens to be
+    largest (the largest of n squared Gaussian samples is about
+    ``2 ln(n) sigma^2``). The cheapest knot is removed first, its neighbours'
     values kept for the test, and the values refitted after each removal.
     """
     n = t.size
-    resid = _spline_values(t, knots, values) - y
-    s2 = float(resid @ resid) / max(n - 2 * knots.size, 1)
-    penalty = 2.0 * math.log(n) * s2
+    penalty = 4.0 * math.log(max(n, 2)) * sigma**2
     while knots.size > 2:
         costs = np.empty(knots.size - 2)
         for j in range(1, knots.size - 1):
@@ -522,7 +549,8 @@ def force_pattern_from_record(
     1. bin means of the force over ``bin_s`` (noise averaged, irregular
        sampling handled);
     2. breakpoints (knots) by the Douglas-Peucker rule, the fewest that keep a
-       linear interpolation of the bin means within ``tolerance_n``;
+       linear interpolation of the bin means within ``tolerance_n`` (or five
+       times the noise of the bin means, if larger);
     3. the knot values by linear least squares on the bin means; knots that
        only follow the noise are dropped (:func:`_prune_knots`, a BIC rule),
        so that a hold is one straight segment averaged over all its samples;
@@ -540,7 +568,8 @@ def force_pattern_from_record(
     force_n : array (n,)
         Lateral force [N].
     tolerance_n : float, default 100.0
-        Knot placement tolerance [N]; well above the noise of the bin means.
+        Knot placement tolerance [N]; raised to five times the noise of the
+        bin means.
     bin_s : float, default 0.05
         Bin width [s].
     refine : bool, default True
@@ -555,14 +584,16 @@ def force_pattern_from_record(
     fb = bin_means(t, f, centres, width)
     tb = np.concatenate([[t[0]], centres, [t[-1]]])
     fb = np.concatenate([[fb[0]], fb, [fb[-1]]])
-    knots = tb[_simplify(tb, fb, tolerance_n)]
+    sigma = _noise_std(fb)
+    tol = max(tolerance_n, 5.0 * sigma)
+    knots = tb[_simplify(tb, fb, tol)]
     values = _fit_knot_values(tb, fb, knots)
-    knots, values = _prune_knots(tb, fb, knots, values)
+    knots, values = _prune_knots(tb, fb, knots, values, sigma)
     if refine:
         # a misplaced corner needs helper knots; once it sits right they go
         for _ in range(2):
-            knots, values = _refine_knots(tb, fb, knots, values, 4.0 * width, tolerance_n)
-            knots, values = _prune_knots(tb, fb, knots, values)
+            knots, values = _refine_knots(tb, fb, knots, values, 4.0 * width, tol)
+            knots, values = _prune_knots(tb, fb, knots, values, sigma)
     return ForcePattern(tuple(float(x) for x in knots), tuple(float(x) for x in values))
 
 
@@ -688,17 +719,19 @@ def _block_size(target: FitTarget, options: FitOptions, stage: str) -> int:
 
 def _residual_block(
     vehicle: Vehicle, target: FitTarget, options: FitOptions, stage: str = "all"
-) -> tuple[np.ndarray, bool]:
-    """Scaled residuals of one target in a stage (pressures then levers); whether it ran."""
+) -> tuple[np.ndarray, str]:
+    """Scaled residuals of one target in a stage (pressures then levers) and, if the
+    run failed, why (else "")."""
     try:
         p, lv = simulate_target(vehicle, target, options, stage)
-    except (SimulationError, ScenarioError):
-        return np.full(_block_size(target, options, stage), _FAILED_RESIDUAL), False
+    except (SimulationError, ScenarioError) as exc:
+        failed = np.full(_block_size(target, options, stage), _FAILED_RESIDUAL)
+        return failed, f"{target.name}: {exc}"
     n = p.shape[0]
     parts = [((p - target.pressure_change_pa[:n]) / options.pressure_scale_pa).ravel()]
     if math.isfinite(options.lever_scale_mm):
         parts.append(((lv - target.lever_mm[:n]) / options.lever_scale_mm).ravel())
-    return np.concatenate(parts), True
+    return np.concatenate(parts), ""
 
 
 _FAILED_RESIDUAL = 30.0
@@ -719,13 +752,13 @@ def _worker_init(vehicle_data: dict, targets: list[FitTarget], options: FitOptio
     simulate(_WORKER["vehicle"], LateralLoadTest(duration=1.0, end_window=1.0))
 
 
-def _worker_eval(task: tuple[dict[str, float], int, str]) -> tuple[np.ndarray, bool]:
+def _worker_eval(task: tuple[dict[str, float], int, str]) -> tuple[np.ndarray, str]:
     values, k, stage = task
     target, options = _WORKER["targets"][k], _WORKER["options"]
     try:
         veh = _WORKER["vehicle"].with_values(values)
-    except VehicleError:
-        return np.full(_block_size(target, options, stage), _FAILED_RESIDUAL), False
+    except VehicleError as exc:
+        return np.full(_block_size(target, options, stage), _FAILED_RESIDUAL), str(exc)
     return _residual_block(veh, target, options, stage)
 
 
@@ -754,6 +787,7 @@ class Evaluator:
         self.workers = workers
         self.runs = 0
         self.failed_runs = 0
+        self.first_failure = ""
         self._pool: ProcessPoolExecutor | None = None
 
     def __enter__(self) -> Evaluator:
@@ -780,7 +814,10 @@ class Evaluator:
         else:
             results = [_worker_eval(t) for t in tasks]
         self.runs += len(results)
-        self.failed_runs += sum(1 for _, ok in results if not ok)
+        failures = [msg for _, msg in results if msg]
+        self.failed_runs += len(failures)
+        if failures and not self.first_failure:
+            self.first_failure = failures[0]
         nt = len(self.targets)
         return [
             np.concatenate([r for r, _ in results[i * nt : (i + 1) * nt]])
@@ -1058,17 +1095,30 @@ def fit_records(
             f0, *fs = evaluate([u, *pts], stage)
             return np.column_stack([(f - f0) / h[j] for j, f in enumerate(fs)])
 
-        u = np.zeros(len(names))
+        u = np.clip(np.zeros(len(names)), u_lo, u_hi)  # x_start on a closed bound
         r0 = evaluate([u], "all")[0]
-        if np.any(r0 == _FAILED_RESIDUAL):
-            raise FitError("the model fails with the start vehicle; check the vehicle file")
+        if ev.failed_runs:
+            raise FitError(f"the model fails with the start vehicle: {ev.first_failure}")
         sol = None
-        for stage in o.stages:
+        for i_stage, stage in enumerate(o.stages):
             n_before = counter["evaluations"]
+            # a weak pull back to the stage's start values, in every stage but the last
+            last = i_stage == len(o.stages) - 1
+            w = 0.0 if last or o.stage_prior is None else 1.0 / o.stage_prior
+            u_ref = u.copy()
+
+            def fun(v: np.ndarray, st: str = stage, w: float = w, u_ref=u_ref) -> np.ndarray:
+                r = evaluate([np.asarray(v, dtype=float)], st)[0]
+                return r if w == 0.0 else np.concatenate([r, w * (v - u_ref)])
+
+            def jac(v: np.ndarray, st: str = stage, w: float = w) -> np.ndarray:
+                j = jacobian(v, st)
+                return j if w == 0.0 else np.vstack([j, w * np.eye(len(names))])
+
             sol = least_squares(
-                lambda v, st=stage: evaluate([np.asarray(v, dtype=float)], st)[0],
+                fun,
                 u,
-                jac=lambda v, st=stage: jacobian(v, st),
+                jac=jac,
                 bounds=(u_lo, u_hi),
                 method="trf",
                 loss=o.loss,
@@ -1094,8 +1144,11 @@ def fit_records(
     n_par = len(names)
     dof = max(r_opt.size - n_par, 1)
     s2 = float(r_opt @ r_opt) / dof
-    cov_u = s2 * np.linalg.pinv(j_opt.T @ j_opt)
+    jtj = j_opt.T @ j_opt
+    cov_u = s2 * np.linalg.pinv(jtj)
     se_u = np.sqrt(np.clip(np.diag(cov_u), 0.0, None))
+    # a parameter the residuals do not move at all is not identified: no error bar
+    se_u[np.diag(jtj) <= 1e-300] = math.inf
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov_u / np.outer(se_u, se_u)
     x_opt = to_x(u)
