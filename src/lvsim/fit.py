@@ -51,7 +51,20 @@ between plateaus. Three choices keep the fit in it:
   the cost is smooth over +-20 % of the valve areas; then to the end of the
   ramp, the end of the hold and the whole record, each stage starting from
   the previous optimum, which lies in the next stage's valley. Early windows
-  are also cheap: the model is run only up to the window's end.
+  are also cheap: the model is run only up to the window's end. In every
+  stage but the last a weak pull (``stage_prior``, about 20 %) holds the
+  parameters near the stage's start, so that one that a window hardly sees
+  (the sub tank orifice during the first openings) does not drift away.
+
+What to expect: even at the true parameters the model follows a record
+event by event only for a while. The levers of this model swing across the
+dead-zone boundary for the whole hold (a lightly damped lateral/roll mode),
+so a few newtons of force error or a micrometre of rod offset can change a
+valve decision, after which the two trajectories part. The robust loss keeps
+such stretches from dominating; on synthetic records (two 120 s records,
+start 5-16 % off) the valve areas came back within about 1.5 % and the sub
+tank orifice within about 6 % (mostly 2 %), at 60-130 evaluations. Fit
+several records: their valve events part at different times.
 
 Parameters and derivatives
 --------------------------
