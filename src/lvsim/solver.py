@@ -1003,7 +1003,7 @@ def integrate(
     out_times : ndarray
         Sorted output times [s] (dense output).
     rtol : float
-        Relative tolerance; ``atol`` (24,) absolute tolerances of the dynamic states.
+        Relative tolerance; ``atol`` (N_DYN,) absolute tolerances of the dynamic states.
     h_init, h_max : float
         First and largest step [s].
     event_tol : float
@@ -1013,7 +1013,7 @@ def integrate(
     valves_enabled : bool
         False keeps every valve closed.
     jac_every : int
-        The forward-difference Jacobian of the 24 dynamic states is kept for up
+        The forward-difference Jacobian of the N_DYN dynamic states is kept for up
         to this many accepted steps (1: new at every step); it is renewed at once
         after a rejected step or a valve switch. The W-method keeps its order
         with an aged Jacobian.
