@@ -15,14 +15,19 @@ from lvsim.params import Vehicle, VehicleError  # noqa: E402
 from lvsim.results import Result  # noqa: E402
 from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError  # noqa: E402
 from lvsim.simulation import SimulationError, SolverOptions, simulate  # noqa: E402
+from lvsim.track import CurvePassage, SpeedProfile, Track, TwistTest  # noqa: E402
 
 __all__ = [
+    "CurvePassage",
     "ForcePattern",
     "LateralLoadTest",
     "Result",
     "ScenarioError",
     "SimulationError",
     "SolverOptions",
+    "SpeedProfile",
+    "Track",
+    "TwistTest",
     "Vehicle",
     "VehicleError",
     "__version__",
