@@ -14,8 +14,10 @@
 
 from __future__ import annotations
 
+import gc
 import importlib.util
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -370,17 +372,49 @@ def test_fmu_instances_keep_their_own_parameters(nominal_fmu, diagonal_fmu):
         f.close()
 
 
+def _slave_class():
+    return sys.modules["lvsim_suspension"].LvsimSuspension
+
+
 def test_fmu_reports_bad_parameters_and_heights(nominal_fmu):
     fmu = _Fmu(nominal_fmu)
     href = fmu.corner("reference_height")
+    fmu.start(href, np.zeros(4))
+    fmu.close()
+    gc.collect()
+    refs = sys.getrefcount(_slave_class())  # after a clean instance life
+    # invalid parameter: exitInitializationMode fails (fmi2Fatal, reason logged)
+    fmu = _Fmu(nominal_fmu)
     with pytest.raises(FMICallException):
         fmu.start(href, np.zeros(4), parameters={"sub_tank.volume": -1.0})
     fmu.fmu.freeInstance()
+    # a height that leaves no air column: the output call fails
     fmu = _Fmu(nominal_fmu)
     fmu.start(href, np.zeros(4))
-    fmu.set_inputs(href, [0.0, -1.0, 0.0, 0.0])  # corner 2 collapses within 0.5 s
+    fmu.set_inputs(href - [0.0, 0.3, 0.0, 0.0], np.zeros(4))
+    with pytest.raises(FMICallException):
+        fmu.corner("force")
+    fmu.fmu.freeInstance()
+    # a corner that collapses within the step: doStep fails
+    fmu = _Fmu(nominal_fmu)
+    fmu.start(href, np.zeros(4))
+    fmu.set_inputs(href, [0.0, -1.0, 0.0, 0.0])
     with pytest.raises(FMICallException):
         fmu.fmu.doStep(0.0, 0.5)
+    fmu.fmu.freeInstance()
+    gc.collect()
+    # pythonfmu 0.7's wrapper releases its objects twice after a Python exception; the
+    # slave balances that (lvsim.fmu.slave._fail): the class keeps its references
+    refs_after = sys.getrefcount(_slave_class())  # outside the assert (pytest keeps temporaries)
+    assert refs_after == refs
+
+
+def test_fmu_registers_the_exit_fix(nominal_fmu):
+    fmu = _Fmu(nominal_fmu)
+    lib = os.path.realpath(fmu.fmu.dll._name)
+    fixed = sys.modules["lvsim_suspension"]._EXIT_FIXED
+    if sys.platform.startswith("linux"):
+        assert lib in fixed  # finalizePythonInterpreter runs before the static destructors
     fmu.fmu.freeInstance()
 
 

@@ -750,6 +750,41 @@ def corner_parameters(
     return par
 
 
+# ------------------------------------------------------------------ outputs
+# rows of the output table (columns: corners 1..4)
+O_FORCE = 0  # vertical gauge force A0 (p - P0) [N]
+O_PRESSURE = 1  # air spring pressure, gauge [Pa]
+O_PSUB = 2  # sub tank pressure, gauge [Pa]
+O_LEVER = 3  # lever angle [deg]
+O_VALVE = 4  # valve state (+1, 0, -1)
+O_AIRIN = 5  # air drawn from the main tank [kg]
+O_AIROUT = 6  # air exhausted [kg]
+O_GRADIENT = 7  # dF/dH at frozen h01 and h2, -A0 p/h1 [N/m]
+N_OUT = 8
+
+
+@njit(cache=True)
+def _output_table(par, y, disc, heights, table):
+    """Fill the (N_OUT, 4) output table at the given heights; False if an air column is <= 0."""
+    for i in range(4):
+        h1 = heights[i] - y[i, C_H2]
+        if h1 <= 0.0:
+            return False
+        p0 = par[i, Q_P0]
+        area = par[i, Q_AREA]
+        p_abs = p0 * y[i, C_H01] / h1
+        table[O_FORCE, i] = air_spring_force(y[i, C_H01], h1, area, p0)
+        table[O_PRESSURE, i] = p_abs - p0
+        table[O_PSUB, i] = y[i, C_PSUB] - p0
+        angle = (heights[i] - par[i, Q_HREF] + par[i, Q_ROD]) / par[i, Q_LEVER]
+        table[O_LEVER, i] = angle * (180.0 / math.pi)
+        table[O_VALVE, i] = disc[i, D_VALVE]
+        table[O_AIRIN, i] = y[i, C_AIRIN]
+        table[O_AIROUT, i] = y[i, C_AIROUT]
+        table[O_GRADIENT, i] = -area * p_abs / h1
+    return True
+
+
 # ------------------------------------------------------------------ Python API
 @dataclass(frozen=True)
 class CornerOutputs:
@@ -978,23 +1013,28 @@ class CornerModel:
         heights = (
             self._heights if heights_m is None else self._check_heights(heights_m, "heights_m")
         )
-        p = self.par
-        y = self._y
-        p0 = p[:, Q_P0]
-        h1 = heights - y[:, C_H2]
-        if np.any(h1 <= 0.0):
-            raise CornerError("an air column height H - h2 is not positive at the given heights")
-        p_abs = p0 * y[:, C_H01] / h1
+        table = self.output_table(heights)
         return CornerOutputs(
-            forces_n=p[:, Q_AREA] * (p_abs - p0),
-            pressures_pa=p_abs - p0,
-            sub_tank_pressures_pa=y[:, C_PSUB] - p0,
-            lever_angles_deg=np.degrees((heights - p[:, Q_HREF] + p[:, Q_ROD]) / p[:, Q_LEVER]),
-            valve_states=self._disc[:, D_VALVE].copy(),
-            air_from_main_tank_kg=y[:, C_AIRIN].copy(),
-            air_to_atmosphere_kg=y[:, C_AIROUT].copy(),
-            force_gradients_n_per_m=-p[:, Q_AREA] * p_abs / h1,
+            forces_n=table[O_FORCE],
+            pressures_pa=table[O_PRESSURE],
+            sub_tank_pressures_pa=table[O_PSUB],
+            lever_angles_deg=table[O_LEVER],
+            valve_states=table[O_VALVE].astype(np.int64),
+            air_from_main_tank_kg=table[O_AIRIN],
+            air_to_atmosphere_kg=table[O_AIROUT],
+            force_gradients_n_per_m=table[O_GRADIENT],
         )
+
+    def output_table(self, heights_m: np.ndarray) -> np.ndarray:
+        """All outputs at the heights given [m] as one (N_OUT, 4) array (rows: the ``O_*``).
+
+        The fast path behind :meth:`outputs` (one compiled call); ``heights_m``
+        must be a float array of 4 checked values.
+        """
+        table = np.empty((N_OUT, 4))
+        if not _output_table(self.par, self._y, self._disc, heights_m, table):
+            raise CornerError("an air column height H - h2 is not positive at the given heights")
+        return table
 
     @property
     def states(self) -> np.ndarray:
@@ -1011,8 +1051,8 @@ class CornerModel:
 
     @staticmethod
     def _check_heights(values: Sequence[float], name: str) -> np.ndarray:
-        arr = np.asarray(values, dtype=float).reshape(-1)
-        if arr.shape != (4,) or not np.all(np.isfinite(arr)):
+        arr = np.array(values, dtype=float).reshape(-1)
+        if arr.shape != (4,) or not all(map(math.isfinite, arr.tolist())):
             raise ValueError(f"{name} = {values!r}: need four finite numbers")
         return arr
 

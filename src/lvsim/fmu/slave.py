@@ -52,6 +52,8 @@ from pythonfmu import (
 )
 from pythonfmu.enums import Fmi2Status
 
+from lvsim import corner
+
 CONFIG_FILE = "lvsim_fmu.json"
 MODEL_IDENTIFIER = "lvsim_suspension"
 CORNERS = (1, 2, 3, 4)
@@ -188,6 +190,19 @@ def fix_pythonfmu_exit(resources: str | Path | None) -> bool:
 _KEEP_LOADED: list = []
 
 
+# output name -> row of lvsim.corner's output table
+_OUTPUT_ROWS = {
+    "force": corner.O_FORCE,
+    "pressure": corner.O_PRESSURE,
+    "sub_tank_pressure": corner.O_PSUB,
+    "lever_angle": corner.O_LEVER,
+    "valve_state": corner.O_VALVE,
+    "air_from_main_tank": corner.O_AIRIN,
+    "air_to_atmosphere": corner.O_AIROUT,
+    "force_height_gradient": corner.O_GRADIENT,
+}
+
+
 def read_config(resources: str | Path | None) -> dict:
     """The build configuration stored in the FMU (vehicle, rods, lvsim version)."""
     if resources is None:
@@ -315,7 +330,9 @@ class LvsimSuspension(Fmi2Slave):
         self._model = None
         self._cache = None
         self._cache_key = None
-        if kwargs.get("instance_name") != "dummyInstance":  # not while pythonfmu builds
+        # pythonfmu's C++ wrapper passes its logger; its builder does not
+        self._in_wrapper = "logger" in kwargs
+        if self._in_wrapper:
             fix_pythonfmu_exit(self.resources)
 
     # ------------------------------------------------------------------ variables
@@ -376,13 +393,11 @@ class LvsimSuspension(Fmi2Slave):
         return base.with_values(values)
 
     def _build_model(self) -> None:
-        from lvsim.corner import CornerModel
-
         loads = [self._values[f"corner{n}.static_load"] for n in CORNERS]
         if not all(math.isfinite(w) and w > 0.0 for w in loads):
             raise ValueError(f"corner<n>.static_load = {loads}: must be positive forces [N]")
         rods_mm = [self._values[f"corner{n}.rod_offset"] * 1e3 for n in CORNERS]
-        model = CornerModel(
+        model = corner.CornerModel(
             self._vehicle(),
             rods_mm=rods_mm,
             static_loads_n=loads,
@@ -394,38 +409,24 @@ class LvsimSuspension(Fmi2Slave):
         self._model = model
         self._cache_key = None
 
-    def _outputs(self):
-        heights = self._heights_now()
-        key = (self._time, tuple(heights))
+    def _table(self) -> list[list[float]]:
+        """Output table (rows: lvsim.corner.O_*, columns: corners) at the current time."""
         if self._model is None:
             self._build_model()
-        if self._cache_key != key:
-            self._cache = self._model.outputs(heights)
-            self._cache_key = key
+        if self._cache_key is None:
+            import numpy as np
+
+            heights = np.array(self._heights_now())
+            self._cache = self._model.output_table(heights).tolist()
+            self._cache_key = True
         return self._cache
 
     def _output(self, name: str, n: int) -> float:
-        out = self._outputs()
+        table = self._table()
         if name == "air_from_main_tank" and n == 0:
-            return float(out.air_from_main_tank_kg.sum())
-        i = n - 1
-        if name == "force":
-            return float(out.forces_n[i])
-        if name == "pressure":
-            return float(out.pressures_pa[i])
-        if name == "sub_tank_pressure":
-            return float(out.sub_tank_pressures_pa[i])
-        if name == "lever_angle":
-            return float(out.lever_angles_deg[i])
-        if name == "force_height_gradient":
-            return float(out.force_gradients_n_per_m[i])
-        if name == "air_from_main_tank":
-            return float(out.air_from_main_tank_kg[i])
-        if name == "air_to_atmosphere":
-            return float(out.air_to_atmosphere_kg[i])
-        if name == "valve_state":
-            return int(out.valve_states[i])
-        raise KeyError(name)
+            return float(sum(table[corner.O_AIRIN]))
+        value = table[_OUTPUT_ROWS[name]][n - 1]
+        return int(value) if name == "valve_state" else value
 
     # ------------------------------------------------------------------ FMI calls
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None) -> None:
@@ -446,20 +447,70 @@ class LvsimSuspension(Fmi2Slave):
         try:
             self._build_model()
         except Exception as exc:  # report the reason to the host, then fail
-            self.log(f"lvsim FMU: invalid parameters or start heights: {exc}", Fmi2Status.error)
+            self._fail(f"invalid parameters or start heights: {exc}")
             raise
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        from lvsim.corner import CornerError
-
-        if self._model is None:
-            self._build_model()
-        heights = self._heights_now()
         try:
+            if self._model is None:
+                self._build_model()
+            heights = self._heights_now()
             self._model.advance(current_time + step_size, heights, list(self._rate_set))
-        except (CornerError, ValueError) as exc:
+        except (corner.CornerError, ValueError) as exc:
             self.log(f"lvsim FMU: {exc}", Fmi2Status.error)
-            return False
+            return False  # the step fails without a Python exception
+        except Exception as exc:
+            self._fail(str(exc))
+            raise
         self._time = current_time + step_size
         self._cache_key = None
         return True
+
+    # every entry point pythonfmu's wrapper calls: an exception goes through _fail
+    def get_real(self, vrs):
+        try:
+            return super().get_real(vrs)
+        except Exception as exc:
+            self._fail(f"getReal: {exc}")
+            raise
+
+    def get_integer(self, vrs):
+        try:
+            return super().get_integer(vrs)
+        except Exception as exc:
+            self._fail(f"getInteger: {exc}")
+            raise
+
+    def set_real(self, vrs, values):
+        try:
+            super().set_real(vrs, values)
+        except Exception as exc:
+            self._fail(f"setReal: {exc}")
+            raise
+
+    def set_integer(self, vrs, values):
+        try:
+            super().set_integer(vrs, values)
+        except Exception as exc:
+            self._fail(f"setInteger: {exc}")
+            raise
+
+    def _fail(self, message: str) -> None:
+        """Log an error and prepare an exception for pythonfmu's C++ wrapper.
+
+        pythonfmu 0.7's wrapper releases its references to the slave class, the
+        instance and the log list when a Python exception reaches it, without
+        forgetting them, and releases them again when the instance is freed (or
+        reset). The second release frees objects still in use, and the host
+        process crashes later in Python's garbage collector. One extra reference
+        to each of the three objects per exception balances it exactly: the
+        instance is then freed once, normally. The failing call returns
+        fmi2Fatal to the host, with this message logged.
+        """
+        self.log(f"lvsim FMU: {message}", Fmi2Status.error)
+        if self._in_wrapper:
+            incref = ctypes.pythonapi.Py_IncRef
+            incref.argtypes = [ctypes.py_object]
+            incref.restype = None
+            for obj in (type(self), self, self.log_queue):
+                incref(obj)
