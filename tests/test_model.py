@@ -199,3 +199,21 @@ def test_summary_keys_and_signs(vehicle):
     # MODEL.md section 7: positive e_diag gives var_1 < 0 and var_2 > 0
     assert s["e_diag_deg"] == pytest.approx(math.degrees(4.9e-3 / 0.15))
     assert s["variation_pa"][0] < -1e4 and s["variation_pa"][1] > 1e4
+
+
+def test_reported_channels_follow_body_twist_and_deflation(vehicle):
+    """Result's pressures, heights and forces are the ones the solver integrates."""
+    soft = vehicle.with_values({"body_torsion.torsional_stiffness": 2e6})
+    res = lvsim.simulate(soft, lvsim.TwistTest(hold=20.0), (0, 0, 0, 0))
+    tau = res.states[:, solver.ITWIST]
+    assert np.max(np.abs(tau)) > 1e-4  # the body did twist
+    dz = res.corner_heights
+    b = vehicle.car_body.spring_half_spacing
+    # z_i = z + y_i (phi +- tau/2) - x_i theta, so the corners' twist is 2 b tau
+    assert np.allclose(dz[:, 0] - dz[:, 1] - dz[:, 2] + dz[:, 3], 2 * b * tau, atol=1e-12)
+    area = vehicle.air_spring.effective_area
+    assert np.allclose(res.spring_forces, area * res.spring_pressures, rtol=1e-12)
+    flat = lvsim.simulate(vehicle, lvsim.TwistTest(hold=20.0, deflated=True), (0, 0, 0, 0))
+    assert np.all(flat.spring_pressures == 0.0)  # deflated: atmospheric pressure
+    w = vehicle.car_body.mass * vehicle.gravity / 4
+    assert np.allclose(flat.spring_forces[0], w, rtol=1e-6)  # emergency springs carry it

@@ -70,16 +70,21 @@ class Result:
         return self.drive[:, solver.D_FORCE_Y]
 
     @cached_property
+    def _corners(self) -> np.ndarray:
+        """(n, 4, 4): body displacement, H, h1, force per spring, from the solver's own code."""
+        return solver.corner_series(self.states, self.parameters, self.drive)
+
+    @property
+    def deflated(self) -> bool:
+        """True if the air springs were deflated (emergency springs carry the body)."""
+        p = self.parameters
+        return bool(p[solver.P_OPTIONS] != 0.0 and p[solver.P_DEFLATED] != 0.0)
+
+    @cached_property
     def corner_heights(self) -> np.ndarray:
-        """Body vertical displacement at each air spring, z + y_i phi - x_i theta [m] (n, 4)."""
-        a = self.vehicle.car_body.bogie_half_spacing
-        b = self.vehicle.car_body.spring_half_spacing
-        xs = np.array([a, a, -a, -a])
-        ys = np.array([b, -b, b, -b])
-        s = self.states
-        return (
-            s[:, solver.IZ, None] + ys * s[:, solver.IROLL, None] - xs * s[:, solver.IPITCH, None]
-        )
+        """Body vertical displacement at each air spring, z + y_i (phi +- tau/2) - x_i theta
+        [m] (n, 4)."""
+        return self._corners[:, :, 0]
 
     @cached_property
     def seat_heights(self) -> np.ndarray:
@@ -89,17 +94,19 @@ class Result:
     @cached_property
     def spring_heights(self) -> np.ndarray:
         """Total air spring height H_i (air spring + laminated rubber) [m] (n, 4)."""
-        return solver.reference_height(self.vehicle) + self.corner_heights - self.seat_heights
+        return self._corners[:, :, 1]
 
     @cached_property
     def air_column_heights(self) -> np.ndarray:
         """Air column height h1_i = H_i - h2_i [m] (n, 4)."""
-        return self.spring_heights - self.states[:, solver.IH2 : solver.IH2 + 4]
+        return self._corners[:, :, 2]
 
     @cached_property
     def spring_pressures_abs(self) -> np.ndarray:
-        """Absolute air spring pressure P0 h01/h1 [Pa] (n, 4)."""
+        """Absolute air spring pressure P0 h01/h1 [Pa] (n, 4); P0 when deflated."""
         p0 = self.vehicle.pneumatics.atmospheric_pressure
+        if self.deflated:
+            return np.full(self.air_column_heights.shape, p0)
         return p0 * self.states[:, solver.IH01 : solver.IH01 + 4] / self.air_column_heights
 
     @cached_property
@@ -109,8 +116,9 @@ class Result:
 
     @cached_property
     def spring_forces(self) -> np.ndarray:
-        """Vertical air spring force (gauge) A0 (p - P0) [N] (n, 4)."""
-        return self.vehicle.air_spring.effective_area * self.spring_pressures
+        """Vertical spring force on the body [N] (n, 4): A0 (p - P0), or the emergency
+        spring's force when deflated."""
+        return self._corners[:, :, 3]
 
     @cached_property
     def sub_tank_pressures(self) -> np.ndarray:

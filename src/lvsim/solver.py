@@ -588,6 +588,34 @@ def bogie_forces(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndar
 
 
 @njit(cache=True)
+def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
+    """Per-spring channels exactly as :func:`rhs` computes them, at every row.
+
+    Returns (n, 4, 4): body displacement at the spring (incl. the body twist)
+    [m], total spring height H [m], air column height h1 [m] and vertical
+    spring force [N] (the emergency spring's when deflated).
+    """
+    n = states.shape[0]
+    out = np.empty((n, 4, 4))
+    deflated = par[P_OPTIONS] != 0.0 and par[P_DEFLATED] != 0.0
+    for k in range(n):
+        y = states[k]
+        for i in range(4):
+            dz = corner_height_change(y, par, i)
+            height = par[P_HREF] + dz - drives[k, D_SEAT_Z + i]
+            h1 = height - y[IH2 + i]
+            if deflated:
+                force = par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
+            else:
+                force = air_spring_force(y[IH01 + i], h1, par[P_AREA], par[P_P0])
+            out[k, i, 0] = dz
+            out[k, i, 1] = height
+            out[k, i, 2] = h1
+            out[k, i, 3] = force
+    return out
+
+
+@njit(cache=True)
 def bogie_forces_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
     """:func:`bogie_forces` at every row of ``states`` (n, N_STATE) and ``drives``
     (n, N_DRIVE); returns (n, 2, 6)."""
