@@ -357,6 +357,25 @@ def test_fmu_outputs_follow_a_newly_set_height(nominal_fmu, vehicle):
     fmu.close()
 
 
+def test_fmu_runs_under_fmpys_own_master(nominal_fmu, vehicle):
+    """A generic master (fmpy.simulate_fmu, default experiment: 10 ms steps) runs the FMU."""
+    res = fmpy.simulate_fmu(
+        str(nominal_fmu),
+        stop_time=6.0,
+        output_interval=0.5,
+        output=["corner1.force", "corner1.valve_state", "corner2.force"],
+        start_values={"corner1.rod_offset": 0.006},  # beyond the 5 mm dead zone
+    )
+    t = res["time"]
+    w = vehicle.car_body.mass * vehicle.gravity / 4
+    # heights held at H_ref: lever 1 stands above its dead zone from the start, so the
+    # valve exhausts after the dead time, 3 s; corner 2 stays put
+    assert np.all(res["corner1.valve_state"][t < 2.99] == 0)
+    assert np.all(res["corner1.valve_state"][t > 3.01] == -1)
+    assert res["corner1.force"][-1] < w - 500.0
+    assert res["corner2.force"] == pytest.approx(np.full(t.size, w), rel=1e-12)
+
+
 def test_fmu_instances_keep_their_own_parameters(nominal_fmu, diagonal_fmu):
     a = _Fmu(nominal_fmu, "a")
     b = _Fmu(diagonal_fmu, "b")

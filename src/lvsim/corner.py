@@ -95,6 +95,7 @@ from lvsim.solver import (
 __all__ = [
     "CornerError",
     "CornerModel",
+    "CornerOutputs",
     "CornerResult",
     "corner_parameters",
     "reference_heights",

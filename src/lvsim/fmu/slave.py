@@ -138,7 +138,8 @@ CORNER_PARAMETERS: dict[str, tuple[str, str]] = {
 }
 
 
-_EXIT_FIXED: set[str] = set()
+_EXIT_FIXED: set[str] = set()  # libraries whose exit handler is registered
+_KEEP_LOADED: list = []  # handles that keep them loaded until exit
 
 
 def fix_pythonfmu_exit(resources: str | Path | None) -> bool:
@@ -185,9 +186,6 @@ def fix_pythonfmu_exit(resources: str | Path | None) -> bool:
     _EXIT_FIXED.add(lib_path)
     _KEEP_LOADED.append(lib)
     return True
-
-
-_KEEP_LOADED: list = []
 
 
 # output name -> row of lvsim.corner's output table
