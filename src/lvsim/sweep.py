@@ -72,6 +72,7 @@ __all__ = [
     "SweepResult",
     "SweepRunError",
     "SweepSettings",
+    "available_cores",
     "correlation_of",
     "random_cases",
     "read_cases_csv",
@@ -662,6 +663,14 @@ def _chunks(rows: Sequence[int], size: int) -> Iterator[list[int]]:
         yield list(rows[i : i + size])
 
 
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def _default_chunk_size(n_todo: int, n_workers: int) -> int:
     return max(1, min(_MAX_CHUNK, math.ceil(n_todo / (4 * max(1, n_workers)))))
 
@@ -831,7 +840,7 @@ def run_sweep(
     settings : SweepSettings, optional
         Default peak force [N], duration [s], end window [s], solver options.
     workers : int, optional
-        Local worker processes; default all cores (``os.cpu_count()``). 1
+        Local worker processes; default all cores this process may use. 1
         runs in this process.
     scheduler : str or distributed.Client, optional
         Address ``tcp://host:port`` of a running Dask scheduler (or a client):
@@ -907,7 +916,7 @@ def _sweep(
     if client is not None:
         n_workers = max(1, sum(client.nthreads().values()))
     else:
-        n_workers = int(workers or os.cpu_count() or 1)
+        n_workers = int(workers or available_cores())
     input_columns = [*cases.columns]
     if "peak_force_n" not in input_columns:
         input_columns.insert(input_columns.index("e4_mm") + 1, "peak_force_n")
