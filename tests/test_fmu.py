@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import gc
 import importlib.util
+import json
 import math
 import os
 import subprocess
@@ -176,6 +177,82 @@ def test_corner_valve_opens_exactly_one_dead_time_after_the_crossing(vehicle):
     m.advance(2.9, h, np.zeros(4))  # height jumps below the dead zone for 2.9 s
     m.advance(10.0, href, np.zeros(4))
     assert m.outputs().valve_states[0] == 0 and m.outputs().air_from_main_tank_kg[0] == 0.0
+
+
+def _ramp_case(vehicle):
+    """Corner 1 sinks 8 mm in 5 s and stays (its valve admits), corner 4 rises 7 mm."""
+    href = CornerModel(vehicle).reference_heights_m
+    t = np.array([0.0, 5.0, 20.0])
+    h = np.tile(href, (3, 1))
+    h[1:, 0] -= 0.008
+    h[1:, 3] += 0.007
+    return t, h
+
+
+def test_corner_model_agrees_with_scipy_radau(vehicle):
+    """Independent integrator: scipy Radau on corner_rhs, valve opening time by hand."""
+    from scipy.integrate import solve_ivp
+
+    from lvsim.corner import corner_parameters, corner_rhs
+
+    t, h = _ramp_case(vehicle)
+    out = simulate_corners(t, h, vehicle=vehicle, rtol=1e-8)
+    prow = corner_parameters(vehicle)[0]
+    lv = vehicle.leveling_valve
+    rate = (h[1, 0] - h[0, 0]) / 5.0
+    t_open = lv.lever_length * lv.dead_zone / -rate + lv.dead_time  # crossing + T_d
+
+    def height(tt):
+        return h[0, 0] + rate * min(tt, 5.0)
+
+    def f(tt, y, valve):
+        dydt = np.empty(5)
+        corner_rhs(height(tt), y, prow, valve, dydt)
+        return dydt
+
+    model = CornerModel(vehicle)
+    model.start(0.0, h[0])
+    y = model.states[0]
+    for t0, t1, valve in ((0.0, 5.0, 0), (5.0, t_open, 0), (t_open, 20.0, 1)):
+        sol = solve_ivp(f, (t0, t1), y, method="Radau", rtol=1e-10, atol=1e-12, args=(valve,))
+        y = sol.y[:, -1]
+    p_ref = vehicle.pneumatics.atmospheric_pressure * (y[1] / (h[-1, 0] - y[0]) - 1.0)
+    assert out.valve_states[-1, 0] == 1
+    # 1e-6 relative: both integrate tightly (rtol 1e-8 and 1e-10); the valve timing is
+    # exact in both, so only integration error remains (observed 2e-11; 1e-8 at rtol 1e-6)
+    assert out.pressures_pa[-1, 0] == pytest.approx(p_ref, rel=1e-6)
+    assert out.air_from_main_tank_kg[-1, 0] == pytest.approx(y[3], rel=1e-6)
+
+
+def test_corner_model_pure_python_path_agrees(tmp_path):
+    """NUMBA_DISABLE_JIT=1 runs the same functions as plain Python: same numbers.
+
+    The script's case is the one of :func:`_ramp_case` (both valves act).
+    """
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json\n"
+        "import numpy as np\n"
+        "from lvsim.corner import CornerModel, simulate_corners\n"
+        "href = CornerModel().reference_heights_m\n"
+        "t = np.array([0.0, 5.0, 20.0])\n"
+        "h = np.tile(href, (3, 1))\n"
+        "h[1:, 0] -= 0.008\n"
+        "h[1:, 3] += 0.007\n"
+        "r = simulate_corners(t, h)\n"
+        "print(json.dumps([r.pressures_pa.tolist(), r.valve_states.tolist()]))\n"
+    )
+    runs = []
+    for flag in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=flag)
+        proc = subprocess.run(
+            [sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=300
+        )
+        assert proc.returncode == 0, proc.stderr
+        runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    # same arithmetic in both paths: equal to a few ulps (1e-9 relative is generous)
+    assert np.allclose(runs[0][0], runs[1][0], rtol=1e-9, atol=0.0)
+    assert runs[0][1] == runs[1][1]
 
 
 def test_corner_air_mass_balances_valve_flows(diagonal_run):
