@@ -145,6 +145,7 @@ def test_corner_model_reproduces_lvsim_pneumatics(diagonal_run):
     # the valve logic is the same: identical states at every sample, same crossings
     assert np.array_equal(out.valve_states, res.valve_states)
     assert out.stats["lever_crossings"] == res.stats["lever_crossings"]
+    # the lever is algebraic in the height: equal up to round-off (1e-9 deg)
     assert np.allclose(out.lever_angles_deg, res.lever_angles_deg, atol=1e-9)
     # and the valves did act (else the comparison would prove little)
     assert res.valve_openings().sum() >= 10
@@ -319,6 +320,7 @@ def test_model_description_is_valid_fmi2_with_units(diagonal_fmu, vehicle):
         ("leveling_valve.dead_zone_deg", "leveling_valve.dead_zone_deg"),
     ):
         assert var[name].causality == "parameter"
+        # start values are written with 16 significant digits: exact to round-off
         assert float(var[name].start) == pytest.approx(vehicle.value(dotted), rel=1e-15)
     assert var["leveling_valve.dead_zone_deg"].unit == "deg"
     starts = [float(var[f"corner{n}.rod_offset"].start) for n in range(1, 5)]
@@ -418,14 +420,15 @@ def test_fmu_outputs_follow_a_newly_set_height(nominal_fmu, vehicle):
     f0 = fmu.corner("force")
     k = fmu.corner("force_height_gradient")
     w = vehicle.car_body.mass * vehicle.gravity / 4
-    assert f0 == pytest.approx(np.full(4, w), rel=1e-12)
+    assert f0 == pytest.approx(np.full(4, w), rel=1e-12)  # static state: round-off only
     h = href + np.array([1e-4, 0.0, 0.0, 0.0])
     fmu.set_inputs(h, np.zeros(4))  # direct feedthrough: no step needed
     f1 = fmu.corner("force")
+    # linear in the height step to 1e-3: the curvature term is dH/h1 = 5e-4 of it
     assert f1[0] - f0[0] == pytest.approx(k[0] * 1e-4, rel=1e-3)
     assert f1[1:] == pytest.approx(f0[1:], rel=1e-15)
     tip_deg = math.degrees(1e-4 / vehicle.leveling_valve.lever_length)
-    assert fmu.corner("lever_angle")[0] == pytest.approx(tip_deg, rel=1e-9)
+    assert fmu.corner("lever_angle")[0] == pytest.approx(tip_deg, rel=1e-9)  # algebraic
     # within a step the height runs on the line height + rate (t - t_set)
     fmu.set_inputs(href, [1e-3, 0.0, 0.0, 0.0])
     fmu.fmu.doStep(0.0, 0.5)
@@ -450,7 +453,7 @@ def test_fmu_runs_under_fmpys_own_master(nominal_fmu, vehicle):
     assert np.all(res["corner1.valve_state"][t < 2.99] == 0)
     assert np.all(res["corner1.valve_state"][t > 3.01] == -1)
     assert res["corner1.force"][-1] < w - 500.0
-    assert res["corner2.force"] == pytest.approx(np.full(t.size, w), rel=1e-12)
+    assert res["corner2.force"] == pytest.approx(np.full(t.size, w), rel=1e-12)  # at rest
 
 
 def test_fmu_instances_keep_their_own_parameters(nominal_fmu, diagonal_fmu):
@@ -462,6 +465,7 @@ def test_fmu_instances_keep_their_own_parameters(nominal_fmu, diagonal_fmu):
     for f in (a, b):
         f.start(href, np.zeros(4))
     # rods 1 and 4 longer by 4.9 mm: their levers stand 1.87 deg off the centre
+    # degrees(4.9 mm / 150 mm) = 1.8717 deg, to the 4 digits written here
     assert b.corner("lever_angle")[[0, 3]] == pytest.approx([1.8716] * 2, abs=1e-3)
     assert a.corner("lever_angle") == pytest.approx(np.zeros(4), abs=1e-12)
     for f in (a, b):
@@ -524,6 +528,7 @@ def test_closed_loop_through_fmu_reproduces_lvsim_run(nominal_fmu, rods):
     assert np.all(np.abs(res["difference_pct"]) < 2.0), res
     if rods == DIAGONAL:
         # the case of the issue: about -38.6 kPa on bogie 1 and +36.7 kPa on bogie 2
+        # 1 %: the issue's figures are given to 3 digits, and other developers tune the core
         assert res["lvsim_variation_pa"] == pytest.approx([-38.6e3, 36.7e3], rel=0.01)
 
 
