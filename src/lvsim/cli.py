@@ -653,6 +653,9 @@ def fit_cmd(
     loss: Annotated[
         str, typer.Option("--loss", help="linear, soft_l1, huber, cauchy or arctan")
     ] = "soft_l1",
+    f_scale: Annotated[
+        float, typer.Option("--f-scale", help="robust loss: quadratic up to this (scaled units)")
+    ] = 0.1,
     grid_step: Annotated[float, typer.Option("--grid-step", help="residual bin width [s]")] = 0.5,
     pressure_scale: Annotated[
         float, typer.Option("--pressure-scale", help="pressure residual scale [Pa]")
@@ -685,6 +688,7 @@ def fit_cmd(
         lever_scale_mm=lever_scale,
         diff_step=diff_step,
         loss=loss,
+        f_scale=f_scale,
         max_evaluations=max_evaluations,
         end_window=end_window,
         workers=workers,

@@ -43,9 +43,11 @@ between plateaus. Three choices keep the fit in it:
   ``pressure_scale_pa`` (default 1 kPa); levers as lever-tip displacement
   [mm] (zero = centre of the dead zone), divided by ``lever_scale_mm``
   (default 1 mm): with these scales a 1 % change of a valve area moves both
-  groups by similar amounts; the loss is robust (``soft_l1``, transition at
-  ``f_scale`` = 1 scaled unit), so bins with a mismatched valve event do not
-  dominate;
+  groups by similar amounts; the loss is robust (``soft_l1``, quadratic up to
+  ``f_scale`` = 0.1 scaled units = 100 Pa or 0.1 mm, a few times the noise of
+  a bin mean, linear beyond), so the stretches where a valve event is
+  mismatched, or where the trajectories have parted (below), count by their
+  size and not by its square;
 - growing time windows (``stages``, :data:`STAGES`): first up to two thirds
   of the loading ramp, where only the first valve openings have happened and
   the cost is smooth over +-20 % of the valve areas; then to the end of the
@@ -54,16 +56,20 @@ between plateaus. Three choices keep the fit in it:
   are also cheap: the model is run only up to the window's end. In every
   stage but the last a weak pull (``stage_prior``, about 20 %) holds the
   parameters near the stage's start, so that one that a window hardly sees
-  (the sub tank orifice during the first openings) does not drift away.
+  (the sub tank orifice during the first openings) does not drift away;
+  before every stage a coarse search (``scan_factors``: each parameter alone
+  times 0.8, 0.9, 1.1 and 1.25, evaluated in parallel) picks the stage's
+  start, which steps over the plateaus of the cost where its gradient is 0.
 
 What to expect: even at the true parameters the model follows a record
 event by event only for a while. The levers of this model swing across the
 dead-zone boundary for the whole hold (a lightly damped lateral/roll mode),
 so a few newtons of force error or a micrometre of rod offset can change a
 valve decision, after which the two trajectories part. The robust loss keeps
-such stretches from dominating; on synthetic records (two 120 s records,
-start 5-16 % off) the valve areas came back within about 1.5 % and the sub
-tank orifice within about 6 % (mostly 2 %), at 60-130 evaluations. Fit
+such stretches from dominating. On synthetic records (12 fits of two
+random 120 s records each, pressure noise 100 or 300 Pa, the three areas
+started 3-16 % off) the valve areas came back within 0.5 % and the sub tank
+orifice within 4.3 % (10 of 12 within 1.6 %), at 100-280 evaluations. Fit
 several records: their valve events part at different times.
 
 Parameters and derivatives
@@ -173,9 +179,9 @@ class FitOptions:
         Relative finite-difference step of the Jacobian [-].
     loss : str, default "soft_l1"
         ``least_squares`` loss: linear, soft_l1, huber, cauchy, arctan.
-    f_scale : float, default 1.0
+    f_scale : float, default 0.1
         Residual size where the robust loss turns from quadratic to linear
-        [scaled units].
+        [scaled units: 0.1 is 100 Pa or 0.1 mm with the default scales].
     max_evaluations : int, default 40
         Most residual evaluations by the optimizer (Jacobians not counted).
     search_factor : float, default 10.0
@@ -207,6 +213,13 @@ class FitOptions:
         parameters, so 0.2 is about 20 %). It keeps a parameter that a short
         window hardly sees (the sub tank orifice during the first valve
         openings) from drifting far; None switches it off [scaled units].
+    scan_factors : tuple of float, default (0.8, 0.9, 1.1, 1.25)
+        Before each stage, the stage's cost is also evaluated with each
+        parameter alone multiplied by these factors (for linearly scaled
+        parameters: moved by ``(f - 1) |x_start|``), all in parallel, and the
+        stage starts from the best point: a coarse search that steps over a
+        plateau of the cost, where the gradient says nothing. () switches it
+        off [-].
     """
 
     grid_step_s: float = 0.5
@@ -214,7 +227,7 @@ class FitOptions:
     lever_scale_mm: float = 1.0
     diff_step: float = 0.03
     loss: str = "soft_l1"
-    f_scale: float = 1.0
+    f_scale: float = 0.1
     max_evaluations: int = 40
     search_factor: float = 10.0
     x_tol: float = 1e-3
@@ -226,6 +239,7 @@ class FitOptions:
     stages: tuple[str, ...] = ("ramp", "loading", "hold", "all")
     settle_s: float = 5.0
     stage_prior: float | None = 0.2
+    scan_factors: tuple[float, ...] = (0.8, 0.9, 1.1, 1.25)
 
     def __post_init__(self) -> None:
         positive = (
@@ -265,6 +279,10 @@ class FitOptions:
             )
         if not (isinstance(self.settle_s, int | float) and 0.0 <= self.settle_s < 1e4):
             raise FitError(f"fit option settle_s = {self.settle_s!r}: must be >= 0 [s]")
+        object.__setattr__(self, "scan_factors", tuple(self.scan_factors))
+        for f in self.scan_factors:
+            if isinstance(f, bool) or not isinstance(f, int | float) or not 0.0 < f < 100.0:
+                raise FitError(f"fit option scan_factors: {f!r} is not a factor in (0, 100)")
         p = self.stage_prior
         if p is not None and not (isinstance(p, int | float) and math.isfinite(p) and p > 0):
             raise FitError(f"fit option stage_prior = {p!r}: must be a number > 0 or None")
@@ -1112,9 +1130,24 @@ def fit_records(
         r0 = evaluate([u], "all")[0]
         if ev.failed_runs:
             raise FitError(f"the model fails with the start vehicle: {ev.first_failure}")
+
+        def scan(u: np.ndarray, stage: str) -> np.ndarray:
+            """Best of u and its moves along each parameter by ``scan_factors``."""
+            cands = [u]
+            for j in range(len(names)):
+                for f in o.scan_factors:
+                    v = u.copy()
+                    v[j] += math.log(f) if is_log[j] else f - 1.0
+                    if u_lo[j] <= v[j] <= u_hi[j]:
+                        cands.append(v)
+            costs = [_robust_cost(r, o.loss, o.f_scale) for r in evaluate(cands, stage)]
+            return cands[int(np.argmin(costs))]
+
         sol = None
         for i_stage, stage in enumerate(o.stages):
             n_before = counter["evaluations"]
+            if o.scan_factors:
+                u = scan(u, stage)
             # a weak pull back to the stage's start values, in every stage but the last
             last = i_stage == len(o.stages) - 1
             w = 0.0 if last or o.stage_prior is None else 1.0 / o.stage_prior
