@@ -217,3 +217,11 @@ def test_reported_channels_follow_body_twist_and_deflation(vehicle):
     assert np.all(flat.spring_pressures == 0.0)  # deflated: atmospheric pressure
     w = vehicle.car_body.mass * vehicle.gravity / 4
     assert np.allclose(flat.spring_forces[0], w, rtol=1e-6)  # emergency springs carry it
+
+
+def test_scenario_accepts_numpy_numbers_and_rejects_bad_ones():
+    scenario = LateralLoadTest(peak_force=np.int64(15000), duration=np.float32(120.0))
+    assert scenario.force_pattern.peak_force == 15000.0
+    for bad in (math.nan, math.inf, "20e3", True):
+        with pytest.raises(lvsim.ScenarioError, match="peak_force"):
+            LateralLoadTest(peak_force=bad)

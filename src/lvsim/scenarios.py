@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -214,8 +215,12 @@ class LateralLoadTest:
     def __post_init__(self) -> None:
         for name in ("peak_force", "duration", "end_window", "force_height"):
             value = getattr(self, name)
-            if not isinstance(value, int | float) or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+            value = float(value)
+            if not math.isfinite(value):
+                raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+            object.__setattr__(self, name, value)
         if self.duration <= 0.0:
             raise ScenarioError(f"duration = {self.duration:g} s: must be > 0")
         if self.end_window <= 0.0 or self.end_window > self.duration:

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -77,7 +78,12 @@ class SolverOptions:
         }
         for name, (lo, hi) in checks.items():
             v = getattr(self, name)
-            if not isinstance(v, int | float) or not math.isfinite(v) or not lo <= v <= hi:
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, numbers.Real)
+                or not math.isfinite(v)
+                or not lo <= v <= hi
+            ):
                 raise ScenarioError(f"solver option {name} = {v!r}: allowed {lo:g} to {hi:g}")
         if not isinstance(self.jacobian_age, int) or not 1 <= self.jacobian_age <= 1000:
             raise ScenarioError(
