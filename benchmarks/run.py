@@ -87,8 +87,9 @@ def machine() -> dict:
 
 
 def bench_default_case(reps: int, scipy_reps: int, duration: float) -> dict:
-    import lvsim
     import scipy_reference
+
+    import lvsim
 
     rods = (4.9, 0.0, 0.0, 4.9)
     scenario = lvsim.LateralLoadTest(duration=duration, end_window=min(10.0, duration))
@@ -124,8 +125,9 @@ def bench_default_case(reps: int, scipy_reps: int, duration: float) -> dict:
         "scipy_rhs_columns": peer["n_rhs_columns"],
         "variation_lvsim_pa": var_ours.tolist(),
         "variation_scipy_pa": var_peer.tolist(),
-        "agreement_percent": float(np.max(np.abs(var_ours - var_peer))
-                                   / np.max(np.abs(var_peer)) * 100),
+        "agreement_percent": float(
+            np.max(np.abs(var_ours - var_peer)) / np.max(np.abs(var_peer)) * 100
+        ),
     }
 
 
@@ -139,8 +141,12 @@ def bench_table3(reps: int) -> dict:
         t0 = time.perf_counter()
         res = run_sweep(cases, workers=1)
         times.append(time.perf_counter() - t0)
-    return {"cases": len(cases), "workers": 1, "median_s": statistics.median(times),
-            "failed": int(res.n_failed)}
+    return {
+        "cases": len(cases),
+        "workers": 1,
+        "median_s": statistics.median(times),
+        "failed": int(res.n_failed),
+    }
 
 
 def bench_random(n_cases: int, n_scaling: int) -> dict:
@@ -152,16 +158,24 @@ def bench_random(n_cases: int, n_scaling: int) -> dict:
     t0 = time.perf_counter()
     res = run_sweep(random_cases(n_cases, seed=7), workers=cores)
     wall = time.perf_counter() - t0
-    out["all_cores"] = {"cases": n_cases, "workers": cores, "wall_s": wall,
-                        "cases_per_s": n_cases / wall, "failed": int(res.n_failed)}
+    out["all_cores"] = {
+        "cases": n_cases,
+        "workers": cores,
+        "wall_s": wall,
+        "cases_per_s": n_cases / wall,
+        "failed": int(res.n_failed),
+    }
     scaling = {}
     for workers in (1, 2):
         t0 = time.perf_counter()
         run_sweep(random_cases(n_scaling, seed=11), workers=workers)
         scaling[workers] = time.perf_counter() - t0
-    out["scaling"] = {"cases": n_scaling, "wall_1_worker_s": scaling[1],
-                      "wall_2_workers_s": scaling[2],
-                      "speedup_1_to_2": scaling[1] / scaling[2]}
+    out["scaling"] = {
+        "cases": n_scaling,
+        "wall_1_worker_s": scaling[1],
+        "wall_2_workers_s": scaling[2],
+        "speedup_1_to_2": scaling[1] / scaling[2],
+    }
     rate = out["all_cores"]["cases_per_s"]
     out["extrapolated_100k_minutes"] = 100_000 / rate / 60.0
     return out
@@ -223,17 +237,27 @@ def _peak_rss_of(cmd: list[str], env: dict) -> tuple[float, float]:
 def bench_memory(sizes: list[int], tmp: Path) -> dict:
     rows = []
     for n in sizes:
-        cmd = _lvsim_command() + ["sweep", "--random", str(n), "--seed", "3",
-                                  "--out", str(tmp / f"mem-{n}")]
+        cmd = _lvsim_command() + [
+            "sweep",
+            "--random",
+            str(n),
+            "--seed",
+            "3",
+            "--out",
+            str(tmp / f"mem-{n}"),
+        ]
         wall, peak = _peak_rss_of(cmd, dict(os.environ))
         rows.append({"cases": n, "wall_s": wall, "peak_rss_mb": peak / 2**20})
     # linear fit of peak memory in the number of cases, evaluated at 100 000
     n = np.array([r["cases"] for r in rows], dtype=float)
     m = np.array([r["peak_rss_mb"] for r in rows])
     slope, intercept = np.polyfit(n, m, 1) if len(rows) > 1 else (0.0, m[0])
-    return {"runs": rows, "mb_per_1000_cases": float(slope * 1000),
-            "extrapolated_100k_gb": float((intercept + slope * 100_000) / 1024),
-            "note": "measured on the sizes listed and extrapolated linearly to 100 000 cases"}
+    return {
+        "runs": rows,
+        "mb_per_1000_cases": float(slope * 1000),
+        "extrapolated_100k_gb": float((intercept + slope * 100_000) / 1024),
+        "note": "measured on the sizes listed and extrapolated linearly to 100 000 cases",
+    }
 
 
 def markdown(results: dict) -> str:
@@ -252,8 +276,7 @@ def markdown(results: dict) -> str:
         f"| SciPy peer (Radau, rtol 1e-6), median | {d['scipy_median_s']:.2f} s | |",
         f"| speed-up over the SciPy peer | {d['speedup_vs_scipy']:.0f} x | "
         f">= {TARGETS['speedup_vs_scipy']:g} x |",
-        f"| agreement of the variation with the peer | {d['agreement_percent']:.3f} % | "
-        "< 1 % |",
+        f"| agreement of the variation with the peer | {d['agreement_percent']:.3f} % | < 1 % |",
         f"| steps / rhs evaluations per case (lvsim) | {d['lvsim_steps']} / "
         f"{d['lvsim_rhs_evaluations']} | |",
         f"| cost per step (lvsim) | {d['lvsim_us_per_step']:.2f} us | |",
@@ -262,8 +285,9 @@ def markdown(results: dict) -> str:
     ]
     if "table3" in results:
         t = results["table3"]
-        lines.append(f"| Table 3 sweep ({t['cases']} cases, 1 worker), median | "
-                     f"{t['median_s']:.2f} s | |")
+        lines.append(
+            f"| Table 3 sweep ({t['cases']} cases, 1 worker), median | {t['median_s']:.2f} s | |"
+        )
     if "random" in results:
         r = results["random"]
         a, s = r["all_cores"], r["scaling"]
@@ -289,9 +313,11 @@ def markdown(results: dict) -> str:
         sizes = ", ".join(str(r["cases"]) for r in m["runs"])
         peaks = ", ".join(f"{r['peak_rss_mb']:.0f}" for r in m["runs"])
         lines.append(f"| peak RSS of sweeps of {sizes} cases | {peaks} MB | |")
-        lines.append(f"| 100 000-case sweep (extrapolated) | "
-                     f"{m['extrapolated_100k_gb']:.2f} GB | <= "
-                     f"{TARGETS['sweep_100k_memory_gb']:g} GB |")
+        lines.append(
+            f"| 100 000-case sweep (extrapolated) | "
+            f"{m['extrapolated_100k_gb']:.2f} GB | <= "
+            f"{TARGETS['sweep_100k_memory_gb']:g} GB |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -299,8 +325,9 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="tiny cases (checks the script)")
     parser.add_argument("--out", type=Path, default=HERE, help="folder for results.json/md")
-    parser.add_argument("--skip", default="", help="comma list of parts to skip: "
-                        "table3,random,start,memory")
+    parser.add_argument(
+        "--skip", default="", help="comma list of parts to skip: table3,random,start,memory"
+    )
     args = parser.parse_args(argv)
     skip = {s.strip() for s in args.skip.split(",") if s.strip()}
     quick = args.quick
@@ -309,15 +336,16 @@ def main(argv: list[str] | None = None) -> None:
         tmp = Path(tmpdir)
         print("default case ...", flush=True)
         results["default_case"] = bench_default_case(
-            reps=3 if quick else 21, scipy_reps=1 if quick else 3,
-            duration=20.0 if quick else 200.0)
+            reps=3 if quick else 21, scipy_reps=1 if quick else 3, duration=20.0 if quick else 200.0
+        )
         if "table3" not in skip:
             print("table 3 sweep ...", flush=True)
             results["table3"] = bench_table3(reps=1 if quick else 5)
         if "random" not in skip:
             print("random sweeps ...", flush=True)
-            results["random"] = bench_random(n_cases=8 if quick else 10_000,
-                                             n_scaling=4 if quick else 400)
+            results["random"] = bench_random(
+                n_cases=8 if quick else 10_000, n_scaling=4 if quick else 400
+            )
         if "start" not in skip:
             print("cold and warm start ...", flush=True)
             results["start"] = bench_start(tmp)

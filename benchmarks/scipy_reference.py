@@ -185,8 +185,9 @@ def _flow_function(r: np.ndarray | float, kappa: float) -> np.ndarray | float:
     return np.maximum(r ** (2.0 / kappa) - r ** ((kappa + 1.0) / kappa), 0.0)
 
 
-def nozzle_mass_flow(p_from, p_to, alpha, *, kappa=1.4, gas_constant=287.05, temperature=293.15,
-                     linear_band=1e-5):
+def nozzle_mass_flow(
+    p_from, p_to, alpha, *, kappa=1.4, gas_constant=287.05, temperature=293.15, linear_band=1e-5
+):
     """Signed nozzle mass flow from ``p_from`` to ``p_to`` (seed Eq. 2, corrected).
 
     The flow goes from the higher to the lower absolute pressure; it is positive
@@ -245,8 +246,13 @@ class ReferenceModel:
         Integrate the cumulative air drawn/exhausted per valve (8 more states).
     """
 
-    def __init__(self, vehicle: dict | None, rods_m: Sequence[float],
-                 pattern: tuple[np.ndarray, np.ndarray], track_air: bool = False):
+    def __init__(
+        self,
+        vehicle: dict | None,
+        rods_m: Sequence[float],
+        pattern: tuple[np.ndarray, np.ndarray],
+        track_air: bool = False,
+    ):
         v = _merge_vehicle(vehicle)
         cb, asp, st = v["car_body"], v["air_spring"], v["sub_tank"]
         pn, lv = v["pneumatics"], v["leveling_valve"]
@@ -303,8 +309,9 @@ class ReferenceModel:
         self.valve = np.zeros((4, 1))
         self.n_calls = 0
         self.n_columns = 0
-        self._flow_kw = dict(kappa=self.kappa, gas_constant=self.r_gas,
-                             temperature=self.t0, linear_band=self.band)
+        self._flow_kw = dict(
+            kappa=self.kappa, gas_constant=self.r_gas, temperature=self.t0, linear_band=self.band
+        )
 
     # ------------------------------------------------------------------ helpers
     def initial_state(self) -> np.ndarray:
@@ -401,7 +408,8 @@ class ReferenceModel:
         if np.any(q >= self.q_limit):
             raise ModelLimitError(
                 f"lateral stopper deformation reached a2*pi/2 = {self.q_limit:.6g} m "
-                f"at t = {t:.6f} s (tan singularity)")
+                f"at t = {t:.6f} s (tan singularity)"
+            )
         fst = np.where(q > 0.0, -np.sign(d) * self.a1 * np.tan(np.maximum(q, 0.0) / self.a2), 0.0)
         srx = xb - th * hst
         srz = -hst - th * xb
@@ -459,8 +467,12 @@ class ReferenceModel:
         callable
             Event function for :func:`solve_ivp`.
         """
-        xi, yi, ei, lever = float(self.xs[i, 0]), float(self.ys[i, 0]), float(self.rods[i]), \
-            self.lever
+        xi, yi, ei, lever = (
+            float(self.xs[i, 0]),
+            float(self.ys[i, 0]),
+            float(self.rods[i]),
+            self.lever,
+        )
 
         def event(t, y):
             return (y[2] + yi * y[3] - xi * y[4] + ei) / lever - level
@@ -474,12 +486,12 @@ class ReferenceModel:
 def _default_atol(model: ReferenceModel, rtol: float) -> np.ndarray:
     """Absolute tolerances: ``rtol`` times a typical magnitude of each state."""
     scale = np.empty(model.n_state)
-    scale[0:12] = 1e-2          # m, rad, m/s, rad/s
-    scale[12:16] = 1e-2         # h2 [m]
-    scale[16:20] = 1e-1         # h01 [m]
-    scale[20:24] = 1e5          # Psub [Pa]
+    scale[0:12] = 1e-2  # m, rad, m/s, rad/s
+    scale[12:16] = 1e-2  # h2 [m]
+    scale[16:20] = 1e-1  # h01 [m]
+    scale[20:24] = 1e5  # Psub [Pa]
     if model.track_air:
-        scale[24:32] = 1e-3     # kg
+        scale[24:32] = 1e-3  # kg
     return rtol * scale
 
 
@@ -492,12 +504,24 @@ def _window_mean(t: np.ndarray, v: np.ndarray, t0: float, t1: float) -> float:
     return float(np.trapezoid(vs, ts) / (ts[-1] - ts[0]))
 
 
-def run_reference(rods_mm=(0.0, 0.0, 0.0, 0.0), peak_force=20e3, duration=200.0,
-                  vehicle: dict | None = None, rtol=1e-6, atol=None, method="Radau", *,
-                  pattern: tuple[Sequence[float], Sequence[float]] | None = None,
-                  sample_dt: float = 0.05, peak_window=(90.0, 100.0), end_window: float = 10.0,
-                  max_step: float = np.inf, vectorized: bool = True, track_air: bool = False,
-                  return_series: bool = False) -> dict:
+def run_reference(
+    rods_mm=(0.0, 0.0, 0.0, 0.0),
+    peak_force=20e3,
+    duration=200.0,
+    vehicle: dict | None = None,
+    rtol=1e-6,
+    atol=None,
+    method="Radau",
+    *,
+    pattern: tuple[Sequence[float], Sequence[float]] | None = None,
+    sample_dt: float = 0.05,
+    peak_window=(90.0, 100.0),
+    end_window: float = 10.0,
+    max_step: float = np.inf,
+    vectorized: bool = True,
+    track_air: bool = False,
+    return_series: bool = False,
+) -> dict:
     """Run the lateral force loading test with :func:`scipy.integrate.solve_ivp`.
 
     Parameters
@@ -547,8 +571,9 @@ def run_reference(rods_mm=(0.0, 0.0, 0.0, 0.0), peak_force=20e3, duration=200.0,
     if pattern is None:
         pattern = force_pattern(peak_force)
     pattern = (np.asarray(pattern[0], dtype=float), np.asarray(pattern[1], dtype=float))
-    model = ReferenceModel(vehicle, np.asarray(rods_mm, dtype=float) * 1e-3, pattern,
-                           track_air=track_air)
+    model = ReferenceModel(
+        vehicle, np.asarray(rods_mm, dtype=float) * 1e-3, pattern, track_air=track_air
+    )
     if atol is None:
         atol = _default_atol(model, rtol)
 
@@ -579,7 +604,7 @@ def run_reference(rods_mm=(0.0, 0.0, 0.0, 0.0), peak_force=20e3, duration=200.0,
                 state[i] = -new_region
                 events_log.append((now, i + 1, state[i]))
 
-    for i in range(4):                      # a lever starting outside the dead zone
+    for i in range(4):  # a lever starting outside the dead zone
         if region[i] != 0:
             set_request(i, region[i], 0.0)
 
@@ -608,9 +633,19 @@ def run_reference(rods_mm=(0.0, 0.0, 0.0, 0.0), peak_force=20e3, duration=200.0,
 
         j_end = int(np.searchsorted(grid, t_end, side="right"))
         t_eval = grid[i_grid:j_end]
-        sol = solve_ivp(model.rhs, (t, t_end), y, method=method, t_eval=t_eval,
-                        events=ev_funcs, rtol=rtol, atol=atol, max_step=max_step,
-                        vectorized=vectorized, dense_output=True)
+        sol = solve_ivp(
+            model.rhs,
+            (t, t_end),
+            y,
+            method=method,
+            t_eval=t_eval,
+            events=ev_funcs,
+            rtol=rtol,
+            atol=atol,
+            max_step=max_step,
+            vectorized=vectorized,
+            dense_output=True,
+        )
         if sol.status < 0:
             raise RuntimeError(f"solve_ivp failed at t = {t:.6f} s: {sol.message}")
         n_seg += 1
@@ -620,7 +655,7 @@ def run_reference(rods_mm=(0.0, 0.0, 0.0, 0.0), peak_force=20e3, duration=200.0,
         n_steps += sol.sol.n_segments if sol.sol is not None else 0
         n_new = np.size(sol.t)
         if n_new:
-            samples[:, i_grid:i_grid + n_new] = sol.y
+            samples[:, i_grid : i_grid + n_new] = sol.y
         i_grid += n_new
 
         if sol.status == 1:
@@ -632,8 +667,7 @@ def run_reference(rods_mm=(0.0, 0.0, 0.0, 0.0), peak_force=20e3, duration=200.0,
             set_request(i, new_region, t)
         else:
             t = float(t_end)
-            y = np.array(sol.y[:, -1]) if n_new and sol.t[-1] == t_end \
-                else np.array(sol.sol(t_end))
+            y = np.array(sol.y[:, -1]) if n_new and sol.t[-1] == t_end else np.array(sol.sol(t_end))
             for i in range(4):
                 if pending[i] is not None and pending[i] <= t:
                     pending[i] = None
@@ -689,8 +723,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     rods = [float(v) for v in args.rods.split(",")]
     if len(rods) != 4:
         ap.error("--rods needs four comma-separated values")
-    res = run_reference(rods, peak_force=args.peak_force, duration=args.duration,
-                        method=args.method, rtol=args.rtol, max_step=args.max_step)
+    res = run_reference(
+        rods,
+        peak_force=args.peak_force,
+        duration=args.duration,
+        method=args.method,
+        rtol=args.rtol,
+        max_step=args.max_step,
+    )
     for key in ("dp_peak_pa", "dp_end_pa", "variation_pa"):
         res[key] = [None if math.isnan(v) else v for v in res[key]]
     print(json.dumps(res, indent=2))
