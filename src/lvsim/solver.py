@@ -52,7 +52,7 @@ import numpy as np
 from numba import njit
 
 from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
-from lvsim.physics.body import shear_spring_force
+from lvsim.physics.body import shear_spring_force, stopper_force_checked
 from lvsim.physics.leveling_valve import lever_angle
 from lvsim.physics.pneumatics import orifice_mass_flow
 
@@ -211,6 +211,34 @@ def corner_height_change(y: np.ndarray, par: np.ndarray, i: int) -> float:
 
 
 @njit(cache=True)
+def spring_height(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> float:
+    """Total height of air spring i (spring + rubber), body corner minus seat [m].
+
+    H_i = H_ref + z + y_i (phi +- tau/2) - x_i theta - z_seat,i.
+    """
+    phi_i = y[IROLL] + twist_weight(i) * y[ITWIST]
+    return (
+        par[P_HREF]
+        + y[IZ]
+        + corner_y(par, i) * phi_i
+        - corner_x(par, i) * y[IPITCH]
+        - drive[D_SEAT_Z + i]
+    )
+
+
+@njit(cache=True)
+def spring_force(y: np.ndarray, par: np.ndarray, i: int, h1: float, deflated: bool) -> float:
+    """Vertical force of spring i on the body [N] at air column height h1 [m].
+
+    The air's A0 P0 (h01/h1 - 1) (seed Eq. 1), or, deflated, the emergency
+    spring's W + k_e (h1_defl - h1).
+    """
+    if deflated:
+        return par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
+    return air_spring_force(y[IH01 + i], h1, par[P_AREA], par[P_P0])
+
+
+@njit(cache=True)
 def lever_angles(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarray) -> None:
     """Lever angle of each LV [rad] into ``out``; the lever senses body minus seat."""
     for i in range(4):
@@ -363,7 +391,7 @@ def rhs(
         xi = corner_x(par, i)
         yi = corner_y(par, i)
         phi_i = phi + twist_weight(i) * tau  # roll of the body end holding spring i
-        height = par[P_HREF] + y[IZ] + yi * phi_i - xi * theta - drive[D_SEAT_Z + i]
+        height = spring_height(y, par, drive, i)
         h2 = y[IH2 + i]
         h1 = height - h2
         if h1 <= 0.0:
@@ -371,15 +399,13 @@ def rhs(
         h01 = y[IH01 + i]
         dydt[IAIRIN + i] = 0.0
         dydt[IAIROUT + i] = 0.0
+        f_vert = spring_force(y, par, i, h1, deflated)
+        dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
         if deflated:
-            f_vert = par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
-            dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
             dydt[IH01 + i] = 0.0
             dydt[IPSUB + i] = 0.0
         else:
             p_spring = p0 * h01 / h1
-            f_vert = air_spring_force(h01, h1, area, p0)
-            dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
             m_sub = orifice_mass_flow(y[IPSUB + i], p_spring, par[P_ASUB], temp, gas, kappa, band)
             m_lv = 0.0
             if valve[i] > 0:
@@ -408,18 +434,14 @@ def rhs(
             m_twist += twist_weight(i) * _roll_moment(yi, -hg, fy, f_vert, phi_i)
     # lateral stoppers at the bogie centres
     hst = par[P_HST]
-    q_limit = 0.5 * math.pi * par[P_A2]
     for b in range(2):
         xb = par[P_A] if b == 0 else -par[P_A]
         phi_b = phi + twist_weight(2 * b) * tau
         d = y[IY] + psi * xb + phi_b * hst - drive[D_STOPPER_Y + b]
-        q = abs(d) - par[P_GAP]
-        if q > 0.0:
-            if q >= q_limit:
-                return _RHS_STOPPER
-            fst = par[P_A1] * math.tan(q / par[P_A2])
-            if d > 0.0:
-                fst = -fst
+        fst, ok = stopper_force_checked(d, par[P_A1], par[P_A2], par[P_GAP])
+        if not ok:
+            return _RHS_STOPPER
+        if fst != 0.0:
             _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi_b, theta, psi, work)
             if torsion:
                 m_twist += twist_weight(2 * b) * _roll_moment(0.0, -hst, fst, 0.0, phi_b)
@@ -551,12 +573,8 @@ def bogie_forces(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndar
         xi = corner_x(par, i)
         yi = corner_y(par, i)
         phi_i = phi + twist_weight(i) * tau
-        height = par[P_HREF] + y[IZ] + yi * phi_i - xi * theta - drive[D_SEAT_Z + i]
-        h1 = height - y[IH2 + i]
-        if deflated:
-            f_vert = par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
-        else:
-            f_vert = air_spring_force(y[IH01 + i], h1, par[P_AREA], par[P_P0])
+        h1 = spring_height(y, par, drive, i) - y[IH2 + i]
+        f_vert = spring_force(y, par, i, h1, deflated)
         out[b, i % 2] = f_vert
         qx = y[IX] - theta * hg - psi * yi - drive[D_SEAT_X + i]
         qy = y[IY] + psi * xi + phi_i * hg - drive[D_SEAT_Y + i]
@@ -568,11 +586,9 @@ def bogie_forces(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndar
         xb = par[P_A] if b == 0 else -par[P_A]
         phi_b = phi + twist_weight(2 * b) * tau
         d = y[IY] + psi * xb + phi_b * hst - drive[D_STOPPER_Y + b]
-        q = abs(d) - par[P_GAP]
-        if q > 0.0:
-            fst = par[P_A1] * math.tan(min(q, 0.5 * math.pi * par[P_A2]) / par[P_A2])
-            if d > 0.0:
-                fst = -fst
+        # accepted states never reach the singularity (rhs rejects them)
+        fst, _ = stopper_force_checked(d, par[P_A1], par[P_A2], par[P_GAP])
+        if fst != 0.0:
             out[b, 2] -= fst
             out[b, 3] -= hst * fst
         if options:
@@ -601,17 +617,12 @@ def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np
     for k in range(n):
         y = states[k]
         for i in range(4):
-            dz = corner_height_change(y, par, i)
-            height = par[P_HREF] + dz - drives[k, D_SEAT_Z + i]
+            height = spring_height(y, par, drives[k], i)
             h1 = height - y[IH2 + i]
-            if deflated:
-                force = par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
-            else:
-                force = air_spring_force(y[IH01 + i], h1, par[P_AREA], par[P_P0])
-            out[k, i, 0] = dz
+            out[k, i, 0] = corner_height_change(y, par, i)
             out[k, i, 1] = height
             out[k, i, 2] = h1
-            out[k, i, 3] = force
+            out[k, i, 3] = spring_force(y, par, i, h1, deflated)
     return out
 
 

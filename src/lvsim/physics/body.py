@@ -34,6 +34,28 @@ def stopper_limit(displacement_scale: float, gap: float) -> float:
 
 
 @njit(cache=True)
+def stopper_force_checked(
+    displacement: float, force_scale: float, displacement_scale: float, gap: float
+):
+    """Lateral stopper rubber force F = -sign(d) a1 tan(q/a2), q = |d| - gap (seed Eq. 4).
+
+    Returns
+    -------
+    (force, ok) : (float, bool)
+        Force on the body [N], zero inside the gap; ``ok`` is False where q
+        reaches the tan singularity q = a2 pi/2, and the force is then the
+        meaningless value at the singularity's edge (about 1e16 a1): callers
+        must act on ``ok``.
+    """
+    q = abs(displacement) - gap
+    if q <= 0.0:
+        return 0.0, True
+    limit = 0.5 * math.pi * displacement_scale
+    force = force_scale * math.tan(min(q, limit) / displacement_scale)
+    return (-force if displacement > 0.0 else force), q < limit
+
+
+@njit(cache=True)
 def stopper_force(
     displacement: float, force_scale: float, displacement_scale: float, gap: float
 ) -> float:
@@ -43,10 +65,7 @@ def stopper_force(
     q = a2 pi/2: there is no finite force (the body would have gone through the
     stopper), and a silent inf must never reach a result.
     """
-    q = abs(displacement) - gap
-    if q <= 0.0:
-        return 0.0
-    if q >= 0.5 * math.pi * displacement_scale:
+    force, ok = stopper_force_checked(displacement, force_scale, displacement_scale, gap)
+    if not ok:
         raise ValueError("lateral stopper deflection reached the tan singularity q = a2*pi/2")
-    force = force_scale * math.tan(q / displacement_scale)
-    return -force if displacement > 0.0 else force
+    return force
