@@ -52,6 +52,7 @@ def test_table3_reproduces_the_papers_findings(default_table):
     # MODEL.md section 10: strong correlation with e_diag (negative on bogie 1), weak with e_LR
     assert corr["bogie_1"]["r_e_diag"] < -0.95
     assert corr["bogie_2"]["r_e_diag"] > 0.95
+    # 0.5: 'weak' in the paper's sense, well apart from the 0.95 above
     assert abs(corr["bogie_1"]["r_e_lr"]) < 0.5 and abs(corr["bogie_2"]["r_e_lr"]) < 0.5
     # diagonal cases 8 and 11 give a large variation of opposite sign on the two bogies
     for k in (7, 10):

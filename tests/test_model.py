@@ -20,6 +20,7 @@ def test_static_equilibrium_holds_for_200_s(vehicle):
     assert len(res.events) == 0
     # MODEL.md section 6: each spring carries m g / 4
     w = vehicle.car_body.mass * vehicle.gravity / 4
+    # 1e-12: the initial state is built from this formula; round-off only
     assert p[0, 0] == pytest.approx(w / vehicle.air_spring.effective_area, rel=1e-12)
 
 
@@ -135,6 +136,7 @@ def test_mirror_symmetry(vehicle):
     # 50 Pa out of ~2.7e5: the integration tolerance (rtol 1e-6 of the pressure) summed
     # over the run; both runs take different rounding paths through the same valve sequence
     assert np.max(np.abs(pa - pb)) < 50.0
+    # 5 Pa: the end-window mean of the 50 Pa bound above, well below it
     assert np.allclose(a.variation(), -b.variation(), atol=5.0)
     assert a.valve_openings()[[1, 0, 3, 2]].tolist() == b.valve_openings().tolist()
 
@@ -212,6 +214,7 @@ def test_reported_channels_follow_body_twist_and_deflation(vehicle):
     # z_i = z + y_i (phi +- tau/2) - x_i theta, so the corners' twist is 2 b tau
     assert np.allclose(dz[:, 0] - dz[:, 1] - dz[:, 2] + dz[:, 3], 2 * b * tau, atol=1e-12)
     area = vehicle.air_spring.effective_area
+    # 1e-12: the same quantity by two formulas; round-off only
     assert np.allclose(res.spring_forces, area * res.spring_pressures, rtol=1e-12)
     flat = lvsim.simulate(vehicle, lvsim.TwistTest(hold=20.0, deflated=True), (0, 0, 0, 0))
     assert np.all(flat.spring_pressures == 0.0)  # deflated: atmospheric pressure

@@ -15,6 +15,7 @@ def test_default_values_of_the_spec(vehicle):
     assert vehicle.leveling_valve.dead_time == 3.0
     assert vehicle.pneumatics.main_tank_pressure == 780e3
     # m g 105/1120 = 20 kN: the seed's lateral force at 105 mm cant
+    # 1e-3: the default mass is rounded to 21 750 kg
     assert vehicle.car_body.mass * vehicle.gravity * 105 / 1120 == pytest.approx(20e3, rel=1e-3)
 
 

@@ -28,11 +28,13 @@ def flow(p1, p2, area=2e-6):
 
 def test_critical_ratio_of_air():
     # textbook value for kappa = 1.4
+    # 1e-6: the reference value is given to six decimals
     assert critical_pressure_ratio(1.4) == pytest.approx(0.528282, abs=1e-6)
 
 
 def test_nozzle_flow_zero_at_equal_pressures_and_antisymmetric():
     assert flow(3e5, 3e5) == 0.0
+    # the same arithmetic both ways: equal to round-off
     assert flow(3e5, 2.9e5) == pytest.approx(-flow(2.9e5, 3e5), rel=1e-15)
 
 
@@ -64,6 +66,7 @@ def test_nozzle_flow_choked_value_by_hand():
         * math.sqrt(KAPPA / (R * T0))
         * (2 / (KAPPA + 1)) ** ((KAPPA + 1) / (2 * (KAPPA - 1)))
     )
+    # 1e-12: two algebraically equal forms; round-off only
     assert flow(p1, 101325.0, area) == pytest.approx(by_hand, rel=1e-12)
     assert by_hand == pytest.approx(4.1607e-3, rel=1e-4)  # 4.16 g/s through 2 mm^2
 
@@ -79,6 +82,7 @@ def test_nozzle_flow_small_difference_is_bernoulli():
 def test_linear_band_is_continuous():
     p1, area = 3.7e5, 1e-4
     edge = p1 * (1 - BAND)
+    # 1e-6: the points are 1e-12 apart in r, so any jump at the band edge shows
     assert flow(p1, edge * (1 - 1e-12), area) == pytest.approx(
         flow(p1, edge * (1 + 1e-12), area), rel=1e-6
     )
@@ -95,6 +99,7 @@ def test_flow_slopes_match_finite_differences(pa, pb):
     fb = (orifice_mass_flow(pa, pb + e, *args) - orifice_mass_flow(pa, pb - e, *args)) / (2 * e)
     assert m == pytest.approx(orifice_mass_flow(pa, pb, *args), rel=1e-14)  # same law, other order
     assert da == pytest.approx(fa, rel=1e-5)  # central difference truncation ~ (e/dP)^2
+    # same truncation as above; abs for the choked case, where the slope is 0
     assert db == pytest.approx(fb, rel=1e-5, abs=1e-15)
 
 
@@ -114,6 +119,7 @@ def test_rubber_rate_zero_at_static_deflection():
 
 def test_shear_spring_small_deflection_and_softening():
     fx, fy = shear_spring_force(0.0, 1e-6, 1.5e5, 1000.0)
+    # a q^2 = 1e-9: the softening is below 1e-9 at 1 um
     assert fx == 0.0 and fy == pytest.approx(-0.15, rel=1e-9)
     _, fy = shear_spring_force(0.0, 0.03, 1.5e5, 1000.0)
     assert fy == pytest.approx(-1.5e5 * 0.03 / math.sqrt(1.9))
@@ -133,6 +139,7 @@ def test_stopper_gap_symmetry_and_singularity():
 def test_lever_and_dead_zone():
     dz = math.radians(1.91)
     # 5 mm at the 150 mm lever tip is the dead zone edge (seed: +-1.91 deg ~ +-5 mm)
+    # 1e-3: the seed rounds 1.91 deg and 5 mm
     assert 0.150 * dz == pytest.approx(0.005, rel=1e-3)
     assert requested_valve_state(lever_angle(-0.006, 0.0, 0.15), dz) == 1  # low: inlet
     assert requested_valve_state(lever_angle(0.006, 0.0, 0.15), dz) == -1  # high: exhaust

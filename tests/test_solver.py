@@ -69,6 +69,7 @@ def test_structured_solve_equals_dense_lu(vehicle, hg):
         assert np.allclose(u_s, u_d, rtol=1e-9, atol=1e-9 * np.max(np.abs(u_d)))
         # and it is the solution: (I/hg - J) u = r on the dynamic block
         residual = u_d[:n] / hg - jac[:n, :n] @ u_d[:n] - rhs_v[:n]
+        # 1e-8: round-off of the LU times the stage matrix's condition (entries up to 1e6)
         assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(rhs_v))
 
 
