@@ -70,29 +70,6 @@ IDAMP = 26
 IAIRIN = 28
 IAIROUT = 32
 
-STATE_NAMES = (
-    [
-        "x_m",
-        "y_m",
-        "z_m",
-        "roll_rad",
-        "pitch_rad",
-        "yaw_rad",
-        "vx_mps",
-        "vy_mps",
-        "vz_mps",
-        "roll_rate_radps",
-        "pitch_rate_radps",
-        "yaw_rate_radps",
-    ]
-    + [f"rubber_height{i}_m" for i in range(1, 5)]
-    + [f"no_load_height{i}_m" for i in range(1, 5)]
-    + [f"psub{i}_abs_pa" for i in range(1, 5)]
-    + ["twist_rad", "twist_rate_radps", "damper1_m", "damper2_m"]
-    + [f"air_in{i}_kg" for i in range(1, 5)]
-    + [f"air_out{i}_kg" for i in range(1, 5)]
-)
-
 # ------------------------------------------------------------ parameter layout
 (
     P_MASS,
