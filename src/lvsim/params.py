@@ -21,6 +21,7 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 __all__ = [
+    "BUILTIN_VEHICLES",
     "AirSpring",
     "AntiRollBar",
     "Bogie",
@@ -43,6 +44,14 @@ __all__ = [
 
 class VehicleError(ValueError):
     """Invalid vehicle data; the message names the field and the value."""
+
+
+BUILTIN_VEHICLES: dict[str, str] = {
+    "default": "the car as built: bogie frames on their primary springs and dampers, "
+    "a laminar resistance in each sub-tank connection, lateral dampers (MODEL.md section 12)",
+    "seed": "the paper's model exactly: frames fixed, the pure nozzle orifice, no lateral "
+    "dampers (MODEL.md sections 1-9)",
+}
 
 
 class _Section(BaseModel):
@@ -90,11 +99,30 @@ class AirSpring(_Section):
 
 
 class SubTank(_Section):
-    """Auxiliary (sub) air tank of each air spring, behind an orifice."""
+    """Auxiliary (sub) air tank of each air spring, behind an orifice and a pipe.
+
+    The connection has the seed's nozzle loss (Eq. 2) in series with a laminar
+    (linear) resistance R_lam. R_lam = 0 is the seed's pure orifice, whose
+    conductance is unbounded at small pressure differences, so it damps
+    nothing at small amplitude. The default R_lam = 6.7e5 Pa s/kg makes the
+    relaxation time of spring and tank, tau = R_lam V1 V2 / ((V1 + V2) R T0),
+    equal to 1/(2 pi 1 Hz): the optimum of the linear (Zener) air spring model
+    at 1 Hz, where it gives an equivalent vertical damping of about 15 kN s/m
+    per spring (typical 10-20 kN s/m; MODEL.md section 12; Berg 1999, Alonso
+    et al. 2010 for the surge-pipe models).
+    """
 
     volume: float = Field(0.040, gt=0.0, le=10.0, description="V_sub, volume per spring [m^3]")
     orifice_area: float = Field(
         1.0e-4, gt=0.0, le=1.0, description="alpha_sub, effective orifice area [m^2]"
+    )
+    laminar_resistance: float = Field(
+        6.7e5,
+        ge=0.0,
+        le=1e12,
+        description="R_lam, laminar resistance of the spring-to-tank connection in series "
+        "with the orifice, dp = R_lam mdot at small flow; 0 = the seed's pure orifice "
+        "[Pa s/kg]",
     )
 
 
@@ -164,13 +192,22 @@ class LateralStopper(_Section):
 
 
 class Bogie(_Section):
-    """Bogie frame, wheelsets and primary suspension, for the wheel loads (MODEL.md section 11).
+    """Bogie frame, wheelsets and primary suspension (MODEL.md sections 11 and 12).
 
-    Assumed values of a narrow-gauge (1067 mm) EMU bogie. The bogie is
-    quasi-static: a rigid frame on four equal primary springs; its roll is the
-    track's cant under it (the primary deflection does not feed back into the
-    air springs).
+    Assumed values of a narrow-gauge (1067 mm) EMU bogie. With
+    ``frames_on_primary`` (the car as built, vehicle ``default``) each frame is
+    a rigid body that bounces and rolls on its four axle-box springs and
+    dampers and carries the air springs, shear springs, stoppers and LV rods,
+    so the levers see the primary deflection. Without it (vehicle ``seed``,
+    the paper's model) the frames follow the track rigidly and the primary
+    springs only share out the wheel loads.
     """
+
+    frames_on_primary: bool = Field(
+        True,
+        description="bogie frames bounce and roll on their primary springs inside the LV loop; "
+        "false: frames fixed to the track (the seed's stationary test)",
+    )
 
     frame_mass: float = Field(
         2600.0, gt=0.0, le=1e5, description="bogie frame mass, sprung on the primary [kg]"
@@ -187,6 +224,12 @@ class Bogie(_Section):
     wheelbase: float = Field(2.1, gt=0.0, le=20.0, description="2a+, bogie wheelbase [m]")
     primary_stiffness: float = Field(
         1.0e6, gt=0.0, le=1e10, description="vertical stiffness of one axle-box spring [N/m]"
+    )
+    primary_damping: float = Field(
+        1.5e4,
+        ge=0.0,
+        le=1e9,
+        description="vertical damping of one axle-box damper, parallel to its spring [N s/m]",
     )
     primary_half_spacing: float = Field(
         0.95, gt=0.0, le=5.0, description="b_p, half the lateral axle-box spring spacing [m]"
@@ -243,12 +286,13 @@ class AntiRollBar(_Section):
 class LateralDamper(_Section):
     """Lateral (yaw-free) damper between car body and bogie frame, one per bogie.
 
-    A Maxwell element: the damper in series with its end-bush stiffness. Off by
-    default (``damping = 0``).
+    A Maxwell element: the damper in series with its end-bush stiffness. On in
+    the vehicle ``default`` (30 kN s/m per bogie, the middle of the typical
+    20-40 kN s/m, MODEL.md section 12); off (``damping = 0``) in ``seed``.
     """
 
     damping: float = Field(
-        0.0, ge=0.0, le=1e8, description="damping per bogie, 0 = no damper [N s/m]"
+        3.0e4, ge=0.0, le=1e8, description="damping per bogie, 0 = no damper [N s/m]"
     )
     series_stiffness: float = Field(
         5.0e6, gt=0.0, le=1e10, description="end-bush stiffness in series [N/m]"
@@ -327,7 +371,7 @@ class Vehicle(BaseModel):
         extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True
     )
 
-    name: str = Field("default (assumed, MODEL.md section 8)", description="label")
+    name: str = Field("default (the car as built, MODEL.md section 12)", description="label")
     gravity: float = Field(9.80665, gt=0.0, le=100.0, description="g [m/s^2]")
     car_body: CarBody = CarBody()
     air_spring: AirSpring = AirSpring()
@@ -369,12 +413,83 @@ class Vehicle(BaseModel):
     # -- construction -------------------------------------------------------------
     @classmethod
     def default(cls) -> Vehicle:
-        """The built-in default (assumed) vehicle of MODEL.md section 8."""
+        """The built-in vehicle ``default``: the car as built (MODEL.md section 12).
+
+        The seed's assumed car (MODEL.md section 8) with bogie frames on their
+        primary springs, a laminar resistance in each sub-tank connection and
+        lateral dampers.
+        """
         return cls()
 
     @classmethod
+    def seed(cls) -> Vehicle:
+        """The built-in vehicle ``seed``: the paper's model exactly (MODEL.md sections 1-9).
+
+        Frames fixed to the track, the pure nozzle orifice to the sub tank, no
+        lateral dampers; every other value as in :meth:`default`.
+        """
+        data = cls().model_dump()
+        data["name"] = "seed (the paper's model, MODEL.md sections 1-9)"
+        data["bogie"]["frames_on_primary"] = False
+        data["sub_tank"]["laminar_resistance"] = 0.0
+        data["lateral_damper"]["damping"] = 0.0
+        return cls.model_validate(data)
+
+    @classmethod
+    def builtin(cls, name: str) -> Vehicle:
+        """A built-in vehicle by name (:data:`BUILTIN_VEHICLES`)."""
+        key = str(name).strip().lower()
+        if key not in BUILTIN_VEHICLES:
+            raise VehicleError(
+                f"unknown built-in vehicle {name!r}; built-in: " + ", ".join(BUILTIN_VEHICLES)
+            )
+        return cls.seed() if key == "seed" else cls.default()
+
+    @classmethod
+    def load(cls, name_or_path: str | Path | None) -> Vehicle:
+        """A built-in vehicle by name, or a vehicle TOML file; ``None`` gives ``default``.
+
+        A name without a path separator and without the ``.toml`` suffix is taken
+        as a built-in name (``default``, ``seed``).
+        """
+        if name_or_path is None:
+            return cls.default()
+        text = str(name_or_path)
+        if text.strip().lower() in BUILTIN_VEHICLES:
+            return cls.builtin(text)
+        path = Path(text)
+        if path.suffix.lower() != ".toml" and not path.exists():
+            raise VehicleError(
+                f"vehicle {text!r} is neither a built-in vehicle ("
+                + ", ".join(BUILTIN_VEHICLES)
+                + ") nor a .toml file"
+            )
+        return cls.from_toml(path)
+
+    @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Vehicle:
-        """Build and validate from a nested mapping; raise :class:`VehicleError`."""
+        """Build and validate from a nested mapping; raise :class:`VehicleError`.
+
+        An optional top-level key ``base`` (``"default"`` or ``"seed"``) names the
+        built-in vehicle whose values fill the keys the mapping leaves out;
+        without it they come from ``default``.
+        """
+        data = dict(data)
+        base = data.pop("base", None)
+        if base is not None:
+            if not isinstance(base, str) or base.strip().lower() not in BUILTIN_VEHICLES:
+                raise VehicleError(
+                    f"base = {base!r}: must name a built-in vehicle ("
+                    + ", ".join(BUILTIN_VEHICLES)
+                    + ")"
+                )
+            merged = cls.builtin(base).model_dump()
+            for key, value in data.items():
+                if isinstance(value, dict) and isinstance(merged.get(key), dict):
+                    merged[key] = {**merged[key], **value}
+                else:
+                    merged[key] = value
+            data = merged
         try:
             return cls.model_validate(data)
         except ValidationError as exc:
@@ -382,12 +497,16 @@ class Vehicle(BaseModel):
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Vehicle:
-        """Read a vehicle from a TOML file (missing keys take the default)."""
+        """Read a vehicle from a TOML file (missing keys take the default, or ``base``)."""
         path = Path(path)
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise VehicleError(f"vehicle file not found: {path}") from None
+        except IsADirectoryError:
+            raise VehicleError(f"vehicle file {path} is a directory") from None
+        except UnicodeDecodeError:
+            raise VehicleError(f"vehicle file {path} is not UTF-8 text") from None
         except tomllib.TOMLDecodeError as exc:
             raise VehicleError(f"vehicle file {path} is not valid TOML: {exc}") from None
         try:
@@ -410,9 +529,9 @@ class Vehicle(BaseModel):
             lines.append(f"[{section}]")
             values = getattr(self, section)
             for field_name, info in model.model_fields.items():
-                lines.append(
-                    f"{field_name} = {getattr(values, field_name)!r}  # {info.description}"
-                )
+                value = getattr(values, field_name)
+                text_value = ("true" if value else "false") if isinstance(value, bool) else repr(value)
+                lines.append(f"{field_name} = {text_value}  # {info.description}")
         text = "\n".join(lines) + "\n"
         if path is not None:
             Path(path).write_text(text, encoding="utf-8")
@@ -429,8 +548,19 @@ class Vehicle(BaseModel):
         out["gravity"] = _bounds(Vehicle.model_fields["gravity"])
         for section, model in _SECTIONS.items():
             for field_name, info in model.model_fields.items():
-                out[f"{section}.{field_name}"] = _bounds(info)
+                if info.annotation is float:
+                    out[f"{section}.{field_name}"] = _bounds(info)
         return out
+
+    @staticmethod
+    def switch_fields() -> dict[str, str]:
+        """Every on/off (bool) parameter as ``dotted name -> description``."""
+        return {
+            f"{section}.{field_name}": info.description or ""
+            for section, model in _SECTIONS.items()
+            for field_name, info in model.model_fields.items()
+            if info.annotation is bool
+        }
 
     def value(self, dotted: str) -> float:
         """Value of a parameter by dotted name, e.g. ``"sub_tank.volume"``."""
@@ -466,7 +596,7 @@ def _bounds(info: Any) -> tuple[float | None, float | None, str]:
 
 
 def _check_name(dotted: str) -> None:
-    known = Vehicle.numeric_fields()
+    known = {**Vehicle.numeric_fields(), **Vehicle.switch_fields()}
     if dotted not in known:
         raise VehicleError(
             f"unknown vehicle parameter {dotted!r}; known: " + ", ".join(sorted(known))

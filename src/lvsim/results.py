@@ -88,8 +88,9 @@ class Result:
 
     @cached_property
     def seat_heights(self) -> np.ndarray:
-        """Vertical displacement of each spring's bogie seat [m] (n, 4)."""
-        return self.drive[:, solver.D_SEAT_Z : solver.D_SEAT_Z + 4]
+        """Vertical displacement of each spring's bogie seat [m] (n, 4): the track's
+        input plus the frame's bounce and roll on its primary."""
+        return self.corner_heights - (self.spring_heights - self.parameters[solver.P_HREF])
 
     @cached_property
     def spring_heights(self) -> np.ndarray:
@@ -130,10 +131,21 @@ class Result:
 
     @cached_property
     def lever_angles_deg(self) -> np.ndarray:
-        """LV lever angle (dH + e)/L [deg] (n, 4)."""
+        """LV lever angle (H - H_ref - e)/L [deg] (n, 4); > 0: corner high (exhaust side)."""
         lever = self.vehicle.leveling_valve.lever_length
-        stroke = self.corner_heights - self.seat_heights + np.asarray(self.rods_mm) * 1e-3
+        stroke = (
+            self.spring_heights
+            - self.parameters[solver.P_HREF]
+            - np.asarray(self.rods_mm) * 1e-3
+        )
         return np.degrees(stroke / lever)
+
+    @cached_property
+    def frame_motion(self) -> np.ndarray:
+        """Bounce [m] and roll [rad] of each bogie frame on its primary (n, 2, 2);
+        zero with the frames fixed."""
+        s = self.states[:, solver.IFRAME : solver.IFRAME + 4]
+        return s.reshape(-1, 2, 2)
 
     @cached_property
     def air_masses(self) -> np.ndarray:
@@ -151,8 +163,8 @@ class Result:
 
     @cached_property
     def body_on_bogie_forces(self) -> np.ndarray:
-        """Forces of the car body on each bogie (n, 2, 6), :func:`lvsim.solver.bogie_forces`."""
-        return solver.bogie_forces_series(
+        """Loads on each bogie frame (n, 2, 6), :func:`lvsim.solver.frame_loads`."""
+        return solver.frame_loads_series(
             np.ascontiguousarray(self.states),
             self.parameters,
             np.ascontiguousarray(self.drive),

@@ -17,7 +17,18 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["ForcePattern", "LateralLoadTest", "Scenario", "ScenarioError", "default_pattern"]
+__all__ = [
+    "DEFAULT_RATE",
+    "ForcePattern",
+    "LateralLoadTest",
+    "Scenario",
+    "ScenarioError",
+    "constant_rate_pattern",
+    "default_pattern",
+]
+
+#: Loading rate of the default 20 kN pattern (20 kN in 15 s) [N/s].
+DEFAULT_RATE = 20e3 / 15.0
 
 
 class ScenarioError(ValueError):
@@ -183,6 +194,50 @@ def default_pattern(peak_force: float = 20e3) -> ForcePattern:
     return ForcePattern.from_points([(t, peak_force * s) for t, s in shape])
 
 
+def constant_rate_pattern(
+    peak_force: float = 20e3,
+    rate: float = DEFAULT_RATE,
+    start: float = 10.0,
+    hold: float = 75.0,
+    rest: float = 85.0,
+) -> ForcePattern:
+    """Load to the peak and back at a constant rate, as a winch does (MODEL.md section 12).
+
+    0 N until ``start``, a ramp at ``rate`` to ``peak_force``, a hold of
+    ``hold`` seconds, a ramp back to 0 at the same rate, then ``rest``
+    seconds at 0 (the pattern's last point). At the default rate
+    (1333 N/s) and 20 kN this is :func:`default_pattern` exactly.
+
+    Parameters
+    ----------
+    peak_force : float
+        Signed peak force [N] (not 0).
+    rate : float
+        Loading and unloading rate [N/s], > 0.
+    start, hold, rest : float
+        Durations [s], >= 0.
+    """
+    for name, value in (("rate", rate), ("peak_force", peak_force)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+            raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+    if rate <= 0.0:
+        raise ScenarioError(f"loading rate = {rate!r} N/s: must be > 0")
+    if peak_force == 0.0:
+        raise ScenarioError("peak_force = 0 N: a constant-rate pattern needs a nonzero peak")
+    for name, value in (("start", start), ("hold", hold), ("rest", rest)):
+        if not math.isfinite(value) or value < 0.0:
+            raise ScenarioError(f"{name} = {value!r} s: must be >= 0")
+    ramp = abs(peak_force) / rate
+    t = [0.0, start, start + ramp, start + ramp + hold, start + 2 * ramp + hold]
+    f = [0.0, 0.0, peak_force, peak_force, 0.0]
+    if rest > 0.0:
+        t.append(t[-1] + rest)
+        f.append(0.0)
+    if start == 0.0:
+        t, f = t[1:], f[1:]
+    return ForcePattern(tuple(t), tuple(f))
+
+
 @dataclass(frozen=True)
 class LateralLoadTest:
     """Stationary lateral-force loading test (seed section 2.1): bogies fixed.
@@ -202,17 +257,38 @@ class LateralLoadTest:
         Height of the force's point of application above the CG [m].
     scale_pattern : bool, default False
         Scale a given ``pattern`` so that its peak equals ``peak_force``.
+    rate : float, optional
+        Load to ``peak_force`` and back at this constant rate [N/s]
+        (:func:`constant_rate_pattern`: 10 s at rest, ramp, 75 s hold, ramp,
+        85 s at rest) instead of the default pattern's fixed 15 s ramps; the
+        duration then defaults to the pattern's end. Not with ``pattern``.
+
+    A ``duration`` of None (the default) means 200 s, or the end of a
+    constant-rate pattern.
     """
 
     peak_force: float = 20e3
     pattern: ForcePattern | None = None
-    duration: float = 200.0
+    duration: float | None = None
     end_window: float = 10.0
     force_height: float = 0.0
     scale_pattern: bool = False
+    rate: float | None = None
     _pattern: ForcePattern = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        if self.rate is not None:
+            if self.pattern is not None:
+                raise ScenarioError(
+                    "rate and pattern exclude each other: a constant-rate test builds its own "
+                    "pattern"
+                )
+            rate_pattern = constant_rate_pattern(self.peak_force, self.rate)
+            object.__setattr__(self, "rate", float(self.rate))
+            if self.duration is None:
+                object.__setattr__(self, "duration", rate_pattern.times[-1])
+        if self.duration is None:
+            object.__setattr__(self, "duration", 200.0)
         for name in ("peak_force", "duration", "end_window", "force_height"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
@@ -230,7 +306,9 @@ class LateralLoadTest:
             )
         if abs(self.force_height) > 10.0:
             raise ScenarioError(f"force_height = {self.force_height:g} m: allowed -10..10 m")
-        if self.pattern is None:
+        if self.rate is not None:
+            pattern = rate_pattern
+        elif self.pattern is None:
             pattern = default_pattern(self.peak_force)
         elif self.scale_pattern:
             pattern = self.pattern.scaled_to(self.peak_force)

@@ -1,6 +1,6 @@
 """State layout, right-hand side and the compiled integrator (one source of truth).
 
-State vector ``y`` (SI units), 36 entries:
+State vector ``y`` (SI units), 44 entries:
 
 ====  =========================================  ======
 idx   meaning                                    unit
@@ -12,13 +12,17 @@ idx   meaning                                    unit
 20-23 sub tank absolute pressure, springs 1-4    Pa
 24-25 car body twist tau (end 1 minus end 2), rate  rad, rad/s
 26-27 lateral damper elongation, bogie 1, 2      m
-28-31 air drawn from the main tank, per LV       kg
-32-35 air exhausted to atmosphere, per LV        kg
+28-31 bogie frame bounce z_f1, roll phi_f1,      m, rad
+      bounce z_f2, roll phi_f2 (on the primary)
+32-35 their rates                                m/s, rad/s
+36-39 air drawn from the main tank, per LV       kg
+40-43 air exhausted to atmosphere, per LV        kg
 ====  =========================================  ======
 
-Entries 0-27 are the dynamic states; 28-35 are quadratures (they feed nothing
+Entries 0-35 are the dynamic states; 36-43 are quadratures (they feed nothing
 back). The twist and damper states belong to optional parts (MODEL.md section
-11); with those parts off they stay at zero. The leveling valves' discrete
+11), the frame states to the car as built (MODEL.md section 12, vehicle
+``default``); with those parts off they stay at zero. The leveling valves' discrete
 states (lever region, request, valve state, pending opening time) live beside
 ``y`` in the integrator.
 
@@ -53,12 +57,18 @@ from numba import njit
 
 from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
 from lvsim.physics.body import shear_spring_force, stopper_force_checked
+from lvsim.physics.bogie_frame import (
+    frame_point_lateral,
+    frame_point_vertical,
+    primary_bounce_force,
+    primary_roll_moment,
+)
 from lvsim.physics.leveling_valve import lever_angle
-from lvsim.physics.pneumatics import orifice_mass_flow
+from lvsim.physics.pneumatics import orifice_mass_flow, pipe_orifice_mass_flow
 
 # ---------------------------------------------------------------- state layout
-N_DYN = 28
-N_STATE = 36
+N_DYN = 36
+N_STATE = 44
 IX, IY, IZ, IROLL, IPITCH, IYAW = 0, 1, 2, 3, 4, 5
 IVEL = 6
 IH2 = 12
@@ -67,8 +77,10 @@ IPSUB = 20
 ITWIST = 24
 ITWIST_RATE = 25
 IDAMP = 26
-IAIRIN = 28
-IAIROUT = 32
+IFRAME = 28  # 28 + 2 b: bounce of frame b (0, 1); 29 + 2 b: its roll
+IFRAME_RATE = 32  # their rates, same order
+IAIRIN = 36
+IAIROUT = 40
 
 # ------------------------------------------------------------ parameter layout
 (
@@ -125,8 +137,21 @@ IAIROUT = 32
     P_EMERG_K,
     P_DEFL_LOAD,
     P_DEFL_H1,
-) = range(52)
-N_PAR = 52
+    # bogie frames on their primary suspension (MODEL.md section 12)
+    P_FRAMES,  # 1: frames bounce and roll on the primary; 0: fixed to the track
+    P_FRAME_MASS,
+    P_FRAME_INERTIA,  # roll inertia about the axle-box axis, I_f + m_f (h_f - h_a)^2
+    P_KP,  # axle-box spring stiffness, each [N/m]
+    P_CP,  # axle-box damping, each [N s/m]
+    P_BP,  # half the lateral axle-box spacing [m]
+    P_HA,  # axle (frame roll axis) height above the rails [m]
+    P_HF,  # frame CG height above the rails [m]
+    P_HSEAT,  # air spring seat height above the rails [m]
+    P_HC,  # car body CG height above the rails at the reference pose [m]
+    P_RLAM,  # laminar resistance of the sub tank connection [Pa s/kg]
+    P_STATIC_LOAD,  # static load of each air spring at the reference pose, W [N]
+) = range(64)
+N_PAR = 64
 
 # ------------------------------------------------------------ drive (inputs) layout
 # Time-dependent inputs, tabulated at breakpoints and linear in between:
@@ -137,7 +162,13 @@ D_SEAT_Y = 6  # 6..9: lateral displacement of the bogie seat of spring 1..4 [m]
 D_STOPPER_Y = 10  # 10..11: lateral displacement of the stopper base of bogie 1, 2 [m]
 D_SEAT_X = 12  # 12..15: longitudinal displacement of the bogie seat of spring 1..4 [m]
 D_MOMENT_Z = 16  # external yaw moment on the body [N m]
-N_DRIVE = 17
+D_FRAME_ACC_Y = 17  # 17..18: lateral field on the masses of bogie 1, 2 (curve) [m/s^2]
+N_DRIVE = 19
+
+# Scratch of rhs: body force and moment sums, then per bogie b the loads the
+# body puts on its frame (see :func:`frame_loads`) at W_FRAME + 4 b.
+W_FRAME = 6
+N_WORK = 14
 
 # Status codes of the integrator
 OK = 0
@@ -188,10 +219,68 @@ def corner_height_change(y: np.ndarray, par: np.ndarray, i: int) -> float:
 
 
 @njit(cache=True)
+def frame_roll(y: np.ndarray, b: int) -> float:
+    """Roll phi_f of bogie frame b (0, 1) on its primary, relative to the track [rad]."""
+    return y[IFRAME + 2 * b + 1]
+
+
+@njit(cache=True)
+def seat_vertical(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> float:
+    """Vertical displacement of the bogie seat of spring i [m].
+
+    The track's input (the frame rigidly on its wheelsets) plus, with frames on
+    their primary, the frame's z_f + y_i phi_f.
+    """
+    z = drive[D_SEAT_Z + i]
+    if par[P_FRAMES] != 0.0:
+        b = i // 2
+        z += frame_point_vertical(y[IFRAME + 2 * b], y[IFRAME + 2 * b + 1], corner_y(par, i))
+    return z
+
+
+@njit(cache=True)
+def seat_lateral(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> float:
+    """Lateral displacement of the bogie seat of spring i [m] (track plus frame roll)."""
+    return drive[D_SEAT_Y + i] + frame_point_lateral(
+        frame_roll(y, i // 2), par[P_HSEAT] - par[P_HA]
+    )
+
+
+@njit(cache=True)
+def stopper_base_lateral(y: np.ndarray, par: np.ndarray, drive: np.ndarray, b: int) -> float:
+    """Lateral displacement of the stopper base on bogie b [m] (track plus frame roll)."""
+    h_stop = par[P_HC] - par[P_HST]
+    return drive[D_STOPPER_Y + b] + frame_point_lateral(frame_roll(y, b), h_stop - par[P_HA])
+
+
+@njit(cache=True)
+def bogie_roll(y: np.ndarray, par: np.ndarray, drive: np.ndarray, b: int) -> float:
+    """Roll of bogie frame b [rad]: the track's (z_seat,L - z_seat,R)/(2 b) plus phi_f."""
+    track = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
+    return track + frame_roll(y, b)
+
+
+@njit(cache=True)
+def lever_stroke_of(v: np.ndarray, par: np.ndarray, i: int) -> float:
+    """The state-linear part of the height change of spring i, for a state or its rate.
+
+    z + y_i (phi +- tau/2) - x_i theta - (z_f + y_i phi_f); the track's seat
+    input is subtracted by the caller. Applied to dy/dt it gives the rate.
+    """
+    wy = corner_y(par, i)
+    out = v[IZ] + wy * (v[IROLL] + twist_weight(i) * v[ITWIST]) - corner_x(par, i) * v[IPITCH]
+    if par[P_FRAMES] != 0.0:
+        b = i // 2
+        out -= v[IFRAME + 2 * b] + wy * v[IFRAME + 2 * b + 1]
+    return out
+
+
+@njit(cache=True)
 def spring_height(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> float:
     """Total height of air spring i (spring + rubber), body corner minus seat [m].
 
-    H_i = H_ref + z + y_i (phi +- tau/2) - x_i theta - z_seat,i.
+    H_i = H_ref + z + y_i (phi +- tau/2) - x_i theta - z_seat,i, the seat
+    from :func:`seat_vertical`.
     """
     phi_i = y[IROLL] + twist_weight(i) * y[ITWIST]
     return (
@@ -199,7 +288,7 @@ def spring_height(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> 
         + y[IZ]
         + corner_y(par, i) * phi_i
         - corner_x(par, i) * y[IPITCH]
-        - drive[D_SEAT_Z + i]
+        - seat_vertical(y, par, drive, i)
     )
 
 
@@ -217,9 +306,9 @@ def spring_force(y: np.ndarray, par: np.ndarray, i: int, h1: float, deflated: bo
 
 @njit(cache=True)
 def lever_angles(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarray) -> None:
-    """Lever angle of each LV [rad] into ``out``; the lever senses body minus seat."""
+    """Lever angle of each LV [rad] into ``out``; the lever senses body minus seat, H - H_ref."""
     for i in range(4):
-        dz = corner_height_change(y, par, i) - drive[D_SEAT_Z + i]
+        dz = spring_height(y, par, drive, i) - par[P_HREF]
         out[i] = lever_angle(dz, par[P_E1 + i], par[P_LEVER])
 
 
@@ -275,15 +364,7 @@ def _proportional_opening(angle: float, state: int, dead_zone: float, span: floa
 @njit(cache=True)
 def _spring_pressure(y, par, drive, i):
     """Absolute pressure of air spring i, P0 h01 / h1 [Pa] (h1 from the current pose)."""
-    phi_i = y[IROLL] + twist_weight(i) * y[ITWIST]
-    height = (
-        par[P_HREF]
-        + y[IZ]
-        + corner_y(par, i) * phi_i
-        - corner_x(par, i) * y[IPITCH]
-        - drive[D_SEAT_Z + i]
-    )
-    return par[P_P0] * y[IH01 + i] / (height - y[IH2 + i])
+    return par[P_P0] * y[IH01 + i] / (spring_height(y, par, drive, i) - y[IH2 + i])
 
 
 @njit(cache=True)
@@ -296,7 +377,7 @@ def rhs(
     dydt: np.ndarray,
     work: np.ndarray,
 ) -> int:
-    """Right-hand side dy/dt of the full model (MODEL.md sections 1-5 and 11).
+    """Right-hand side dy/dt of the full model (MODEL.md sections 1-5, 11 and 12).
 
     Parameters
     ----------
@@ -311,11 +392,12 @@ def rhs(
     drive : ndarray (N_DRIVE,)
         Inputs at time t (layout: the ``D_*`` constants): external lateral
         force (+y, to the left) [N], roll and yaw moments [N m], seat
-        displacements of the bogies [m].
+        displacements of the bogies [m], lateral field on the bogies [m/s^2].
     dydt : ndarray (N_STATE,)
         Output.
-    work : ndarray (6,)
-        Scratch for the body force and moment sums.
+    work : ndarray (N_WORK,)
+        Scratch: the body force and moment sums, and per bogie the loads the
+        body puts on its frame (read by :func:`frame_loads`).
 
     Returns
     -------
@@ -334,7 +416,7 @@ def rhs(
       I_t tau'' = (M_x,1 - M_x,2)/2 - k_t tau - c_t tau' with I_t = Ixx/4 (two
       rigid halves).
     - Anti-roll bar: M_x = -k_arb (phi_end - phi_bogie) on the body, with the
-      bogie roll phi_bogie = (z_seat,L - z_seat,R)/(2 b).
+      bogie roll phi_bogie = (z_seat,L - z_seat,R)/(2 b) + phi_f.
     - Lateral damper (Maxwell): F = k_s (d - u) with d the body-bogie lateral
       displacement at the damper line and c u' = k_s (d - u).
     - Differential pressure valve: for |p_L - p_R| > dP_set nozzle flow (Eq. 2)
@@ -342,6 +424,20 @@ def rhs(
     - Proportional LV: the LV flow times :func:`_proportional_opening`.
     - Deflated air springs: F = W + k_e (h1_ref - h1) (emergency spring in
       series with the laminated rubber); no air flows.
+
+    Bogie frames (MODEL.md section 12, ``par[P_FRAMES]``): each frame b bounces
+    and rolls on its primary about the axle-box axis (height h_a),
+
+        m_f z_f'' = -(F_L + F_R - 2 W) - 4 (k_p z_f + c_p z_f'),
+        I_fa phi_f'' = M_b + m_f g (h_f - h_a) phi_f - m_f a_y (h_f - h_a)
+                       - 4 b_p^2 (k_p phi_f + c_p phi_f'),
+
+    M_b the roll moment about that axis of the forces the body puts on the
+    frame, each at its point: the air spring loads where the spring tops
+    stand (the P-delta of the displaced load paths), the shear forces at the
+    spring tops, the stopper and damper forces at their heights, the anti-roll
+    bar. The frame carries the seats, the stopper and damper bases and the LV
+    rods, so its z_f + y_i phi_f enters every spring height and lever angle.
     """
     phi = y[IROLL]
     theta = y[IPITCH]
@@ -355,16 +451,19 @@ def rhs(
     kappa = par[P_KAPPA]
     band = par[P_LINBAND]
     hg = par[P_HG]
+    h_top = par[P_HC] - hg - par[P_HA]  # spring tops above the frame roll axis
     options = par[P_OPTIONS] != 0.0
     deflated = options and par[P_DEFLATED] != 0.0
     torsion = options and par[P_TORS_K] > 0.0
     proportional = options and par[P_PROP_SPAN] > 0.0
     m_twist = 0.0
-    for k in range(6):
+    for k in range(N_WORK):
         work[k] = 0.0
     rt_over_a0p0 = gas * temp / (area * p0)
     rt_over_vsub = gas * temp / par[P_VSUB]
     for i in range(4):
+        b = i // 2
+        wf = W_FRAME + 4 * b
         xi = corner_x(par, i)
         yi = corner_y(par, i)
         phi_i = phi + twist_weight(i) * tau  # roll of the body end holding spring i
@@ -383,7 +482,9 @@ def rhs(
             dydt[IPSUB + i] = 0.0
         else:
             p_spring = p0 * h01 / h1
-            m_sub = orifice_mass_flow(y[IPSUB + i], p_spring, par[P_ASUB], temp, gas, kappa, band)
+            m_sub = pipe_orifice_mass_flow(
+                y[IPSUB + i], p_spring, par[P_ASUB], par[P_RLAM], temp, gas, kappa, band
+            )
             m_lv = 0.0
             if valve[i] > 0:
                 m_lv = orifice_mass_flow(par[P_PMT], p_spring, par[P_AIN], temp, gas, kappa, band)
@@ -403,18 +504,24 @@ def rhs(
             dydt[IH01 + i] = rt_over_a0p0 * (m_lv + m_sub)
             dydt[IPSUB + i] = -rt_over_vsub * m_sub
         # shear deformation of the spring top relative to its bogie seat
+        top_y = y[IY] + psi * xi + phi_i * hg  # lateral displacement of the spring top
         qx = y[IX] - theta * hg - psi * yi - drive[D_SEAT_X + i]
-        qy = y[IY] + psi * xi + phi_i * hg - drive[D_SEAT_Y + i]
+        qy = top_y - seat_lateral(y, par, drive, i)
         fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
         _add_force_moment(xi, yi, -hg, fx, fy, f_vert, phi_i, theta, psi, work)
         if torsion:
             m_twist += twist_weight(i) * _roll_moment(yi, -hg, fy, f_vert, phi_i)
+        # reactions on the frame: the load where the spring top stands (P-delta)
+        work[wf] += f_vert
+        work[wf + 1] += -(yi + top_y - _axis_lateral(par, drive, b)) * f_vert + h_top * fy
+        work[wf + 2] -= fy
+        work[wf + 3] -= fx
     # lateral stoppers at the bogie centres
     hst = par[P_HST]
     for b in range(2):
         xb = par[P_A] if b == 0 else -par[P_A]
         phi_b = phi + twist_weight(2 * b) * tau
-        d = y[IY] + psi * xb + phi_b * hst - drive[D_STOPPER_Y + b]
+        d = y[IY] + psi * xb + phi_b * hst - stopper_base_lateral(y, par, drive, b)
         fst, ok = stopper_force_checked(d, par[P_A1], par[P_A2], par[P_GAP])
         if not ok:
             return _RHS_STOPPER
@@ -422,6 +529,9 @@ def rhs(
             _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi_b, theta, psi, work)
             if torsion:
                 m_twist += twist_weight(2 * b) * _roll_moment(0.0, -hst, fst, 0.0, phi_b)
+            wf = W_FRAME + 4 * b
+            work[wf + 1] += (par[P_HC] - hst - par[P_HA]) * fst
+            work[wf + 2] -= fst
     if options:
         m_twist = _optional_parts(y, par, drive, dydt, work, m_twist, deflated)
         if torsion:
@@ -437,6 +547,14 @@ def rhs(
         dydt[ITWIST_RATE] = 0.0
         dydt[IDAMP] = 0.0
         dydt[IDAMP + 1] = 0.0
+    # the frames' own weight and lateral field, about their roll axes
+    arm_f = par[P_HF] - par[P_HA]
+    for b in range(2):
+        wf = W_FRAME + 4 * b
+        work[wf + 1] += par[P_FRAME_MASS] * arm_f * (
+            par[P_G] * frame_roll(y, b) - drive[D_FRAME_ACC_Y + b]
+        )
+    _frame_rates(y, par, dydt, work)
     # external lateral force (at the CG, optionally raised), roll and yaw moments, gravity
     _add_force_moment(
         0.0, 0.0, par[P_FORCE_HEIGHT], 0.0, drive[D_FORCE_Y], 0.0, phi, theta, psi, work
@@ -456,11 +574,43 @@ def rhs(
 
 
 @njit(cache=True)
+def _axis_lateral(par, drive, b):
+    """Lateral position of the roll axis of frame b (axle-box height) from the track input [m].
+
+    The track turns the frame about the rail level, so the axis moves by the
+    seat's lateral input plus (h_seat - h_a) times the track roll.
+    """
+    track_roll = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
+    return drive[D_SEAT_Y + 2 * b] + (par[P_HSEAT] - par[P_HA]) * track_roll
+
+
+@njit(cache=True)
+def _frame_rates(y, par, dydt, work):
+    """Rates of the frame states from the loads in ``work`` (zero with the frames fixed)."""
+    if par[P_FRAMES] == 0.0:
+        for k in range(4):
+            dydt[IFRAME + k] = 0.0
+            dydt[IFRAME_RATE + k] = 0.0
+        return
+    for b in range(2):
+        wf = W_FRAME + 4 * b
+        zb = IFRAME + 2 * b
+        vb = IFRAME_RATE + 2 * b
+        dydt[zb] = y[vb]
+        dydt[zb + 1] = y[vb + 1]
+        bounce = primary_bounce_force(y[zb], y[vb], par[P_KP], par[P_CP])
+        roll = primary_roll_moment(y[zb + 1], y[vb + 1], par[P_KP], par[P_CP], par[P_BP])
+        dydt[vb] = (bounce - (work[wf] - 2.0 * par[P_STATIC_LOAD])) / par[P_FRAME_MASS]
+        dydt[vb + 1] = (roll + work[wf + 1]) / par[P_FRAME_INERTIA]
+
+
+@njit(cache=True)
 def _optional_parts(y, par, drive, dydt, work, m_twist, deflated):
     """Anti-roll bars, lateral dampers and differential pressure valves (see :func:`rhs`).
 
-    Adds their forces to ``work`` and their air flows to ``dydt``, sets the damper
-    rates, and returns the twist moment ``m_twist`` with their share added.
+    Adds their forces to ``work`` (the body's sums and the frame loads) and
+    their air flows to ``dydt``, sets the damper rates, and returns the twist
+    moment ``m_twist`` with their share added.
     """
     phi = y[IROLL]
     theta = y[IPITCH]
@@ -469,22 +619,26 @@ def _optional_parts(y, par, drive, dydt, work, m_twist, deflated):
     hst = par[P_HST]
     for b in range(2):
         xb = par[P_A] if b == 0 else -par[P_A]
+        wf = W_FRAME + 4 * b
         w_b = twist_weight(2 * b)
         phi_b = phi + w_b * tau
-        seat_roll = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
+        seat_roll = bogie_roll(y, par, drive, b)
         if par[P_ARB_K] > 0.0:
             m_arb = -par[P_ARB_K] * (phi_b - seat_roll)
             work[3] += m_arb
+            work[wf + 1] -= m_arb
             m_twist += w_b * m_arb
         if par[P_LD_C] > 0.0:
             hd = par[P_LD_H]
             # the bogie end of the damper: stopper base moved along the bogie's roll
-            base = drive[D_STOPPER_Y + b] + (hd - hst) * seat_roll
+            base = stopper_base_lateral(y, par, drive, b) + (hd - hst) * seat_roll
             stretch = y[IY] + psi * xb + phi_b * hd - base - y[IDAMP + b]
             f_bush = par[P_LD_K] * stretch
             dydt[IDAMP + b] = f_bush / par[P_LD_C]
             _add_force_moment(xb, 0.0, -hd, 0.0, -f_bush, 0.0, phi_b, theta, psi, work)
             m_twist += w_b * _roll_moment(0.0, -hd, -f_bush, 0.0, phi_b)
+            work[wf + 1] -= (par[P_HC] - hd - par[P_HA]) * f_bush
+            work[wf + 2] += f_bush
         else:
             dydt[IDAMP + b] = 0.0
     if par[P_DPV_AREA] > 0.0 and not deflated:
@@ -522,62 +676,48 @@ def _optional_parts(y, par, drive, dydt, work, m_twist, deflated):
 
 
 @njit(cache=True)
-def bogie_forces(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarray) -> None:
-    """Forces the car body puts on each bogie, the reactions of :func:`rhs`, into ``out``.
+def frame_loads(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarray) -> None:
+    """Loads on each bogie frame, from the same forces as :func:`rhs`, into ``out`` (2, 6).
 
-    ``out`` (2, 6), one row per bogie, in the track-plane frame (y left, z up):
+    One row per bogie, in the track-plane frame of the body (y left, z up):
 
-    0, 1  vertical load at the left / right air spring seat, F_i (downward) [N]
-    2     lateral force, sum of the shear (reversed), stopper and damper forces [N]
-    3     sum of depth-below-the-CG times lateral force: hg for the shear, h_st for
-          the stopper, the damper line for the damper [N m]
-    4     anti-roll bar roll moment on the bogie, +k_arb (phi_end - phi_bogie) [N m]
-    5     longitudinal force at the spring tops (depth hg), shear reversed [N]
+    0  V, vertical load of the body on the frame, F_L + F_R (downward) [N]
+    1  M, roll moment about the frame's axle-box axis of everything but the
+       primary: the body's loads at their points (air spring loads where the
+       spring tops stand, shear at the tops, stopper, damper, anti-roll bar)
+       and the frame's own weight and lateral field [N m]
+    2  Y, lateral force of the body on the frame (shear, stopper, damper) [N]
+    3  X, longitudinal force of the body on the frame at the spring tops [N]
+    4  P, vertical force of the four axle-box springs on the frame, preload
+       included: 2 W + m_f g - 4 (k_p z_f + c_p z_f') with the frames on their
+       primary, V + m_f g (quasi-static) with the frames fixed [N]
+    5  M_p, roll moment of the axle-box springs on the frame:
+       -4 b_p^2 (k_p phi_f + c_p phi_f') on the primary, -M (quasi-static)
+       with the frames fixed [N m]
     """
-    phi = y[IROLL]
-    theta = y[IPITCH]
-    psi = y[IYAW]
-    tau = y[ITWIST]
-    hg = par[P_HG]
-    hst = par[P_HST]
-    options = par[P_OPTIONS] != 0.0
-    deflated = options and par[P_DEFLATED] != 0.0
+    dydt = np.empty(N_STATE)
+    work = np.empty(N_WORK)
+    valve = np.zeros(4, dtype=np.int64)  # the forces do not depend on the valves
+    rhs(0.0, y, par, valve, drive, dydt, work)
+    frame_weight = par[P_FRAME_MASS] * par[P_G]
     for b in range(2):
-        for c in range(6):
-            out[b, c] = 0.0
-    for i in range(4):
-        b = i // 2
-        xi = corner_x(par, i)
-        yi = corner_y(par, i)
-        phi_i = phi + twist_weight(i) * tau
-        h1 = spring_height(y, par, drive, i) - y[IH2 + i]
-        f_vert = spring_force(y, par, i, h1, deflated)
-        out[b, i % 2] = f_vert
-        qx = y[IX] - theta * hg - psi * yi - drive[D_SEAT_X + i]
-        qy = y[IY] + psi * xi + phi_i * hg - drive[D_SEAT_Y + i]
-        fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
-        out[b, 2] -= fy
-        out[b, 3] -= hg * fy
-        out[b, 5] -= fx
-    for b in range(2):
-        xb = par[P_A] if b == 0 else -par[P_A]
-        phi_b = phi + twist_weight(2 * b) * tau
-        d = y[IY] + psi * xb + phi_b * hst - drive[D_STOPPER_Y + b]
-        # accepted states never reach the singularity (rhs rejects them)
-        fst, _ = stopper_force_checked(d, par[P_A1], par[P_A2], par[P_GAP])
-        if fst != 0.0:
-            out[b, 2] -= fst
-            out[b, 3] -= hst * fst
-        if options:
-            seat_roll = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
-            if par[P_ARB_K] > 0.0:
-                out[b, 4] = par[P_ARB_K] * (phi_b - seat_roll)
-            if par[P_LD_C] > 0.0:
-                hd = par[P_LD_H]
-                base = drive[D_STOPPER_Y + b] + (hd - hst) * seat_roll
-                f_bush = par[P_LD_K] * (y[IY] + psi * xb + phi_b * hd - base - y[IDAMP + b])
-                out[b, 2] += f_bush
-                out[b, 3] += hd * f_bush
+        wf = W_FRAME + 4 * b
+        out[b, 0] = work[wf]
+        out[b, 1] = work[wf + 1]
+        out[b, 2] = work[wf + 2]
+        out[b, 3] = work[wf + 3]
+        if par[P_FRAMES] != 0.0:
+            zb = IFRAME + 2 * b
+            vb = IFRAME_RATE + 2 * b
+            out[b, 4] = (
+                2.0 * par[P_STATIC_LOAD]
+                + frame_weight
+                + primary_bounce_force(y[zb], y[vb], par[P_KP], par[P_CP])
+            )
+            out[b, 5] = primary_roll_moment(y[zb + 1], y[vb + 1], par[P_KP], par[P_CP], par[P_BP])
+        else:
+            out[b, 4] = work[wf] + frame_weight
+            out[b, 5] = -work[wf + 1]
 
 
 @njit(cache=True)
@@ -604,14 +744,14 @@ def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np
 
 
 @njit(cache=True)
-def bogie_forces_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
-    """:func:`bogie_forces` at every row of ``states`` (n, N_STATE) and ``drives``
+def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
+    """:func:`frame_loads` at every row of ``states`` (n, N_STATE) and ``drives``
     (n, N_DRIVE); returns (n, 2, 6)."""
     n = states.shape[0]
     out = np.empty((n, 2, 6))
     row = np.empty((2, 6))
     for k in range(n):
-        bogie_forces(states[k], par, drives[k], row)
+        frame_loads(states[k], par, drives[k], row)
         for b in range(2):
             for c in range(6):
                 out[k, b, c] = row[b, c]
@@ -816,16 +956,32 @@ def _solve_stage(mat, piv, jac, hg, rhs_v, u):
 #   velocities v: any dependence              (A = J_vp, D = J_vv, G = J_vc)
 #   other      c: no velocity dependence, and (E = J_cp, J_cv = 0,
 #                 no coupling between bogies   J_cc block diagonal per bogie)
-# where the positions are the six body coordinates and the body twist, and the
-# "other" states of a bogie are its springs' pneumatic states and its lateral
-# damper. Eliminating the bogie blocks and the velocities leaves a Schur
+# where the positions are the six body coordinates, the body twist and the
+# frames' bounce and roll, and the "other" states of a bogie are its springs'
+# pneumatic states and its lateral damper. Eliminating the bogie blocks and the velocities leaves a Schur
 # complement on the positions,
 #   S = (I/hg - D)/hg - A - G B^-1 E,  B = I/hg - J_cc,
 # far cheaper than the dense LU. The structure is checked on every new
 # Jacobian; where it does not hold the dense LU is used.
-POS_STATES = np.array([IX, IY, IZ, IROLL, IPITCH, IYAW, ITWIST])
-VEL_STATES = np.array([IVEL, IVEL + 1, IVEL + 2, IVEL + 3, IVEL + 4, IVEL + 5, ITWIST_RATE])
-N_POS = 7
+POS_STATES = np.array(
+    [IX, IY, IZ, IROLL, IPITCH, IYAW, ITWIST, IFRAME, IFRAME + 1, IFRAME + 2, IFRAME + 3]
+)
+VEL_STATES = np.array(
+    [
+        IVEL,
+        IVEL + 1,
+        IVEL + 2,
+        IVEL + 3,
+        IVEL + 4,
+        IVEL + 5,
+        ITWIST_RATE,
+        IFRAME_RATE,
+        IFRAME_RATE + 1,
+        IFRAME_RATE + 2,
+        IFRAME_RATE + 3,
+    ]
+)
+N_POS = 11
 GROUP_STATES = np.array(
     [
         [IH2 + 0, IH2 + 1, IH01 + 0, IH01 + 1, IPSUB + 0, IPSUB + 1, IDAMP + 0],
@@ -1062,7 +1218,7 @@ def integrate(
     fst = np.empty(ns)
     rv = np.empty(ns)
     u = np.zeros((N_STAGES, ns))
-    work = np.empty(6)
+    work = np.empty(N_WORK)
     ft = np.zeros(ns)
     lever = np.empty(4)
     jac = np.zeros((ns, n))
@@ -1273,23 +1429,15 @@ def integrate(
             drive_at(pt, pd, t, drv_probe)
             for i in range(4):
                 # lever angle on the step as a cubic in s (Hermite dense output; the
-                # seat moves linearly within a step, which ends on the breakpoints)
-                wy = corner_y(par, i)
-                wx = -corner_x(par, i)
-                wt = wy * twist_weight(i)  # the body twist moves the corner too
-                q0 = (
-                    y[IZ]
-                    + wy * y[IROLL]
-                    + wt * y[ITWIST]
-                    + wx * y[IPITCH]
-                    - drv_probe[D_SEAT_Z + i]
-                )
-                q1 = y1[IZ] + wy * y1[IROLL] + wt * y1[ITWIST] + wx * y1[IPITCH] - drv[D_SEAT_Z + i]
+                # seat's track input moves linearly within a step, which ends on the
+                # breakpoints); the stroke is linear in the states (frames included)
+                q0 = lever_stroke_of(y, par, i) - drv_probe[D_SEAT_Z + i]
+                q1 = lever_stroke_of(y1, par, i) - drv[D_SEAT_Z + i]
                 seat_rate = (drv[D_SEAT_Z + i] - drv_probe[D_SEAT_Z + i]) / h
-                d0 = h * (f0[IZ] + wy * f0[IROLL] + wt * f0[ITWIST] + wx * f0[IPITCH] - seat_rate)
-                d1 = h * (f1[IZ] + wy * f1[IROLL] + wt * f1[ITWIST] + wx * f1[IPITCH] - seat_rate)
+                d0 = h * (lever_stroke_of(f0, par, i) - seat_rate)
+                d1 = h * (lever_stroke_of(f1, par, i) - seat_rate)
                 inv_l = 1.0 / par[P_LEVER]
-                c0 = (q0 + par[P_E1 + i]) * inv_l
+                c0 = (q0 - par[P_E1 + i]) * inv_l
                 c1 = d0 * inv_l
                 c2 = (-3.0 * q0 - 2.0 * d0 + 3.0 * q1 - d1) * inv_l
                 c3 = (2.0 * q0 + d0 - 2.0 * q1 + d1) * inv_l
@@ -1495,6 +1643,21 @@ def pack_parameters(
     par[P_EMERG_K] = vehicle.emergency_spring.stiffness
     par[P_DEFL_LOAD] = static_corner_load(vehicle)
     par[P_DEFL_H1] = sp.air_column_height
+    bg = vehicle.bogie
+    par[P_FRAMES] = 1.0 if bg.frames_on_primary else 0.0
+    par[P_FRAME_MASS] = bg.frame_mass
+    par[P_FRAME_INERTIA] = (
+        bg.frame_roll_inertia + bg.frame_mass * (bg.frame_cg_height - bg.axle_height) ** 2
+    )
+    par[P_KP] = bg.primary_stiffness
+    par[P_CP] = bg.primary_damping
+    par[P_BP] = bg.primary_half_spacing
+    par[P_HA] = bg.axle_height
+    par[P_HF] = bg.frame_cg_height
+    par[P_HSEAT] = bg.spring_seat_height
+    par[P_HC] = bg.spring_seat_height + par[P_HREF] + cb.cg_height
+    par[P_RLAM] = st.laminar_resistance
+    par[P_STATIC_LOAD] = static_corner_load(vehicle)
     any_option = (
         dpv.flow_area > 0.0
         or arb.roll_stiffness > 0.0
@@ -1535,4 +1698,6 @@ def tolerance_scales(vehicle) -> np.ndarray:
     scale[ITWIST] = 1e-3  # 1 mrad
     scale[ITWIST_RATE] = 1e-2  # 10 mrad/s
     scale[IDAMP : IDAMP + 2] = 1e-2  # 10 mm
+    scale[IFRAME : IFRAME + 4] = 1e-2  # 10 mm, 10 mrad
+    scale[IFRAME_RATE : IFRAME_RATE + 4] = 1e-2  # 10 mm/s, 10 mrad/s
     return scale

@@ -1,9 +1,11 @@
 """Leveling valve lever and dead zone (MODEL.md section 4).
 
-The lever of length L turns with the air spring's total height change; the
-rod-length offset e (displacement at the lever tip, e > 0 for a longer rod)
-adds to it, so that a longer rod makes the valve see the corner as higher and
-hold it lower.
+The lever of length L turns with the air spring's total height change. The
+rod spans from the lever tip down to the bogie, so lengthening it by e (as
+displacement at the lever tip, e > 0 for a longer rod) turns the lever as if
+the body had sunk by e: the valve then fills until that corner stands higher
+by about e. That is how ride height is set in a workshop (MODEL.md section 4,
+corrected sign).
 """
 
 from numba import njit
@@ -15,7 +17,7 @@ EXHAUST = -1
 
 @njit(cache=True)
 def lever_angle(height_change: float, rod_offset: float, lever_length: float) -> float:
-    """Lever angle lambda = (dH + e) / L [rad] (small angles).
+    """Lever angle lambda = (dH - e) / L [rad] (small angles); > 0: corner high.
 
     Parameters
     ----------
@@ -27,7 +29,7 @@ def lever_angle(height_change: float, rod_offset: float, lever_length: float) ->
     lever_length : float
         Lever length L [m].
     """
-    return (height_change + rod_offset) / lever_length
+    return (height_change - rod_offset) / lever_length
 
 
 @njit(cache=True)

@@ -142,3 +142,50 @@ def orifice_mass_flow_slopes(
         p_b, p_a, area, temperature, gas_constant, kappa, linear_band
     )
     return -m, -d_down, -d_up
+
+
+@njit(cache=True)
+def pipe_orifice_mass_flow(
+    p_a: float,
+    p_b: float,
+    area: float,
+    laminar_resistance: float,
+    temperature: float,
+    gas_constant: float,
+    kappa: float,
+    linear_band: float,
+) -> float:
+    """Signed mass flow from a to b through a laminar resistance in series with a nozzle [kg/s].
+
+    The connection of an air spring to its sub tank: a pipe whose friction at
+    small flow is laminar, dp_lam = R_lam mdot (Hagen-Poiseuille form), in series
+    with the orifice's nozzle loss of seed Eq. 2. Writing the nozzle law as
+    dp_noz = K mdot^2 with K = |dp| / mdot_noz(dp)^2 (the nozzle flow at the
+    whole pressure difference, so its expansion factor is taken at the overall
+    ratio), the two in series carry
+
+        mdot = 2 dp / (R_lam + sqrt(R_lam^2 + 4 K |dp|)),     dp = p_a - p_b,
+
+    the positive root of R_lam mdot + K mdot^2 = dp. With R_lam = 0 this is
+    :func:`orifice_mass_flow` exactly (the seed model); with R_lam > 0 the
+    conductance stays finite, 1/R_lam, as dp -> 0, so the connection damps at
+    small amplitude (the linear relaxation model of an air spring with a
+    surge reservoir). For |dp| >> R_lam^2/K the nozzle dominates.
+
+    Parameters
+    ----------
+    p_a, p_b : float
+        Absolute pressures [Pa].
+    area : float
+        Effective orifice area alpha [m^2].
+    laminar_resistance : float
+        R_lam [Pa s/kg], >= 0.
+    temperature, gas_constant, kappa, linear_band : float
+        As :func:`orifice_mass_flow`.
+    """
+    nozzle = orifice_mass_flow(p_a, p_b, area, temperature, gas_constant, kappa, linear_band)
+    if laminar_resistance <= 0.0 or nozzle == 0.0:
+        return nozzle
+    dp = p_a - p_b
+    k_dp = dp * dp / (nozzle * nozzle)  # K |dp| = dp^2 / mdot_noz^2
+    return 2.0 * dp / (laminar_resistance + math.sqrt(laminar_resistance**2 + 4.0 * k_dp))
