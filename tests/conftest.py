@@ -1,4 +1,4 @@
-"""Shared fixtures: the default vehicle and the reconstructed Table 3 rod cases."""
+"""Shared fixtures: the built-in vehicles and the reconstructed Table 3 rod cases."""
 
 import pytest
 
@@ -23,3 +23,9 @@ TABLE3 = [
 @pytest.fixture(scope="session")
 def vehicle():
     return lvsim.Vehicle.default()
+
+
+@pytest.fixture(scope="session")
+def seed_vehicle():
+    """The paper's model (frames fixed, pure orifice, no lateral dampers)."""
+    return lvsim.Vehicle.seed()

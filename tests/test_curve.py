@@ -105,7 +105,8 @@ def test_slow_passage_with_diagonal_rods_unbalances_the_wheels(vehicle):
     imb_d = np.array(diagonal["wheel_imbalance_end"])
     # wheel loads balanced before the curve, a diagonal support after it
     assert np.all(np.array(diagonal["wheel_imbalance_start"]) == 0.0)
-    assert np.all(imb_d[:2] < 0) and np.all(imb_d[2:] > 0)
+    # longer rods 1 and 4 (e_diag > 0): bogie 1 loads its left wheels, bogie 2 its right
+    assert np.all(imb_d[:2] > 0) and np.all(imb_d[2:] < 0)
     # the longer rods 1 and 4 make it much worse than the twist alone
     assert abs(imb_d[0]) > 2 * abs(imb_n[0])
     assert diagonal["scenario"]["kind"] == "curve"
@@ -167,7 +168,7 @@ def test_curve_passage_agrees_with_scipy_radau(vehicle):
     drive = np.empty(solver.N_DRIVE)
     state = np.zeros(solver.N_STATE)
     out = np.empty(solver.N_STATE)
-    work = np.empty(6)
+    work = np.empty(solver.N_WORK)
 
     def f(t, y):
         solver.drive_at(pt, pd, t, drive)
@@ -195,19 +196,21 @@ def test_curve_passage_agrees_with_scipy_radau(vehicle):
 
 
 # ------------------------------------------------------------------ twist test
-def test_deflated_twist_matches_a_rigid_body_on_springs(vehicle):
+def test_deflated_twist_matches_a_rigid_body_on_springs(seed_vehicle):
+    """The seed's fixed frames: the rigid body on its deflated springs, analytic."""
+    vehicle = seed_vehicle
     twist = 1e-3
     res = lvsim.simulate(
         vehicle, TwistTest(car_twist=twist, wheelbase_twist=0.0, deflated=True, hold=30.0)
     )
-    f = res.body_on_bogie_forces
+    f = res.spring_forces
     # each spring: emergency spring in series with the laminated rubber; the rigid body
     # cannot follow the twist b delta, delta = twist a / 2s
     k = 1 / (1 / vehicle.emergency_spring.stiffness + 1 / vehicle.air_spring.rubber_stiffness)
     a = vehicle.car_body.bogie_half_spacing
     b = vehicle.car_body.spring_half_spacing
     delta = twist * a / SPACING
-    change = f[-1, 0, 0] - f[0, 0, 0]
+    change = f[-1, 0] - f[0, 0]
     assert change == pytest.approx(k * b * delta, rel=1e-6)  # settled: round-off level
     # no air moved: the deflated springs take none
     assert np.all(res.states[:, solver.IAIRIN : solver.IAIROUT + 4] == 0.0)
@@ -229,12 +232,21 @@ def test_wheelbase_twist_unloads_through_the_primary_springs(vehicle):
     assert summary["unloading_end"] == pytest.approx([expected, expected], rel=1e-6)
 
 
-def test_leveling_valves_make_the_twist_worse_over_time(vehicle):
-    """On a twisted track the LVs fill the compressed diagonal and empty the other."""
+@pytest.mark.parametrize("name", ["seed", "default"])
+def test_leveling_valves_make_the_twist_worse_over_time(name):
+    """On a twisted track the LVs fill the compressed diagonal and empty the other.
+
+    With the seed's fixed frames nothing but valve timing bounds it (MODEL.md 12, warp
+    blindness); frames on their primary let the levers see the warp, so the LVs stop.
+    """
+    vehicle = lvsim.Vehicle.builtin(name)
     res = lvsim.simulate(vehicle, TwistTest(car_twist=1e-3, wheelbase_twist=0.0, hold=60.0))
     s = res.summary()
     after, end = np.array(s["unloading_after_ramp"]), np.array(s["unloading_end"])
-    assert np.all(end > 5 * after)  # from a few per cent to tens of per cent
+    if name == "seed":
+        assert np.all(end > 5 * after)  # from a few per cent to tens of per cent
+    else:
+        assert np.all(end > 1.5 * after) and np.all(end < 4 * after)  # worse, but bounded
     assert s["dp_end_pa"][0] * s["dp_end_pa"][1] < 0  # a diagonal pattern
     assert np.all(np.array(s["valve_openings"]) > 0)
 

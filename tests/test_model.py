@@ -141,7 +141,9 @@ def test_mirror_symmetry(vehicle):
     assert a.valve_openings()[[1, 0, 3, 2]].tolist() == b.valve_openings().tolist()
 
 
-def test_quasi_static_roll_matches_analytic_stiffness(vehicle):
+def test_quasi_static_roll_matches_analytic_stiffness(seed_vehicle):
+    """The seed's car (frames fixed): body roll against the air springs' roll stiffness."""
+    vehicle = seed_vehicle
     force = 2000.0  # small: shear springs nearly linear, stoppers not reached
     res = lvsim.simulate(
         vehicle,
@@ -198,9 +200,14 @@ def test_summary_keys_and_signs(vehicle):
     ):
         assert key in s
     assert len(s["valve_openings"]) == 4 and len(s["variation_pa"]) == 2
-    # MODEL.md section 7: positive e_diag gives var_1 < 0 and var_2 > 0
+    # MODEL.md section 7 (corrected sign): positive e_diag gives var_1 > 0 and var_2 < 0
     assert s["e_diag_deg"] == pytest.approx(math.degrees(4.9e-3 / 0.15))
-    assert s["variation_pa"][0] < -1e4 and s["variation_pa"][1] > 1e4
+    assert s["variation_pa"][0] > 1e4 and s["variation_pa"][1] < -1e4
+    # warp and roll parts (issue: only the warp part unloads wheels); exact arithmetic
+    v1, v2 = s["variation_pa"]
+    assert s["variation_warp_pa"] == pytest.approx(0.5 * (v1 - v2), rel=1e-15)
+    assert s["variation_roll_pa"] == pytest.approx(0.5 * (v1 + v2), rel=1e-15)
+    assert abs(s["variation_warp_pa"]) > 5 * abs(s["variation_roll_pa"])
 
 
 def test_reported_channels_follow_body_twist_and_deflation(vehicle):

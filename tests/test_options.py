@@ -1,4 +1,9 @@
-"""Optional parts of real suspensions: each is off by default and does its own physics."""
+"""Optional parts of real suspensions: each does its own physics.
+
+They are checked on the seed's model (``Vehicle.seed()``: frames fixed, no lateral
+dampers), where every part is off and their analytic limits are exact; the car as
+built (``default``) has the lateral dampers on.
+"""
 
 import math
 
@@ -11,6 +16,18 @@ from lvsim.analysis import window_mean
 from lvsim.track import TwistTest
 
 STRONG_DIAGONAL = (4.9, -4.9, -4.9, 4.9)  # MODEL.md section 9, case 11
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    """The seed's car, on which every optional part is off."""
+    return lvsim.Vehicle.seed()
+
+
+def test_the_car_as_built_has_its_lateral_dampers_on():
+    veh = lvsim.Vehicle.default()
+    assert veh.lateral_damper.damping == 3e4  # MODEL.md section 12: 20-40 kN s/m per bogie
+    assert solver.pack_parameters(veh)[solver.P_OPTIONS] == 1.0
 
 
 def test_every_option_is_off_by_default(vehicle):
@@ -67,10 +84,13 @@ def test_dpv_moves_air_between_the_springs_only(vehicle):
         cols = list(pair)
         balance = (m[:, cols] - m[0, cols]).sum(axis=1) - valve_air[:, cols].sum(axis=1)
         assert np.max(np.abs(balance)) < 1e-9 * m[0].sum()
-    # and it did move air across on bogie 2, whose dP reaches the setting (else the
+    # and it did move air across on a bogie whose dP reaches the setting (else the
     # per-corner books would balance too)
-    corner = (m[:, 2] - m[0, 2]) - valve_air[:, 2]
-    assert np.max(np.abs(corner)) > 1e-3  # kg
+    corner = (m - m[0]) - valve_air
+    reached = [b for b in range(2) if np.max(np.abs(res.pressure_differences[:, b])) > 59e3]
+    assert reached
+    for b in reached:
+        assert np.max(np.abs(corner[:, 2 * b])) > 1e-3  # kg
 
 
 def test_dpv_below_its_setting_changes_nothing(vehicle):
@@ -146,8 +166,8 @@ def test_body_torsion_relieves_the_twist_load_by_the_analytic_ratio(vehicle):
 
     def diagonal_load(veh):
         res = lvsim.simulate(veh, scenario)
-        f = res.body_on_bogie_forces
-        return f[-1, 0, 0] - f[0, 0, 0], res
+        f = res.spring_forces
+        return f[-1, 0] - f[0, 0], res
 
     rigid, _ = diagonal_load(vehicle)
     k_t = 2e6
@@ -170,14 +190,16 @@ def test_proportional_valve_opens_with_the_lever_beyond_the_dead_zone(vehicle, b
     span = 1.0  # [deg] full opening this far beyond the dead zone
     lever = vehicle.leveling_valve.lever_length
     angle = -(vehicle.leveling_valve.dead_zone_deg + beyond * span)  # corner 1 low: inlet
-    rods = (lever * math.radians(angle), 0.0, 0.0, 0.0)
+    rods = (-lever * math.radians(angle), 0.0, 0.0, 0.0)  # angle = (0 - e)/L at rest
     y = solver.static_state(vehicle)
     drive = np.zeros(solver.N_DRIVE)
     valve = np.array([1, 0, 0, 0], dtype=np.int64)
     flows = []
     for veh in (vehicle, vehicle.with_values({"proportional_valve.full_opening_angle_deg": span})):
         dydt = np.empty(solver.N_STATE)
-        solver.rhs(0.0, y, solver.pack_parameters(veh, rods), valve, drive, dydt, np.empty(6))
+        solver.rhs(
+            0.0, y, solver.pack_parameters(veh, rods), valve, drive, dydt, np.empty(solver.N_WORK)
+        )
         flows.append(dydt[solver.IAIRIN])
     assert flows[0] > 0.0
     # linear in the lever angle beyond the dead zone, up to full opening (round-off)

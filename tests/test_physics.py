@@ -144,5 +144,36 @@ def test_lever_and_dead_zone():
     assert requested_valve_state(lever_angle(-0.006, 0.0, 0.15), dz) == 1  # low: inlet
     assert requested_valve_state(lever_angle(0.006, 0.0, 0.15), dz) == -1  # high: exhaust
     assert requested_valve_state(lever_angle(0.004, 0.0, 0.15), dz) == 0
-    # a longer rod (e > 0) makes the valve see the corner higher
-    assert requested_valve_state(lever_angle(0.001, 0.0049, 0.15), dz) == -1
+    # a longer rod (e > 0) turns the lever as if the body had sunk (MODEL.md 4, corrected):
+    # 1 mm up with a rod 6 mm longer reads as 5 mm down, past the edge: the valve fills
+    assert requested_valve_state(lever_angle(0.001, 0.0061, 0.15), dz) == 1
+    # the same rod holds the corner about e higher: 6.1 mm up is dead centre again
+    assert lever_angle(0.0061, 0.0061, 0.15) == 0.0
+    assert requested_valve_state(lever_angle(-0.001, -0.0061, 0.15), dz) == -1
+
+
+def test_pipe_orifice_flow_limits():
+    """Laminar resistance in series with the nozzle: seed law at R = 0, 1/R conductance at 0."""
+    from lvsim.physics.pneumatics import orifice_mass_flow, pipe_orifice_mass_flow
+
+    args = (293.15, 287.05, 1.4, 1e-5)
+    p_up = 370e3
+    for dp in (1.0, 100.0, 5e3, 50e3):
+        seed = orifice_mass_flow(p_up, p_up - dp, 1e-4, *args)
+        assert pipe_orifice_mass_flow(p_up, p_up - dp, 1e-4, 0.0, *args) == seed
+        # in series the flow is below either element's alone
+        r_lam = 6.7e5
+        m = pipe_orifice_mass_flow(p_up, p_up - dp, 1e-4, r_lam, *args)
+        assert 0.0 < m < min(seed, dp / r_lam)
+        # it solves R m + K m^2 = dp with K = dp / m_noz^2 (relative round-off)
+        assert r_lam * m + dp * (m / seed) ** 2 == pytest.approx(dp, rel=1e-12)
+        # antisymmetric
+        assert pipe_orifice_mass_flow(p_up - dp, p_up, 1e-4, r_lam, *args) == -m
+    # small dp: inside the nozzle's linearised band (conductance g) the series law gives
+    # m/dp = 2 / (R + sqrt(R^2 + 4/g^2)); finite, and 1/R to within (1/(g R))^2 for R >> 1/g
+    g = orifice_mass_flow(p_up, p_up - 1e-3, 1e-4, *args) / 1e-3
+    r_lam = 6.7e5
+    m = pipe_orifice_mass_flow(p_up, p_up - 1e-3, 1e-4, r_lam, *args)
+    expected = 2.0 / (r_lam + math.sqrt(r_lam**2 + 4.0 / g**2))
+    assert m / 1e-3 == pytest.approx(expected, rel=1e-9)  # round-off of the closed form
+    assert m / 1e-3 == pytest.approx(1.0 / r_lam, rel=2.0 / (g * r_lam) ** 2)

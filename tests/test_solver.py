@@ -11,7 +11,7 @@ def _jacobian(vehicle, valve, y):
     par = solver.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
     drive = np.zeros(solver.N_DRIVE)
     drive[solver.D_FORCE_Y] = 2e4
-    work = np.empty(6)
+    work = np.empty(solver.N_WORK)
     f0 = np.empty(solver.N_STATE)
     fp = np.empty(solver.N_STATE)
     solver.rhs(0.0, y, par, valve, drive, f0, work)

@@ -1,5 +1,5 @@
-"""Wheel loads: weight balance in every state, moment balance, symmetry, the diagonal
-two-point support of the paper, the bogie's own twist stiffness."""
+"""Wheel loads: weight balance in every state, the global moment balance, symmetry, the
+diagonal two-point support of the paper, the bogie's own twist stiffness."""
 
 import numpy as np
 import pytest
@@ -16,11 +16,11 @@ def diagonal_run(vehicle):
     return lvsim.simulate(vehicle, LateralLoadTest(), (4.9, 0.0, 0.0, 4.9))
 
 
-def _vertical_inertia(res):
-    """m z'' of the car body at every sample, from the model's own right-hand side [N]."""
-    out = np.empty(res.time.size)
+def _rates(res):
+    """dy/dt at every sample, from the model's own right-hand side (n, N_STATE)."""
+    out = np.empty((res.time.size, solver.N_STATE))
     dydt = np.empty(solver.N_STATE)
-    work = np.empty(6)
+    work = np.empty(solver.N_WORK)
     for k in range(res.time.size):
         solver.rhs(
             res.time[k],
@@ -31,29 +31,84 @@ def _vertical_inertia(res):
             dydt,
             work,
         )
-        out[k] = dydt[solver.IVEL + 2]
-    return res.vehicle.car_body.mass * out
+        out[k] = dydt
+    return out
 
 
-def test_wheel_loads_sum_to_the_total_weight_in_every_state(vehicle, diagonal_run):
+def _vertical_inertia(res):
+    """m z'' of the car body plus m_f z_f'' of both frames at every sample [N]."""
+    rates = _rates(res)
+    frames = rates[:, solver.IFRAME_RATE] + rates[:, solver.IFRAME_RATE + 2]
+    return (
+        res.vehicle.car_body.mass * rates[:, solver.IVEL + 2]
+        + res.vehicle.bogie.frame_mass * frames
+    )
+
+
+@pytest.mark.parametrize("name", ["seed", "default"])
+def test_wheel_loads_sum_to_the_total_weight_in_every_state(name):
+    vehicle = lvsim.Vehicle.builtin(name)
     weight = wl.total_weight(vehicle)
     track = Track(radius=400.0, cant=0.105, transition=60.0, curve_length=60.0, straight=20.0)
     runs = [
-        diagonal_run,
+        lvsim.simulate(vehicle, LateralLoadTest(), (4.9, 0.0, 0.0, 4.9)),
         lvsim.simulate(vehicle, CurvePassage(track, 90 / 3.6, settle=10.0), (4.9, 0, 0, 4.9)),
         lvsim.simulate(vehicle, TwistTest(hold=20.0), (0, 0, 0, 0)),
     ]
     for res in runs:
         total = res.wheel_loads.sum(axis=1)
-        # The wheels carry the weight plus the car body's vertical inertia force m z''
-        # (the quasi-static bogie passes on whatever the air springs push). 1e-9: the
-        # issue's bound; both sides are sums of a few 1e5 N terms, exact to ~1e-15.
+        # The wheels carry the weight plus the vertical inertia forces of the car body and
+        # the frames. 1e-9: both sides are sums of a few 1e5 N terms, exact to ~1e-15.
         residual = total - _vertical_inertia(res) - weight
         assert np.max(np.abs(residual)) < 1e-9 * weight
         # and the inertia term is real but small: the car is nearly quasi-static
         assert np.max(np.abs(total - weight)) < 5e-3 * weight
-    # at rest the sum is the weight itself (the start is the exact static equilibrium)
-    assert diagonal_run.wheel_loads[0].sum() == pytest.approx(weight, rel=1e-12)
+        # at rest the sum is the weight itself (the start is the exact static equilibrium)
+        assert res.wheel_loads[0].sum() == pytest.approx(weight, rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["seed", "default"])
+def test_global_roll_moment_balance(name):
+    """s/2 sum(Q_L - Q_R) = F h + sum m g y (body, frames) + d'Alembert, at every sample.
+
+    The wheel loads must carry the whole overturning moment about the rail level: the
+    lateral force at its height and the weights where the body and frames stand (the
+    displaced load paths of the air springs, their P-delta). In a hold the balance is
+    static; while the car moves the bodies' roll inertia is added (d'Alembert), so the
+    check holds at every sample, not only on average.
+    """
+    vehicle = lvsim.Vehicle.builtin(name)
+    res = lvsim.simulate(vehicle, LateralLoadTest(force_height=0.3), (4.9, 0.0, 0.0, 4.9))
+    bg, cb, g = vehicle.bogie, vehicle.car_body, vehicle.gravity
+    h_c = wl.body_cg_height_above_rail(vehicle)
+    q, s = res.wheel_loads, res.states
+    lhs = 0.5 * bg.wheel_contact_spacing * (q[:, 0::2] - q[:, 1::2]).sum(axis=1)
+    arm_f = bg.frame_cg_height - bg.axle_height
+    y_frames = -arm_f * (s[:, solver.IFRAME + 1] + s[:, solver.IFRAME + 3])
+    static = (
+        res.lateral_force * (h_c + 0.3)
+        + cb.mass * g * s[:, solver.IY]
+        + bg.frame_mass * g * y_frames
+    )
+    a = _rates(res)
+    # rates of angular momentum about the rail-level centre line: body (CG at y, h_c) and
+    # frames (rolling about the axle-box axis, CG at h_f)
+    body = cb.roll_inertia * a[:, solver.IVEL + 3] + cb.mass * (
+        s[:, solver.IY] * a[:, solver.IVEL + 2] - h_c * a[:, solver.IVEL + 1]
+    )
+    frame_inertia = bg.frame_roll_inertia + bg.frame_mass * bg.frame_cg_height * arm_f
+    frames = frame_inertia * (a[:, solver.IFRAME_RATE + 1] + a[:, solver.IFRAME_RATE + 3])
+    scale = np.max(np.abs(static))  # the peak overturning moment, about 40 kN m
+    # 0.5 % (the issue's bound); the first-order geometry leaves ~1e-6
+    assert np.max(np.abs(lhs - static - body - frames)) < 5e-3 * scale
+    # in the hold at peak force the static balance alone holds within 0.5 % where the
+    # car body's roll is damped (default); the seed's ringing body needs the inertia
+    hold = (res.time > 90.0) & (res.time < 100.0)
+    if name == "default":
+        assert np.max(np.abs(lhs - static)[hold]) < 5e-3 * np.min(np.abs(static[hold]))
+    # the displaced load paths matter: without m g y the balance misses over 5 %
+    no_pdelta = static - cb.mass * g * s[:, solver.IY]
+    assert np.max(np.abs(lhs - no_pdelta)[hold]) > 0.05 * np.min(np.abs(static[hold]))
 
 
 def test_static_wheel_loads_are_equal_shares(vehicle):
@@ -63,43 +118,42 @@ def test_static_wheel_loads_are_equal_shares(vehicle):
 
 
 def _random_forces(rng, n):
+    """Random frame loads in the layout of solver.frame_loads (V, M, Y, X, P, M_p)."""
     f = np.empty((n, 2, 6))
-    f[..., 0:2] = 5.3e4 + 1e4 * rng.standard_normal((n, 2, 2))  # seat loads [N]
+    f[..., 0] = 1.07e5 + 2e4 * rng.standard_normal((n, 2))  # body's vertical load [N]
+    f[..., 1] = 3e4 * rng.standard_normal((n, 2))  # roll moment but the primary [N m]
     f[..., 2] = 2e4 * rng.standard_normal((n, 2))  # lateral [N]
-    f[..., 3] = 2e4 * rng.standard_normal((n, 2))  # depth x lateral [N m]
-    f[..., 4] = 1e4 * rng.standard_normal((n, 2))  # anti-roll bar [N m]
-    f[..., 5] = 3e3 * rng.standard_normal((n, 2))  # longitudinal [N]
+    f[..., 3] = 3e3 * rng.standard_normal((n, 2))  # longitudinal [N]
+    f[..., 4] = f[..., 0] + 2.55e4 + 1e3 * rng.standard_normal((n, 2))  # primary [N]
+    f[..., 5] = 3e4 * rng.standard_normal((n, 2))  # primary roll moment [N m]
     return f
 
 
-def test_each_bogie_balances_its_loads(vehicle):
-    """Vertical force and roll moment about the rail level of every bogie balance."""
+@pytest.mark.parametrize("name", ["seed", "default"])
+def test_each_bogie_balances_its_loads(name):
+    """Vertical force and roll moment about the rail level of every bogie's wheelsets."""
+    vehicle = lvsim.Vehicle.builtin(name)
     rng = np.random.default_rng(5)
     f = _random_forces(rng, 50)
     acc = rng.standard_normal((50, 2))
     roll = 1e-2 * rng.standard_normal((50, 4))
-    q = wl.wheel_loads(vehicle, f, lateral_acceleration=acc, wheelset_roll=roll)
-    bg, cb = vehicle.bogie, vehicle.car_body
+    delta = 1e-2 * rng.standard_normal((50, 2))
+    q = wl.wheel_loads(vehicle, f, lateral_acceleration=acc, bogie_roll=delta, wheelset_roll=roll)
+    bg = vehicle.bogie
     g = vehicle.gravity
-    h_c = wl.body_cg_height_above_rail(vehicle)
     s = bg.wheel_contact_spacing
     for k in range(2):
         qk = q[:, 4 * k : 4 * k + 4]
         fk = f[:, k]
-        vertical = fk[:, 0] + fk[:, 1] + (bg.frame_mass + 2 * bg.wheelset_mass) * g
+        vertical = fk[:, 4] + 2 * bg.wheelset_mass * g
         # roll moment of the wheel loads about the bogie's rail-level centre line ...
         m_wheels = 0.5 * s * (qk[:, 0] - qk[:, 1] + qk[:, 2] - qk[:, 3])
-        # ... balances the seat loads, the lateral loads at their heights, the bar, and
-        # the lateral field on the frame and wheelset masses
-        m_loads = (
-            cb.spring_half_spacing * (fk[:, 0] - fk[:, 1])
-            + h_c * fk[:, 2]
-            - fk[:, 3]
-            - fk[:, 4]
-            + (bg.frame_mass * bg.frame_cg_height + 2 * bg.wheelset_mass * bg.axle_height)
-            * acc[:, k]
-        )
-        # 1e-9 of the loads: plain algebra, round-off only
+        # ... balances the primary roll moment and, at axle height, the lateral loads the
+        # frame passes on (the body's, rolled into the bogie's plane, and the field on
+        # the frame and wheelset masses)
+        lateral = fk[:, 2] - fk[:, 0] * delta[:, k] + bg.frame_mass * acc[:, k]
+        m_loads = fk[:, 5] + bg.axle_height * (lateral + 2 * bg.wheelset_mass * acc[:, k])
+        # plain algebra, round-off only
         assert np.allclose(qk.sum(axis=1), vertical, rtol=1e-12)
         assert np.max(np.abs(m_wheels - m_loads)) < 1e-9 * np.max(np.abs(vertical))
 
@@ -127,8 +181,7 @@ def test_mirror_symmetry_of_the_bogie_model(vehicle):
     roll = 1e-2 * rng.standard_normal((20, 4))
     bogie_roll = 1e-2 * rng.standard_normal((20, 2))
     mirrored = f.copy()
-    mirrored[..., 0], mirrored[..., 1] = f[..., 1], f[..., 0]
-    mirrored[..., 2:5] *= -1.0  # lateral forces and roll moments change sign
+    mirrored[..., [1, 2, 5]] *= -1.0  # roll moments and lateral forces change sign
     q = wl.wheel_loads(vehicle, f, acc, bogie_roll, roll)
     qm = wl.wheel_loads(vehicle, mirrored, -acc, -bogie_roll, -roll)
     swap = [1, 0, 3, 2, 5, 4, 7, 6]
@@ -155,11 +208,13 @@ def test_diagonal_rods_give_opposite_imbalance_on_the_two_bogies(vehicle, diagon
     start = np.array(summary["wheel_imbalance_start"])
     end = np.array(summary["wheel_imbalance_end"])
     assert np.all(start == 0.0)  # all springs carry m g / 4 before the force
-    # bogie 1 unloads its left wheels, bogie 2 its right wheels
-    assert np.all(end[:2] < -0.05) and np.all(end[2:] > 0.05)
-    # the same size on both bogies: an internal, self-balanced roll moment (within 10 %:
-    # the two bogies' variations differ by 5 % in the seed-like case 8)
-    assert abs(end[:2].mean() + end[2:].mean()) < 0.1 * abs(end[:2].mean())
+    # longer rods 1 and 4 (e_diag > 0, var_1 > 0 > var_2): bogie 1 loads its left
+    # wheels, bogie 2 its right wheels; about 4 % for the car as built (19-22 kPa)
+    assert np.all(end[:2] > 0.03) and np.all(end[2:] < -0.03)
+    # nearly the same size on both bogies: an internal, self-balanced roll moment; what
+    # differs is the roll part of the variation, (var_1 + var_2)/2, about 7 % of the warp
+    # part here, so 20 % leaves room
+    assert abs(end[:2].mean() + end[2:].mean()) < 0.2 * abs(end[:2].mean())
     # quantitatively: with the lateral forces gone, each axle takes half the bogie's roll
     # moment b A0 dP, so (Q_L - Q_R) changes by b A0 var / s
     b = vehicle.car_body.spring_half_spacing
@@ -170,8 +225,9 @@ def test_diagonal_rods_give_opposite_imbalance_on_the_two_bogies(vehicle, diagon
     var = res.variation()
     for axle in range(4):
         change = (q1[2 * axle] - q1[2 * axle + 1]) - (q0[2 * axle] - q0[2 * axle + 1])
-        # 0.1 %: the small shear and stopper forces left at the end (a few N)
-        assert change == pytest.approx(b * area * var[axle // 2] / s, rel=1e-3)
+        # 1 %: the car body ends a fraction of a millimetre off centre; its weight there
+        # (the P-delta of the displaced load paths) and the shear forces left add ~0.7 %
+        assert change == pytest.approx(b * area * var[axle // 2] / s, rel=1e-2)
 
 
 def test_summary_and_time_series_carry_the_wheel_loads(diagonal_run):

@@ -20,7 +20,18 @@ from lvsim import solver
 from lvsim import wheel_loads as wl
 from lvsim.analysis import pressure_differences, rod_angles_deg, rod_indicators, window_mean
 
-__all__ = ["Result"]
+__all__ = ["Result", "warp_and_roll"]
+
+
+def warp_and_roll(variation) -> tuple[float, float]:
+    """Warp and roll parts of the variation of the two bogies [Pa].
+
+    warp = (var_1 - var_2)/2, the diagonal part (opposite on the bogies: an
+    internal force that unloads wheels); roll = (var_1 + var_2)/2, the part
+    with the same sign on both bogies (a roll moment the car body carries).
+    """
+    v = np.asarray(variation, dtype=float)
+    return 0.5 * (v[..., 0] - v[..., 1]), 0.5 * (v[..., 0] + v[..., 1])
 
 
 def _version() -> str:
@@ -319,6 +330,7 @@ class Result:
         window = self.scenario.end_window if end_window is None else end_window
         s = self.states
         last = s[-1]
+        warp, roll = warp_and_roll(self.variation(window))
         return {
             "rods_mm": [float(r) for r in self.rods_mm],
             "e_lr_deg": float(e_lr),
@@ -327,6 +339,8 @@ class Result:
             "dp_peak_pa": _floats(self.dp_peak(window)),
             "dp_end_pa": _floats(self.dp_end(window)),
             "variation_pa": _floats(self.variation(window)),
+            "variation_warp_pa": float(warp),
+            "variation_roll_pa": float(roll),
             "max_roll_deg": float(np.degrees(np.max(np.abs(s[:, solver.IROLL])))),
             "max_lateral_mm": float(np.max(np.abs(s[:, solver.IY])) * 1e3),
             "valve_openings": [int(c) for c in self.valve_openings()],

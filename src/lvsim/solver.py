@@ -439,6 +439,8 @@ def rhs(
     bar. The frame carries the seats, the stopper and damper bases and the LV
     rods, so its z_f + y_i phi_f enters every spring height and lever angle.
     """
+    if work.shape[0] < N_WORK or dydt.shape[0] < N_STATE or y.shape[0] < N_STATE:
+        raise ValueError("rhs: y and dydt need N_STATE entries, work N_WORK")
     phi = y[IROLL]
     theta = y[IPITCH]
     psi = y[IYAW]
@@ -686,7 +688,9 @@ def frame_loads(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarr
        primary: the body's loads at their points (air spring loads where the
        spring tops stand, shear at the tops, stopper, damper, anti-roll bar)
        and the frame's own weight and lateral field [N m]
-    2  Y, lateral force of the body on the frame (shear, stopper, damper) [N]
+    2  Y, lateral force the frame passes to its wheelsets, less the field on its
+       own mass: the body's (shear, stopper, damper) plus, with the frames on
+       their primary, the frame's lateral inertia m_f (h_f - h_a) phi_f'' [N]
     3  X, longitudinal force of the body on the frame at the spring tops [N]
     4  P, vertical force of the four axle-box springs on the frame, preload
        included: 2 W + m_f g - 4 (k_p z_f + c_p z_f') with the frames on their
@@ -709,6 +713,9 @@ def frame_loads(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarr
         if par[P_FRAMES] != 0.0:
             zb = IFRAME + 2 * b
             vb = IFRAME_RATE + 2 * b
+            # the frame's CG (h_f - h_a above its roll axis) accelerates sideways by
+            # -(h_f - h_a) phi_f'': the wheelsets push it with that inertia force too
+            out[b, 2] += par[P_FRAME_MASS] * (par[P_HF] - par[P_HA]) * dydt[vb + 1]
             out[b, 4] = (
                 2.0 * par[P_STATIC_LOAD]
                 + frame_weight

@@ -33,10 +33,15 @@ phi_f(t) = phi_track(s_cg). In that frame (small angles):
   kinks, where phi_f'' is an impulse; the drive table spreads it over the
   neighbouring breakpoints (about ``table_spacing`` of travel).
 
+With the frames on their primary (vehicle ``default``) each bogie frame also
+bounces and rolls on its axle-box springs relative to that track input, under
+the body's loads and the lateral field on its own mass, -(V^2 kappa + g
+phi_track) at the bogie.
+
 Left out: the longitudinal dynamics (braking and traction forces), the rise of
 the track centreline when only the outer rail is raised, the vertical
-component (cos phi) of gravity and centrifugal force, the bogies' primary
-deflection, wheel-rail lateral dynamics. The body is a quasi-static passenger
+component (cos phi) of gravity and centrifugal force, the frames' inertia in
+the track's own roll acceleration, wheel-rail lateral dynamics. The body is a quasi-static passenger
 of the track; the LVs act as in the stationary test.
 
 Twist test
@@ -529,6 +534,8 @@ def _bogie_drive(vehicle: Vehicle, t: np.ndarray, kin: dict[str, np.ndarray]) ->
         table[:, solver.D_SEAT_X + i] = -y_i * kin["bogie_yaw"][:, bogie]
     for bogie in range(2):
         table[:, solver.D_STOPPER_Y + bogie] = -h_stop * kin["bogie_roll"][:, bogie]
+        # the lateral field on the bogie's masses in its own plane (frame roll equation)
+        table[:, solver.D_FRAME_ACC_Y + bogie] = kin["bogie_lateral"][:, bogie]
     return table
 
 

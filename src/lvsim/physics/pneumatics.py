@@ -189,3 +189,72 @@ def pipe_orifice_mass_flow(
     dp = p_a - p_b
     k_dp = dp * dp / (nozzle * nozzle)  # K |dp| = dp^2 / mdot_noz^2
     return 2.0 * dp / (laminar_resistance + math.sqrt(laminar_resistance**2 + 4.0 * k_dp))
+
+
+@njit(cache=True)
+def pipe_orifice_mass_flow_slopes(
+    p_a: float,
+    p_b: float,
+    area: float,
+    laminar_resistance: float,
+    temperature: float,
+    gas_constant: float,
+    kappa: float,
+    linear_band: float,
+):
+    """Flow of :func:`pipe_orifice_mass_flow` and its slopes, (mdot, d mdot/d p_a, d mdot/d p_b).
+
+    The flow [kg/s] is the same arithmetic as :func:`pipe_orifice_mass_flow`;
+    the slopes [kg/(s Pa)] are analytic (for the integrators' Jacobians). With
+    dp = p_a - p_b, the nozzle flow n (and its slopes n_a, n_b from
+    :func:`orifice_mass_flow_slopes`), u = dp/n [Pa s/kg] (> 0), S = sqrt(R_lam^2 +
+    4 u^2) and D = R_lam + S:
+
+        mdot = 2 dp / D
+        d mdot = 2 d(dp) / D - 2 dp / D^2 * (4 u / S) du,
+        du = d(dp) / n - dp dn / n^2,
+
+    with d(dp) = +1 for p_a and -1 for p_b. R_lam = 0 returns
+    :func:`orifice_mass_flow_slopes` exactly. At dp = 0 (no flow) the slopes
+    are the limit, the series conductance 2 / (R_lam + sqrt(R_lam^2 + 4/g^2))
+    of the laminar resistance and the nozzle's linearised band (conductance g).
+
+    Parameters
+    ----------
+    p_a, p_b : float
+        Absolute pressures [Pa].
+    area : float
+        Effective orifice area alpha [m^2].
+    laminar_resistance : float
+        R_lam [Pa s/kg], >= 0.
+    temperature, gas_constant, kappa, linear_band : float
+        As :func:`orifice_mass_flow`.
+
+    Returns
+    -------
+    (float, float, float)
+        mdot [kg/s], d mdot/d p_a and d mdot/d p_b [kg/(s Pa)].
+    """
+    nozzle, n_a, n_b = orifice_mass_flow_slopes(
+        p_a, p_b, area, temperature, gas_constant, kappa, linear_band
+    )
+    res = laminar_resistance
+    if res <= 0.0:
+        return nozzle, n_a, n_b
+    if nozzle == 0.0:
+        # equal pressures (or no orifice): the nozzle's conductance is its band slope g = n_a
+        if n_a <= 0.0:
+            return 0.0, 0.0, 0.0
+        u0 = 1.0 / n_a
+        g = 2.0 / (res + math.sqrt(res * res + 4.0 * u0 * u0))
+        return 0.0, g, -g
+    dp = p_a - p_b
+    k_dp = dp * dp / (nozzle * nozzle)  # K |dp| = u^2, as in pipe_orifice_mass_flow
+    s = math.sqrt(res**2 + 4.0 * k_dp)
+    d = res + s
+    m = 2.0 * dp / d
+    u = dp / nozzle
+    c = 2.0 * dp / (d * d) * (4.0 * u / s)
+    du_a = 1.0 / nozzle - dp * n_a / (nozzle * nozzle)
+    du_b = -1.0 / nozzle - dp * n_b / (nozzle * nozzle)
+    return m, 2.0 / d - c * du_a, -2.0 / d - c * du_b
