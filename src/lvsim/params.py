@@ -530,7 +530,9 @@ class Vehicle(BaseModel):
             values = getattr(self, section)
             for field_name, info in model.model_fields.items():
                 value = getattr(values, field_name)
-                text_value = ("true" if value else "false") if isinstance(value, bool) else repr(value)
+                text_value = (
+                    ("true" if value else "false") if isinstance(value, bool) else repr(value)
+                )
                 lines.append(f"{field_name} = {text_value}  # {info.description}")
         text = "\n".join(lines) + "\n"
         if path is not None:

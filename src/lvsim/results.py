@@ -145,9 +145,7 @@ class Result:
         """LV lever angle (H - H_ref - e)/L [deg] (n, 4); > 0: corner high (exhaust side)."""
         lever = self.vehicle.leveling_valve.lever_length
         stroke = (
-            self.spring_heights
-            - self.parameters[solver.P_HREF]
-            - np.asarray(self.rods_mm) * 1e-3
+            self.spring_heights - self.parameters[solver.P_HREF] - np.asarray(self.rods_mm) * 1e-3
         )
         return np.degrees(stroke / lever)
 

@@ -218,7 +218,11 @@ def constant_rate_pattern(
         Durations [s], >= 0.
     """
     for name, value in (("rate", rate), ("peak_force", peak_force)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, numbers.Real)
+            or not math.isfinite(value)
+        ):
             raise ScenarioError(f"{name} = {value!r}: must be a finite number")
     if rate <= 0.0:
         raise ScenarioError(f"loading rate = {rate!r} N/s: must be > 0")

@@ -553,8 +553,8 @@ def rhs(
     arm_f = par[P_HF] - par[P_HA]
     for b in range(2):
         wf = W_FRAME + 4 * b
-        work[wf + 1] += par[P_FRAME_MASS] * arm_f * (
-            par[P_G] * frame_roll(y, b) - drive[D_FRAME_ACC_Y + b]
+        work[wf + 1] += (
+            par[P_FRAME_MASS] * arm_f * (par[P_G] * frame_roll(y, b) - drive[D_FRAME_ACC_Y + b])
         )
     _frame_rates(y, par, dydt, work)
     # external lateral force (at the CG, optionally raised), roll and yaw moments, gravity
@@ -965,8 +965,8 @@ def _solve_stage(mat, piv, jac, hg, rhs_v, u):
 #                 no coupling between bogies   J_cc block diagonal per bogie)
 # where the positions are the six body coordinates, the body twist and the
 # frames' bounce and roll, and the "other" states of a bogie are its springs'
-# pneumatic states and its lateral damper. Eliminating the bogie blocks and the velocities leaves a Schur
-# complement on the positions,
+# pneumatic states and its lateral damper. Eliminating the bogie blocks and the
+# velocities leaves a Schur complement on the positions,
 #   S = (I/hg - D)/hg - A - G B^-1 E,  B = I/hg - J_cc,
 # far cheaper than the dense LU. The structure is checked on every new
 # Jacobian; where it does not hold the dense LU is used.

@@ -145,8 +145,7 @@ def wheel_loads(
         frame_lateral = fb[..., _Y] - fb[..., _V] * delta[..., k] + bg.frame_mass * a_y
         if fixed:
             primary_moment = (
-                primary_moment
-                + (bg.frame_roll_inertia + bg.frame_mass * h_f * (h_f - h_a)) * al
+                primary_moment + (bg.frame_roll_inertia + bg.frame_mass * h_f * (h_f - h_a)) * al
             )
             frame_lateral = frame_lateral + bg.frame_mass * h_f * al
         pitch = (h_c - cb.cg_height - h_a) * fb[..., _X]
