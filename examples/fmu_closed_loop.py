@@ -8,9 +8,20 @@ rate from the body motion, hands them to the FMU and gets the vertical forces
 back. The run is the stationary lateral-force test of ``lvsim run``; the
 variation amounts agree with it (see docs/fmu.md).
 
+The host body stands on bogie frames fixed to the track and has no lateral
+dampers, anti-roll bars or body torsion: that is the built-in vehicle ``seed``
+(the paper's model, MODEL.md sections 1-9), the default here. The built-in
+``default`` (the car as built, MODEL.md section 12) has its frames on the
+primary springs and lateral dampers, which this host does not model, so a
+comparison with ``lvsim run`` would compare two different cars; it is refused.
+The sub tank's laminar resistance lives in the FMU and works with any host:
+``--vehicle seed --laminar 6.7e5`` runs the seed car with the default's
+laminar term in each sub tank connection.
+
 Run it::
 
     python examples/fmu_closed_loop.py --rods 4.9,0,0,4.9
+    python examples/fmu_closed_loop.py --rods 4.9,0,0,4.9 --laminar 6.7e5
 
 Coupling scheme (explicit, one FMU step per communication step dt):
 
@@ -41,6 +52,28 @@ from lvsim.results import window_mean
 
 
 # ---------------------------------------------------------------- host body
+def host_limits(vehicle: lvsim.Vehicle) -> list[str]:
+    """The parts of ``vehicle`` that this host's body does not model (empty: none).
+
+    The host is the seed's car body: rigid, on bogie frames fixed to the track,
+    with shear springs and lateral stoppers only. The corners (the FMU) take
+    the pneumatics, including the sub tank's laminar resistance.
+    """
+    out = []
+    if vehicle.bogie.frames_on_primary:
+        out.append("bogie.frames_on_primary = true (frames on their primary springs)")
+    for dotted, what in (
+        ("lateral_damper.damping", "lateral dampers"),
+        ("anti_roll_bar.roll_stiffness", "anti-roll bars"),
+        ("body_torsion.torsional_stiffness", "car body torsion"),
+        ("differential_pressure_valve.flow_area", "differential pressure valves"),
+        ("proportional_valve.full_opening_angle_deg", "proportional leveling valves"),
+    ):
+        if vehicle.value(dotted) > 0.0:
+            out.append(f"{dotted} = {vehicle.value(dotted):g} ({what})")
+    return out
+
+
 class CarBody:
     """Rigid car body with 6 DOF on fixed bogies (MODEL.md section 1, 5).
 
@@ -119,9 +152,14 @@ class CarBody:
 
 # ---------------------------------------------------------------- corner back ends
 class FmuCorners:
-    """The four corners as the lvsim FMU, loaded with FMPy (FMI 2.0 co-simulation)."""
+    """The four corners as the lvsim FMU, loaded with FMPy (FMI 2.0 co-simulation).
 
-    def __init__(self, fmu_path: str | Path, rods_mm=None) -> None:
+    ``rods_mm`` and ``vehicle`` set the FMU parameters (rod offsets, and every
+    vehicle value the FMU has as a parameter, e.g. ``sub_tank.laminar_resistance``);
+    without them the FMU keeps the start values it was built with.
+    """
+
+    def __init__(self, fmu_path: str | Path, rods_mm=None, vehicle=None) -> None:
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -149,6 +187,13 @@ class FmuCorners:
             self.fmu.setReal(
                 [self.vr[f"corner{n}.rod_offset"] for n in ids], [e * 1e-3 for e in rods_mm]
             )
+        if vehicle is not None:  # FMU parameters named as the vehicle's dotted fields
+            names = [
+                v.name
+                for v in md.modelVariables
+                if v.causality == "parameter" and v.name in vehicle.numeric_fields()
+            ]
+            self.fmu.setReal([self.vr[n] for n in names], [vehicle.value(n) for n in names])
 
     def reference_heights(self) -> np.ndarray:
         return np.array(self.fmu.getReal(self._href))
@@ -292,13 +337,24 @@ def compare_with_lvsim_run(
 ) -> dict:
     """Closed loop through the FMU (or the corner model in-process) against ``lvsim run``.
 
+    ``vehicle`` defaults to the built-in ``seed``: the host body has fixed
+    frames and no dampers (:func:`host_limits`), so only such a car can be
+    compared with ``lvsim run``; another raises ValueError.
+
     Returns a dict with the variation amounts of both (``variation_pa``,
     ``lvsim_variation_pa`` [Pa]), their relative difference per bogie
     (``difference_pct``), and the wall times per simulated second [ms/s]:
     ``cosim_ms_per_s`` (host body + FMU), ``fmu_ms_per_s`` (the FMU alone,
     driven through the same run's heights, if ``measure_cost``), ``lvsim_ms_per_s``.
     """
-    vehicle = vehicle if vehicle is not None else lvsim.Vehicle.default()
+    vehicle = vehicle if vehicle is not None else lvsim.Vehicle.seed()
+    missing = host_limits(vehicle)
+    if missing:
+        raise ValueError(
+            f"vehicle {vehicle.name!r} has parts this example's host body does not model: "
+            + "; ".join(missing)
+            + " (use the built-in vehicle 'seed', optionally with sub_tank.laminar_resistance)"
+        )
     scenario = lvsim.LateralLoadTest(duration=duration)
     if direct:
         corners = ModelCorners(vehicle, rods_mm)
@@ -307,7 +363,7 @@ def compare_with_lvsim_run(
             from lvsim.fmu import build_fmu
 
             fmu = build_fmu(Path(tempfile.mkdtemp()) / "lvsim_suspension.fmu", vehicle, rods_mm)
-        corners = FmuCorners(fmu, rods_mm)
+        corners = FmuCorners(fmu, rods_mm, vehicle)
     loop = run_closed_loop(corners, vehicle, scenario, dt)
     ref = lvsim.simulate(vehicle, scenario, rods_mm)
     walls = []
@@ -327,17 +383,17 @@ def compare_with_lvsim_run(
         "lvsim_ms_per_s": 1e3 * min(walls) / duration,
     }
     if measure_cost and not direct:
-        result["fmu_ms_per_s"] = 1e3 * fmu_cost(fmu, ref, rods_mm, dt) / duration
+        result["fmu_ms_per_s"] = 1e3 * fmu_cost(fmu, ref, rods_mm, dt, vehicle) / duration
     return result
 
 
-def fmu_cost(fmu: str | Path, ref, rods_mm, dt: float = 0.01) -> float:
+def fmu_cost(fmu: str | Path, ref, rods_mm, dt: float = 0.01, vehicle=None) -> float:
     """Wall time [s] of the FMU alone through the heights of an lvsim run ``ref``.
 
     The heights are those of the run, linear between its output samples; no host
     body is integrated, so this is what the FMU costs a host per step.
     """
-    corners = FmuCorners(fmu, rods_mm)
+    corners = FmuCorners(fmu, rods_mm, vehicle)
     heights = ref.spring_heights
     times = ref.time
     n_steps = int(round(times[-1] / dt))
@@ -364,9 +420,35 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--direct", action="store_true", help="call lvsim.corner in-process instead of the FMU"
     )
+    parser.add_argument(
+        "--vehicle",
+        default="seed",
+        help="built-in vehicle name or vehicle TOML file (default: seed, the car the host "
+        "body models: frames fixed, no lateral dampers)",
+    )
+    parser.add_argument(
+        "--laminar",
+        type=float,
+        default=None,
+        help="sub_tank.laminar_resistance [Pa s/kg] to set on the vehicle (default: its own)",
+    )
     args = parser.parse_args(argv)
     rods = tuple(float(x) for x in args.rods.split(","))
-    res = compare_with_lvsim_run(rods, args.fmu, args.dt, args.duration, args.direct)
+    vehicle = lvsim.Vehicle.load(args.vehicle)
+    if args.laminar is not None:
+        vehicle = vehicle.with_values({"sub_tank.laminar_resistance": args.laminar})
+    missing = host_limits(vehicle)
+    if missing:
+        parser.error(
+            f"--vehicle {args.vehicle}: the host body does not model " + "; ".join(missing)
+        )
+    res = compare_with_lvsim_run(
+        rods, args.fmu, args.dt, args.duration, args.direct, vehicle=vehicle
+    )
+    print(
+        f"vehicle {vehicle.name!r}, sub tank laminar resistance "
+        f"{vehicle.sub_tank.laminar_resistance:g} Pa s/kg"
+    )
     print(f"rods {rods} mm, communication step {args.dt * 1e3:g} ms, {args.duration:g} s")
     for b in range(2):
         print(

@@ -9,7 +9,13 @@
 - closed loop: a rigid car body integrated on the host side
   (examples/fmu_closed_loop.py) carrying the four FMU corners through the
   stationary lateral-force test reproduces ``lvsim run``'s variation amounts
-  within 2 % at a 10 ms communication step.
+  within 2 % at a 10 ms communication step. The host body stands on fixed
+  frames without lateral dampers, so the car is the built-in ``seed``; a second
+  case gives it the default's laminar resistance in the sub tank connections,
+  which cross-checks that law between the corner model and the car model.
+
+Rod sign (MODEL.md section 4): lambda = (H - H_ref - e)/L, a longer rod (e > 0)
+reads its corner low and holds it higher.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import math
 import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +50,11 @@ from lvsim.fmu import build_fmu  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "fmu_closed_loop.py"
 DIAGONAL = (4.9, 0.0, 0.0, 4.9)
+# the rods of DIAGONAL under the old, inverted sign: the issue's case as it was simulated
+MIRRORED = (-4.9, 0.0, 0.0, -4.9)
 NOMINAL = (0.0, 0.0, 0.0, 0.0)
+SEED = lvsim.Vehicle.seed()
+SEED_LAMINAR = SEED.with_values({"sub_tank.laminar_resistance": 6.7e5})
 
 
 def _load_example():
@@ -63,27 +74,44 @@ def diagonal_fmu(tmp_path_factory) -> Path:
     return build_fmu(tmp_path_factory.mktemp("fmu") / "diagonal.fmu", rods_mm=DIAGONAL)
 
 
-@pytest.fixture(scope="module")
-def diagonal_run():
-    """lvsim run of the diagonal case, sampled every 10 ms (heights and rates of the body)."""
+def _diagonal_run(vehicle):
+    """lvsim run of the diagonal case, sampled every 10 ms."""
     return lvsim.simulate(
-        lvsim.Vehicle.default(),
-        lvsim.LateralLoadTest(),
-        DIAGONAL,
-        lvsim.SolverOptions(output_step=0.01),
+        vehicle, lvsim.LateralLoadTest(), DIAGONAL, lvsim.SolverOptions(output_step=0.01)
     )
 
 
+@pytest.fixture(scope="module")
+def diagonal_run():
+    """The car as built (vehicle ``default``: frames on the primary, laminar term, dampers)."""
+    return _diagonal_run(lvsim.Vehicle.default())
+
+
+@pytest.fixture(scope="module")
+def seed_run():
+    return _diagonal_run(SEED)
+
+
+@pytest.fixture(scope="module")
+def seed_laminar_run():
+    return _diagonal_run(SEED_LAMINAR)
+
+
 def _heights_and_rates(res):
-    veh = res.vehicle
-    a, b = veh.car_body.bogie_half_spacing, veh.car_body.spring_half_spacing
-    xs = np.array([a, a, -a, -a])
-    ys = np.array([b, -b, b, -b])
+    """Total spring heights H_i of an lvsim run and their rates, from its velocity states.
+
+    dH_i/dt is the state-linear height change (:func:`lvsim.solver.lever_stroke_of`)
+    applied to the rates: body bounce, roll, pitch and twist minus the frame's bounce
+    and roll on its primary (zero with fixed frames); the stationary test's seats
+    do not move.
+    """
     s = res.states
-    rates = (
-        s[:, solver.IVEL + 2, None]
-        + ys * s[:, solver.IVEL + 3, None]
-        - xs * s[:, solver.IVEL + 4, None]
+    v = np.zeros_like(s)
+    v[:, solver.IX : solver.IYAW + 1] = s[:, solver.IVEL : solver.IVEL + 6]
+    v[:, solver.ITWIST] = s[:, solver.ITWIST_RATE]
+    v[:, solver.IFRAME : solver.IFRAME + 4] = s[:, solver.IFRAME_RATE : solver.IFRAME_RATE + 4]
+    rates = np.array(
+        [[solver.lever_stroke_of(row, res.parameters, i) for i in range(4)] for row in v]
     )
     return res.spring_heights, rates
 
@@ -133,13 +161,20 @@ class _Fmu:
 
 
 # ------------------------------------------------------------------ corner model
-def test_corner_model_reproduces_lvsim_pneumatics(diagonal_run):
-    """Given lvsim's body motion, the stand-alone corners give lvsim's pressures and valves."""
-    res = diagonal_run
+@pytest.mark.parametrize("run", ["seed_run", "seed_laminar_run", "diagonal_run"])
+def test_corner_model_reproduces_lvsim_pneumatics(run, request):
+    """Given lvsim's body (and frame) motion, the corners give lvsim's pressures and valves.
+
+    Three cars: the seed (pure orifice), the seed with the laminar resistance
+    (the new sub tank law, cross-checked between the corner and the car model),
+    and the car as built (laminar term, frames on the primary inside the LV loop).
+    """
+    res = request.getfixturevalue(run)
     heights, rates = _heights_and_rates(res)
     out = simulate_corners(res.time, heights, rates, res.vehicle, DIAGONAL)
     # 20 Pa (7.5e-5 of the 267 kPa static pressure): lvsim integrates to rtol 1e-6 and the
-    # corners see its body motion as cubic pieces between 10 ms samples; observed 4 Pa
+    # corners see its body motion as cubic pieces between 10 ms samples; observed 3.8 Pa
+    # (seed), 0.2 Pa and 0.08 Pa with the laminar term (which damps the fast ringing)
     assert np.max(np.abs(out.pressures_pa - res.spring_pressures)) < 20.0
     assert np.max(np.abs(out.sub_tank_pressures_pa - res.sub_tank_pressures)) < 20.0
     # the valve logic is the same: identical states at every sample, same crossings
@@ -281,7 +316,9 @@ def test_corner_rejects_bad_input(vehicle):
     model.start(0.0, model.reference_heights_m)
     with pytest.raises(ValueError, match="four finite"):
         model.advance(1.0, [math.nan, 0.2, 0.2, 0.2], np.zeros(4))
-    with pytest.raises(CornerError, match="corner 2"):
+    # corner 2 sinks 1 m in 1 s: its air, held by the sub tank connection, presses the
+    # laminated rubber flat (h2 = 0) after about 0.11 s, before the air column closes
+    with pytest.raises(CornerError, match="corner 2 .*laminated rubber height h2 reached zero"):
         model.advance(1.0, model.reference_heights_m, [0.0, -1.0, 0.0, 0.0])
 
 
@@ -314,6 +351,7 @@ def test_model_description_is_valid_fmi2_with_units(diagonal_fmu, vehicle):
     # parameters carry the vehicle's values and the rods as start values
     for name, dotted in (
         ("sub_tank.volume", "sub_tank.volume"),
+        ("sub_tank.laminar_resistance", "sub_tank.laminar_resistance"),
         ("air_spring.effective_area", "air_spring.effective_area"),
         ("pneumatics.main_tank_pressure", "pneumatics.main_tank_pressure"),
         ("leveling_valve.dead_time", "leveling_valve.dead_time"),
@@ -323,6 +361,8 @@ def test_model_description_is_valid_fmi2_with_units(diagonal_fmu, vehicle):
         # start values are written with 16 significant digits: exact to round-off
         assert float(var[name].start) == pytest.approx(vehicle.value(dotted), rel=1e-15)
     assert var["leveling_valve.dead_zone_deg"].unit == "deg"
+    assert var["sub_tank.laminar_resistance"].unit == "Pa.s/kg"
+    assert vehicle.sub_tank.laminar_resistance > 0.0  # the default car has the laminar term
     starts = [float(var[f"corner{n}.rod_offset"].start) for n in range(1, 5)]
     assert starts == pytest.approx([e * 1e-3 for e in DIAGONAL], abs=1e-15)
     assert var["corner1.rod_offset"].displayUnit == "mm"
@@ -339,7 +379,48 @@ def test_model_description_is_valid_fmi2_with_units(diagonal_fmu, vehicle):
     assert index["corner1.height"] < index["corner1.force"]
 
 
-def test_cli_builds_fmu_from_vehicle_toml(tmp_path):
+def test_fmu_parameters_are_the_corner_values_of_the_vehicle(tmp_path):
+    """Every numeric corner value of the vehicle is an FMU parameter; the switches are not.
+
+    Built from the built-in name ``seed`` (Vehicle.load): frames fixed, R_lam = 0.
+    """
+    from lvsim.corner import VEHICLE_SECTIONS, corner_parameters
+    from lvsim.params import VehicleError
+
+    path = build_fmu(tmp_path / "seed.fmu", "seed", DIAGONAL)
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    var = {v.name: v for v in md.modelVariables}
+    fields = lvsim.Vehicle.numeric_fields()
+    expected = {n for n in fields if n.partition(".")[0] in VEHICLE_SECTIONS}
+    params = {n for n, v in var.items() if v.causality == "parameter" and n in fields}
+    assert params == expected and "sub_tank.laminar_resistance" in params
+    for name in expected:
+        # 16 significant digits in the model description: exact to round-off
+        assert float(var[name].start) == pytest.approx(SEED.value(name), rel=1e-15, abs=0.0)
+    assert float(var["sub_tank.laminar_resistance"].start) == 0.0  # the seed's pure orifice
+    # the on/off field is no FMU variable (the corners have no frames), and it does not
+    # break the build: the stored vehicle keeps it, as JSON false
+    switches = lvsim.Vehicle.switch_fields()
+    assert "bogie.frames_on_primary" in switches
+    assert not set(switches) & set(var)
+    with zipfile.ZipFile(path) as z:
+        config = json.loads(z.read("resources/lvsim_fmu.json"))
+    assert config["vehicle"]["bogie"]["frames_on_primary"] is False
+    assert list(config["parameters"]) == [
+        v.name for v in md.modelVariables if v.name in expected
+    ]  # the registration order of the model description, frozen in the FMU
+    # and the corners use every one of them (a parameter that changed nothing would lie)
+    base = corner_parameters(SEED)
+    for name in sorted(expected):
+        value = SEED.value(name)
+        changed = corner_parameters(SEED.with_values({name: value * 1.05 if value else 1e5}))
+        assert not np.array_equal(changed, base), name
+    with pytest.raises(VehicleError, match="built-in"):
+        build_fmu(tmp_path / "x.fmu", "nonesuch")
+
+
+def test_cli_builds_fmu_from_vehicle_toml_or_name(tmp_path):
     from typer.testing import CliRunner
 
     from lvsim.cli import app
@@ -359,10 +440,19 @@ def test_cli_builds_fmu_from_vehicle_toml(tmp_path):
     assert float(var["sub_tank.volume"].start) == 0.05
     assert float(var["leveling_valve.dead_time"].start) == 2.5
     assert float(var["corner2.rod_offset"].start) == pytest.approx(-2e-3)
+    # a built-in vehicle by name: the seed's pure orifice
+    res = runner.invoke(app, ["fmu", "--out", str(out), "--vehicle", "seed", "--quiet"])
+    assert res.exit_code == 0, res.output
+    var = {v.name: v for v in read_model_description(str(out)).modelVariables}
+    assert float(var["sub_tank.laminar_resistance"].start) == 0.0
     for args, text in (
         (["fmu", "--out", str(tmp_path / "x.zip")], "must end in .fmu"),
         (["fmu", "--out", str(out), "--rods", "1,2"], "--rods"),
-        (["fmu", "--out", str(out), "--vehicle", str(tmp_path / "none.toml")], "not found"),
+        (
+            ["fmu", "--out", str(out), "--vehicle", str(tmp_path / "none.toml")],
+            "no such vehicle file",
+        ),
+        (["fmu", "--out", str(out), "--vehicle", "nonesuch"], "unknown vehicle"),
     ):
         res = runner.invoke(app, args)
         assert res.exit_code == 2 and text in res.output, res.output
@@ -404,7 +494,7 @@ def test_fmu_matches_corner_model_on_prescribed_heights(nominal_fmu, diagonal_ru
     assert ref.stats["valve_switches"] >= 10
     # solver tolerance: both integrate to rtol 1e-6 (absolute 1e-6 P0 = 0.1 Pa per step on
     # Psub); the step sequences differ (10 ms vs free steps), so 5 Pa / 1 N (= 5 Pa A0)
-    # bounds the global error; observed 0.5 Pa
+    # bounds the global error; observed 0.41 Pa (default vehicle, laminar term)
     assert np.max(np.abs(pressure - ref.pressures_pa)) < 5.0
     assert np.max(np.abs(psub - ref.sub_tank_pressures_pa)) < 5.0
     assert np.max(np.abs(force - ref.forces_n)) < 1.0
@@ -448,11 +538,14 @@ def test_fmu_runs_under_fmpys_own_master(nominal_fmu, vehicle):
     )
     t = res["time"]
     w = vehicle.car_body.mass * vehicle.gravity / 4
-    # heights held at H_ref: lever 1 stands above its dead zone from the start, so the
-    # valve exhausts after the dead time, 3 s; corner 2 stays put
+    # heights held at H_ref: the 6 mm longer rod turns lever 1 to -6/150 rad, below its
+    # dead zone (the corner reads low) from the start, so the valve admits after the
+    # dead time, 3 s, and the force rises; corner 2 stays put
     assert np.all(res["corner1.valve_state"][t < 2.99] == 0)
-    assert np.all(res["corner1.valve_state"][t > 3.01] == -1)
-    assert res["corner1.force"][-1] < w - 500.0
+    assert np.all(res["corner1.valve_state"][t > 3.01] == 1)
+    # 500 N: 3 s of choked inflow (4 g/s) add about 12 g to the 0.35 kg in spring and
+    # tank, about +3 % of the absolute pressure, i.e. over 2 kN at the spring's 0.2 m^2
+    assert res["corner1.force"][-1] > w + 500.0
     assert res["corner2.force"] == pytest.approx(np.full(t.size, w), rel=1e-12)  # at rest
 
 
@@ -464,9 +557,10 @@ def test_fmu_instances_keep_their_own_parameters(nominal_fmu, diagonal_fmu):
     href = a.corner("reference_height")
     for f in (a, b):
         f.start(href, np.zeros(4))
-    # rods 1 and 4 longer by 4.9 mm: their levers stand 1.87 deg off the centre
-    # degrees(4.9 mm / 150 mm) = 1.8717 deg, to the 4 digits written here
-    assert b.corner("lever_angle")[[0, 3]] == pytest.approx([1.8716] * 2, abs=1e-3)
+    # rods 1 and 4 longer by 4.9 mm: at H_ref their levers stand at -e/L, 1.87 deg below
+    # the centre (the corner reads low); degrees(4.9 mm / 150 mm) = 1.8717 deg, to the
+    # 4 digits written here
+    assert b.corner("lever_angle")[[0, 3]] == pytest.approx([-1.8716] * 2, abs=1e-3)
     assert a.corner("lever_angle") == pytest.approx(np.zeros(4), abs=1e-12)
     for f in (a, b):
         f.close()
@@ -519,17 +613,72 @@ def test_fmu_registers_the_exit_fix(nominal_fmu):
 
 
 # ------------------------------------------------------------------ closed loop
-@pytest.mark.parametrize("rods", [DIAGONAL, NOMINAL], ids=["diagonal", "nominal"])
-def test_closed_loop_through_fmu_reproduces_lvsim_run(nominal_fmu, rods):
-    """Issue 7: host body + four FMU corners, default pattern, 200 s, 10 ms steps."""
+# the issue's figures (issue 7), simulated with the old, inverted rod sign for the rods
+# (4.9, 0, 0, 4.9); the sign maps e to -e, so the same car is now MIRRORED
+ISSUE_VARIATION_PA = (-38.6e3, 36.7e3)
+NOMINAL_VARIATION_PA = -1.823e3  # issue 7, nominal rods, both bogies
+
+
+@pytest.mark.parametrize(
+    "vehicle, rods",
+    [
+        (SEED, DIAGONAL),
+        (SEED, MIRRORED),
+        (SEED, NOMINAL),
+        (SEED_LAMINAR, DIAGONAL),
+    ],
+    ids=["seed-diagonal", "seed-mirrored", "seed-nominal", "seed-laminar-diagonal"],
+)
+def test_closed_loop_through_fmu_reproduces_lvsim_run(nominal_fmu, vehicle, rods):
+    """Issue 7: host body + four FMU corners, default pattern, 200 s, 10 ms steps.
+
+    The host body stands on fixed frames with no lateral dampers: the built-in
+    ``seed``. The FMU (built for ``default``) gets the vehicle's values as
+    parameters, so the laminar case also runs the new sub tank law through FMI.
+    """
     example = _load_example()
-    res = example.compare_with_lvsim_run(rods, fmu=nominal_fmu, dt=0.01, measure_cost=False)
-    # the issue's bound; observed -0.17 % / +0.20 % (diagonal) and -0.41 % (nominal)
+    res = example.compare_with_lvsim_run(
+        rods, fmu=nominal_fmu, dt=0.01, measure_cost=False, vehicle=vehicle
+    )
+    # the issue's bound; observed -1.00 % / +0.63 % (seed, diagonal), -0.17 % / +0.20 %
+    # (seed, mirrored: the issue's case), -0.41 % (seed, nominal) and +0.004 % / -0.003 %
+    # (laminar term, diagonal: it damps the lightly damped roll mode that makes the
+    # explicit coupling matter)
     assert np.all(np.abs(res["difference_pct"]) < 2.0), res
-    if rods == DIAGONAL:
-        # the case of the issue: about -38.6 kPa on bogie 1 and +36.7 kPa on bogie 2
-        # 1 %: the issue's figures are given to 3 digits, and other developers tune the core
-        assert res["lvsim_variation_pa"] == pytest.approx([-38.6e3, 36.7e3], rel=0.01)
+    var = res["lvsim_variation_pa"]
+    if rods == MIRRORED:
+        # e -> -e: the issue's case exactly as it was simulated (the seed car is the old
+        # default). 1 %: the issue's figures are given to 3 digits, and other developers
+        # tune the core
+        assert var == pytest.approx(ISSUE_VARIATION_PA, rel=0.01)
+    elif rods == NOMINAL:
+        # e = 0 is untouched by the sign: the issue's nominal figure, both bogies (the
+        # variation is the same on both, a roll part only); 1 % as above
+        assert var == pytest.approx([NOMINAL_VARIATION_PA] * 2, rel=0.01)
+    else:
+        # longer rods at 1 and 4 read those corners low. Under the leftward load the left
+        # side sinks, so LV 1 fills (in the old sign LV 4 exhausted); the added air in
+        # spring 1 is a diagonal (warp) load the rigid body cannot level: p1 and p4 up,
+        # p2 and p3 down, so bogie 1's variation is positive and bogie 2's negative, the
+        # opposite of the issue's case
+        assert var[0] > 0.0 > var[1]
+        warp = 0.5 * (var[0] - var[1])
+        issue_warp = 0.5 * (ISSUE_VARIATION_PA[0] - ISSUE_VARIATION_PA[1])
+        if vehicle is SEED:
+            # the corner's excursion is the mirror of corner 4's in the issue's case (pure
+            # roll), and the LV holds it at the dead-zone edge either way, so the air moved
+            # and the warp agree to first order. 15 %: filling a loaded spring from the main
+            # tank is not the mirror of exhausting an unloaded one (pressure level, 2.4 times
+            # the choked flow, another valve timing); observed 6 % less
+            assert warp == pytest.approx(-issue_warp, rel=0.15)
+        else:
+            # the laminar term adds damping at small amplitude and no static stiffness: the
+            # same valve acts and the dead-zone edge bounds the air it moves as before, so
+            # the warp is the seed car's to within how far the damped motion carries the
+            # corner past the edge before the valve closes. 25 %: that overshoot is a
+            # fraction of the 5 mm dead zone; observed 9 % less
+            seed = lvsim.simulate(SEED, lvsim.LateralLoadTest(), DIAGONAL).variation()
+            assert warp == pytest.approx(0.5 * (seed[0] - seed[1]), rel=0.25)
 
 
 def test_example_runs_as_a_script(tmp_path):

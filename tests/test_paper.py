@@ -31,7 +31,13 @@ from lvsim.report import html_page, img_tag
 from lvsim.sweep import correlation_of
 
 runner = CliRunner()
-FIGURES = ("fig4_loops.png", "fig5_indicators.png", "fig_montecarlo.png", "fig8_peak_force.png")
+FIGURES = (
+    "fig4_loops.png",
+    "fig5_indicators.png",
+    "fig_montecarlo.png",
+    "fig8_peak_force.png",
+    "fig8_rates.png",
+)
 
 
 @pytest.fixture(scope="module")
@@ -83,15 +89,22 @@ def test_peak_force_cases_lengthen_rods_2_and_3():
 def test_quick_study_writes_figures_tables_and_report(study_dir):
     for name in (*FIGURES, "table3.csv", "montecarlo.csv", "peak_force.csv",
                  "correlations.csv", "findings.csv", "findings.json", "vehicle.toml",
-                 "vehicle_parameters.csv", "report.html"):  # fmt: skip
+                 "vehicle_parameters.csv", "vehicle_table3.toml", "report.html"):  # fmt: skip
         assert (study_dir / name).is_file(), name
     for name in FIGURES:
         assert (study_dir / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(pd.read_csv(study_dir / "table3.csv")) == 11
     assert len(pd.read_csv(study_dir / "montecarlo.csv")) == 40
     peak = pd.read_csv(study_dir / "peak_force.csv")
-    assert sorted(peak["peak_force_abs_n"]) == [5e3, 10e3, 20e3, 30e3]
+    # the four forces at each of the two loading rates (0.5 kN/s first: the main series)
+    assert sorted(peak["peak_force_abs_n"]) == sorted([5e3, 10e3, 20e3, 30e3] * 2)
+    assert list(dict.fromkeys(peak["rate_n_per_s"])) == pytest.approx([500.0, 20e3 / 15])
     assert (study_dir / "sweeps" / "montecarlo" / "cases.parquet").is_file()
+    # Table 3 ran on the paper's model, the experiment-like parts on the car as built
+    from lvsim import Vehicle
+
+    assert Vehicle.from_toml(study_dir / "vehicle_table3.toml") == Vehicle.seed()
+    assert Vehicle.from_toml(study_dir / "vehicle.toml") == Vehicle.default()
 
 
 def test_report_is_self_contained_with_figures_tables_and_parameters(study_dir):
@@ -102,6 +115,10 @@ def test_report_is_self_contained_with_figures_tables_and_parameters(study_dir):
     assert not re.search(r'(src|href)="(https?:|//)', page)  # nothing fetched from outside
     assert page.count("<table") >= 6
     assert "leveling_valve.dead_time" in page and "car_body.mass" in page  # vehicle table
+    assert "bogie.frames_on_primary" in page and "value_table3" in page  # both vehicles
+    from lvsim import Vehicle
+
+    assert Vehicle.seed().name in page and Vehicle.default().name in page
     for word in ("reproduced", "e_diag", "saturation", "-0.998"):
         assert word in page
 
@@ -114,7 +131,8 @@ def test_comparison_numbers_come_from_the_tables(study_dir):
     assert findings["correlation_table3"]["values"]["r_e_diag"] == pytest.approx(
         [corr3["bogie_1"]["r_e_diag"], corr3["bogie_2"]["r_e_diag"]], rel=1e-12
     )
-    # The default vehicle reproduces the paper's main findings (MODEL.md section 10).
+    # Table 3 on the seed model and the Monte Carlo on the car as built reproduce the
+    # paper's main findings (MODEL.md section 10).
     for key in ("correlation_table3", "correlation_montecarlo", "hysteresis", "opposite_signs"):
         assert findings[key]["verdict"] == "reproduced", findings[key]["lvsim"]
     assert findings["scatter"]["verdict"] == "not checked"  # one offset in the quick study
@@ -144,8 +162,13 @@ def test_api_study_without_output_folder_keeps_loops_and_table_consistent():
     loop = study.loops[8]
     assert list(loop["dp_after_pa"]) == [row["dp_end_pa_1"], row["dp_end_pa_2"]]
     assert list(loop["dp_before_pa"]) == [row["dp_start_pa_1"], row["dp_start_pa_2"]]
-    assert len(study.montecarlo) == 3 and len(study.peak_force) == 3
+    assert len(study.montecarlo) == 3 and len(study.peak_force) == 3 * 2  # two rates
     assert {f.key for f in study.findings} >= {"hysteresis", "saturation", "scatter"}
+    from lvsim import Vehicle
+
+    assert study.table3_vehicle == Vehicle.seed() and study.vehicle == Vehicle.default()
+    knees = study.findings[[f.key for f in study.findings].index("saturation")].values
+    assert set(knees["knees_n"]) == {"500.0", str(20e3 / 15)}
 
 
 # ----------------------------------------------------------------------------- browser

@@ -7,7 +7,11 @@ fed from a constant-pressure main tank. The body is replaced by a prescribed
 total air-spring height H_i(t) and its rate dH_i/dt, as a multibody code
 computes them from body and bogie motion. The model returns what the corner
 puts back on the body and bogie: the vertical force, the pressures, the lever
-angle, the valve state and the air drawn.
+angle, the valve state and the air drawn. A vehicle's bogie frames on their
+primary springs, lateral dampers and everything else that moves the heights
+(MODEL.md section 12) belong to the host; the corners take only the
+air spring, sub tank, pneumatics and leveling valve values
+(:data:`VEHICLE_SECTIONS`).
 
 It is the engine of the co-simulation FMU (:mod:`lvsim.fmu`), and usable on
 its own (:class:`CornerModel`, :func:`simulate_corners`).
@@ -25,14 +29,27 @@ quadratures, the air drawn from the main tank and the air exhausted [kg].
     dh01/dt  = R T0/(A0 P0) (mdot_LV + mdot_sub)       seed Eq. 3
     dPsub/dt = -R T0/V_sub mdot_sub                    seed Eq. 3
 
-with the nozzle flows of seed Eq. 2 (:func:`lvsim.physics.orifice_mass_flow`):
-mdot_sub from the sub tank to the spring, mdot_LV = +mdot(P_MT -> p) while the
-valve admits (s = +1, no back flow), -mdot(p -> P0) while it exhausts
-(s = -1), 0 when closed.
+with the nozzle flows of seed Eq. 2 (:func:`lvsim.physics.orifice_mass_flow`)
+through the valve: mdot_LV = +mdot(P_MT -> p) while the valve admits (s = +1,
+no back flow), -mdot(p -> P0) while it exhausts (s = -1), 0 when closed. The
+sub tank flow mdot_sub (sub tank to spring) passes the orifice and the
+connecting pipe in series (:func:`lvsim.physics.pneumatics.pipe_orifice_mass_flow`):
+a laminar resistance R_lam [Pa s/kg] (``sub_tank.laminar_resistance``) in
+series with the nozzle,
+
+    mdot_sub = 2 dp / (R_lam + sqrt(R_lam^2 + 4 (dp/n)^2)),   dp = Psub - p,
+
+n the nozzle flow at dp. R_lam = 0 is the seed's pure orifice (vehicle
+``seed``); R_lam > 0 (vehicle ``default``: 6.7e5 Pa s/kg) keeps the
+conductance finite, 1/R_lam, at small dp, so the connection damps at small
+amplitude. The same law as the car model (:func:`lvsim.solver.rhs`).
 
 Leveling valve (MODEL.md section 4): lever angle
-lambda = (H - H_ref + e)/L_lever [rad], H_ref the reference height of the
-corner (lever neutral with a nominal rod), e the rod offset at the lever tip.
+lambda = (H - H_ref - e)/L_lever [rad]
+(:func:`lvsim.physics.leveling_valve.lever_angle`), H_ref the reference
+height of the corner (lever neutral with a nominal rod), e the rod offset at
+the lever tip (e > 0: longer rod). A longer rod turns the lever as if the
+corner had sunk by e, so its valve holds the corner higher by about e.
 Outside the dead zone |lambda| > lambda_dz a state is requested (+1 below,
 -1 above); the valve opens after the request has stood for the dead time T_d
 and closes at once when the request changes.
@@ -47,7 +64,7 @@ the curve the straight line H0 + dH0/dt (t - t0).
 Valve timing
 ------------
 The lever senses the prescribed height only, so the dead-zone crossings are
-roots of H(t) = H_ref - e +- L lambda_dz on the known height curve: they are
+roots of H(t) = H_ref + e +- L lambda_dz on the known height curve: they are
 bracketed on 8 sub-intervals and bisected to ``event_tol`` (1e-9 s by
 default), the step ends there and the request changes at that instant. Steps
 also end exactly on pending openings (request time + T_d). The discrete logic
@@ -62,9 +79,13 @@ heights are prescribed) by the four-stage Rosenbrock-W method ROS34PW2 that
 imported from there), with the analytic 3 x 3 Jacobian, the analytic time
 derivative dF/dH dH/dt, and step-size control on the relative tolerance
 ``rtol`` (absolute tolerances rtol times 10 mm for h2, h1_ref for h01 and P0
-for Psub). The rubber (time constant c/(k + A0 p/h1), about 9 ms) and the sub
-tank orifice (about 1.5 ms in the linearised band of the nozzle law) are stiff;
-the L-stable method takes steps far longer than these. The step size is kept
+for Psub). The rubber (time constant c/(k + A0 p/h1), about 9 ms) and, with
+R_lam = 0, the sub tank orifice (about 1.5 ms in the linearised band of the
+nozzle law) are stiff; the L-stable method takes steps far longer than these.
+With the laminar term the sub tank's small-signal time constant is
+R_lam V1 V2/((V1 + V2) R T0), about 0.16 s at the default 6.7e5 Pa s/kg.
+The Jacobian's sub tank slopes are analytic
+(:func:`lvsim.physics.pneumatics.pipe_orifice_mass_flow_slopes`). The step size is kept
 from one advance to the next, so a co-simulation with small communication
 steps costs about one step per corner and communication step.
 """
@@ -80,7 +101,13 @@ from numba import njit
 
 from lvsim.params import Vehicle
 from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
-from lvsim.physics.pneumatics import orifice_mass_flow, orifice_mass_flow_slopes
+from lvsim.physics.leveling_valve import lever_angle
+from lvsim.physics.pneumatics import (
+    orifice_mass_flow,
+    orifice_mass_flow_slopes,
+    pipe_orifice_mass_flow,
+    pipe_orifice_mass_flow_slopes,
+)
 from lvsim.solver import (
     ERROR_E,
     METHOD_ORDER,
@@ -93,6 +120,7 @@ from lvsim.solver import (
 )
 
 __all__ = [
+    "VEHICLE_SECTIONS",
     "CornerError",
     "CornerModel",
     "CornerOutputs",
@@ -101,6 +129,11 @@ __all__ = [
     "reference_heights",
     "simulate_corners",
 ]
+
+#: The vehicle sections whose values the corners use (every numeric field of them,
+#: :func:`corner_parameters`); the rest of a vehicle (car body apart from the static
+#: load m g/4, shear springs, stoppers, bogies, dampers) belongs to the host.
+VEHICLE_SECTIONS = ("air_spring", "sub_tank", "pneumatics", "leveling_valve")
 
 # ---------------------------------------------------------------- state layout
 # per corner (row of the (4, N_CSTATE) state array)
@@ -141,8 +174,9 @@ D_VALVE = 2  # valve state s: +1 inlet, 0 closed, -1 exhaust
     Q_ROD,  # rod offset e at the lever tip [m]
     Q_LOAD,  # static load W carried at the start [N]
     Q_H1REF,  # air column height at reference h1_ref [m] (tolerance scale)
-) = range(21)
-N_CPAR = 21
+    Q_RLAM,  # laminar resistance R_lam of the sub tank connection [Pa s/kg]
+) = range(22)
+N_CPAR = 22
 
 # status codes
 CORNER_OK = 0
@@ -150,6 +184,7 @@ CORNER_FAIL_COLUMN = 1
 CORNER_FAIL_NONFINITE = 2
 CORNER_FAIL_STEP = 3
 CORNER_FAIL_MAXSTEPS = 4
+CORNER_FAIL_RUBBER = 5
 CORNER_STATUS = {
     CORNER_OK: "ok",
     CORNER_FAIL_COLUMN: "an air spring's air column height H - h2 reached zero (height input "
@@ -157,6 +192,8 @@ CORNER_STATUS = {
     CORNER_FAIL_NONFINITE: "a corner state became non-finite",
     CORNER_FAIL_STEP: "the step size fell below the minimum step",
     CORNER_FAIL_MAXSTEPS: "the maximum number of steps in one advance was reached",
+    CORNER_FAIL_RUBBER: "a laminated rubber height h2 reached zero (the spring was compressed "
+    "through its rubber: height input too small)",
 }
 
 # statistics counters (per model, summed over corners)
@@ -202,8 +239,11 @@ def _height_rate(h0, hd0, h1, hd1, dt, s):
 
 @njit(cache=True)
 def _region(height, prow):
-    """Lever region at total height H: -1 below the dead zone, 0 inside, +1 above."""
-    angle = (height - prow[Q_HREF] + prow[Q_ROD]) / prow[Q_LEVER]
+    """Lever region at total height H [m]: -1 below the dead zone, 0 inside, +1 above.
+
+    The lever angle is (H - H_ref - e)/L [rad] (:func:`lever_angle`).
+    """
+    angle = lever_angle(height - prow[Q_HREF], prow[Q_ROD], prow[Q_LEVER])
     if angle < -prow[Q_DZ]:
         return -1
     if angle > prow[Q_DZ]:
@@ -232,11 +272,15 @@ def corner_rhs(height, y, prow, valve, dydt):
     Returns
     -------
     int
-        0, or 1 if the air column height H - h2 is not positive.
+        0; 1 if the air column height H - h2 is not positive; 2 if the laminated
+        rubber height h2 is not positive (a spring compressed so fast that its
+        air, held by the sub tank connection, pressed the rubber flat).
     """
     h1 = height - y[C_H2]
     if h1 <= 0.0:
         return 1
+    if y[C_H2] <= 0.0:
+        return 2
     area = prow[Q_AREA]
     p0 = prow[Q_P0]
     temp = prow[Q_T0]
@@ -247,7 +291,9 @@ def corner_rhs(height, y, prow, valve, dydt):
     p_spring = p0 * h01 / h1
     force = air_spring_force(h01, h1, area, p0)
     dydt[C_H2] = rubber_height_rate(y[C_H2], force, prow[Q_K], prow[Q_C], prow[Q_H02])
-    m_sub = orifice_mass_flow(y[C_PSUB], p_spring, prow[Q_ASUB], temp, gas, kappa, band)
+    m_sub = pipe_orifice_mass_flow(
+        y[C_PSUB], p_spring, prow[Q_ASUB], prow[Q_RLAM], temp, gas, kappa, band
+    )
     m_lv = 0.0
     dydt[C_AIRIN] = 0.0
     dydt[C_AIROUT] = 0.0
@@ -271,8 +317,10 @@ def corner_jacobian(height, y, prow, valve, jac, dfdh):
     """Analytic Jacobian d(dy/dt)/dy (N_CSTATE x N_CDYN) and d(dy/dt)/dH of one corner.
 
     With h1 = H - h2 and p = P0 h01/h1: dp/dh2 = p/h1, dp/dh01 = P0/h1,
-    dp/dH = -p/h1; the nozzle flows' pressure slopes come from
-    :func:`lvsim.physics.pneumatics.orifice_mass_flow_slopes`.
+    dp/dH = -p/h1; the valve flows' pressure slopes come from
+    :func:`lvsim.physics.pneumatics.orifice_mass_flow_slopes`, the sub tank
+    flow's (orifice and laminar resistance in series) from
+    :func:`lvsim.physics.pneumatics.pipe_orifice_mass_flow_slopes`.
     """
     area = prow[Q_AREA]
     p0 = prow[Q_P0]
@@ -292,8 +340,8 @@ def corner_jacobian(height, y, prow, valve, jac, dfdh):
     jac[C_H2, C_PSUB] = 0.0
     dfdh[C_H2] = -area * dp_dh / c
     # flows and their slopes w.r.t. the spring pressure p and the sub tank pressure
-    m_sub, dsub_dps, dsub_dp = orifice_mass_flow_slopes(
-        y[C_PSUB], p_spring, prow[Q_ASUB], temp, gas, kappa, band
+    m_sub, dsub_dps, dsub_dp = pipe_orifice_mass_flow_slopes(
+        y[C_PSUB], p_spring, prow[Q_ASUB], prow[Q_RLAM], temp, gas, kappa, band
     )
     dlv_dp = 0.0
     for r in range(N_CSTATE):
@@ -482,6 +530,7 @@ def _integrate_corner(
     # a height input that jumped since the last advance may have moved the lever
     _apply_logic(t, h0, prow, disc, pending, i, stats)
     n_steps = 0
+    stage_code = 0  # why the last rejected step's stages failed (corner_rhs code), 0: none
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         t_stop = _next_crossing(t, t0, dt, hpath, prow, disc[i, D_REGION], event_tol)
         if pending[i] > t + 1e-12 and pending[i] < t_stop:
@@ -499,12 +548,17 @@ def _integrate_corner(
             if t + h >= t_stop - 1e-13 * max(1.0, abs(t_stop)):
                 h = t_stop - t
             if h < h_min:
+                if stage_code == 1:  # the steps shrank against a collapsing column
+                    return CORNER_FAIL_COLUMN, t
+                if stage_code == 2:  # or against a rubber pressed flat
+                    return CORNER_FAIL_RUBBER, t
                 return CORNER_FAIL_STEP, t
             s = (t - t0) / dt
             height = _height(h0, hd0, h1, hd1, dt, s)
             rate = _height_rate(h0, hd0, h1, hd1, dt, s)
-            if corner_rhs(height, yi, prow, valve, f0) != 0:
-                return CORNER_FAIL_COLUMN, t
+            code = corner_rhs(height, yi, prow, valve, f0)
+            if code != 0:
+                return (CORNER_FAIL_COLUMN if code == 1 else CORNER_FAIL_RUBBER), t
             stats[S_RHS] += 1
             corner_jacobian(height, yi, prow, valve, jac, dfdh)
             hg = gamma * h
@@ -531,7 +585,8 @@ def _integrate_corner(
                         ytmp[r] = acc
                     hs = _height(h0, hd0, h1, hd1, dt, (t + STAGE_TIME[st] * h - t0) / dt)
                     stats[S_RHS] += 1
-                    if corner_rhs(hs, ytmp, prow, valve, fst) != 0:
+                    stage_code = corner_rhs(hs, ytmp, prow, valve, fst)
+                    if stage_code != 0:
                         ok = False
                         break
                 for r in range(ns):
@@ -704,7 +759,8 @@ def corner_parameters(
     vehicle : Vehicle
         Air spring, sub tank, pneumatics and leveling valve data.
     rods_m : sequence of 4 float
-        Rod offsets e_1..e_4 as lever-tip displacement [m] (e > 0: longer rod).
+        Rod offsets e_1..e_4 as lever-tip displacement [m] (e > 0: longer rod,
+        corner held higher).
     static_loads_n : sequence of 4 float, optional
         Static load W_i of each spring at the start [N]; m g/4 by default.
     reference_heights_m : sequence of 4 float, optional
@@ -748,6 +804,7 @@ def corner_parameters(
     par[:, Q_ROD] = rods
     par[:, Q_LOAD] = loads
     par[:, Q_H1REF] = sp.air_column_height
+    par[:, Q_RLAM] = st.laminar_resistance
     return par
 
 
@@ -777,7 +834,7 @@ def _output_table(par, y, disc, heights, table):
         table[O_FORCE, i] = air_spring_force(y[i, C_H01], h1, area, p0)
         table[O_PRESSURE, i] = p_abs - p0
         table[O_PSUB, i] = y[i, C_PSUB] - p0
-        angle = (heights[i] - par[i, Q_HREF] + par[i, Q_ROD]) / par[i, Q_LEVER]
+        angle = lever_angle(heights[i] - par[i, Q_HREF], par[i, Q_ROD], par[i, Q_LEVER])
         table[O_LEVER, i] = angle * (180.0 / math.pi)
         table[O_VALVE, i] = disc[i, D_VALVE]
         table[O_AIRIN, i] = y[i, C_AIRIN]
@@ -801,7 +858,7 @@ class CornerOutputs:
     sub_tank_pressures_pa : ndarray
         Sub tank pressure, gauge [Pa].
     lever_angles_deg : ndarray
-        LV lever angle (H - H_ref + e)/L [deg]; positive = corner high (exhaust side).
+        LV lever angle (H - H_ref - e)/L [deg]; positive = corner high (exhaust side).
     valve_states : ndarray of int
         +1 inlet, 0 closed, -1 exhaust.
     air_from_main_tank_kg, air_to_atmosphere_kg : ndarray
@@ -830,7 +887,8 @@ class CornerModel:
     vehicle : Vehicle, optional
         Air spring, sub tank, pneumatics and leveling valve data (default vehicle).
     rods_mm : sequence of 4 float
-        LV rod offsets e_1..e_4 at the lever tip [mm], e > 0 for a longer rod.
+        LV rod offsets e_1..e_4 at the lever tip [mm], e > 0 for a longer rod,
+        which holds its corner higher (lever angle (H - H_ref - e)/L).
     static_loads_n : sequence of 4 float, optional
         Static load of each spring at the start [N] (m g/4 by default); the
         initial air mass is the one that carries it at the start height.

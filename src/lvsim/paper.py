@@ -1,14 +1,20 @@
 """The seed paper's study in one call: Table 3 loops, correlations, Monte Carlo, peak force.
 
-:func:`run_paper_study` runs, on any vehicle (default: the built-in one),
+:func:`run_paper_study` runs
 
 1. the 11 rod conditions of seed Table 3 (MODEL.md section 9) with their
    dP-against-lateral-force loops (the paper's Fig. 4);
 2. the variation against e_LR and e_diag with their correlations (Fig. 5);
 3. a Monte Carlo of random rod settings, uniform within +-4.9 mm (1000 cases
-   by default);
+   by default), the counterpart of the experiment's Fig. 7;
 4. the peak-force study: variation and variation / e_diag against the peak
-   lateral force from 2.5 to 30 kN with rods 2 and 3 longer (Fig. 8);
+   lateral force from 2.5 to 30 kN with rods 2 and 3 longer (Fig. 8), loaded
+   at a constant rate as the experiment's hand winches did: 0.5 kN/s (the
+   main series) and 1.33 kN/s (the 20 kN pattern's ramp) beside it;
+
+The simulation figures (1, 2) run on the paper's own model, the built-in
+vehicle ``seed``; the experiment-like ones (3, 4) on the car as built,
+``default`` (MODEL.md section 12). One ``vehicle`` given runs everything on it.
 
 and writes PNG figures, CSV tables and one self-contained ``report.html``
 that states the vehicle used and compares the findings with the paper's
@@ -34,7 +40,7 @@ import pandas as pd
 from lvsim import plots, report
 from lvsim.analysis import pearson_r
 from lvsim.params import Vehicle
-from lvsim.scenarios import LateralLoadTest
+from lvsim.scenarios import DEFAULT_RATE, LateralLoadTest
 from lvsim.simulation import simulate
 from lvsim.sweep import (
     ROD_COLUMNS,
@@ -95,12 +101,17 @@ class PaperPlan:
         How much longer rods 2 and 3 are in the peak-force study [mm]; the
         largest is the main series, several let the report check whether
         dividing by e_diag reduces the scatter.
+    peak_force_rates_n_per_s : tuple of float
+        Loading rates of the peak-force study [N/s]; the first is the main
+        series (0.5 kN/s: 20 kN in 40 s, a hand winch, MODEL.md section 12),
+        the others are shown beside it (1333 N/s: the 20 kN pattern's ramp).
     """
 
     montecarlo_cases: int = 1000
     seed: int = 0
     peak_forces_n: tuple[float, ...] = tuple(2500.0 * k for k in range(1, 13))
     peak_force_rods_mm: tuple[float, ...] = (2.5, 3.7, 4.9)
+    peak_force_rates_n_per_s: tuple[float, ...] = (500.0, DEFAULT_RATE)
 
     @classmethod
     def quick(cls, seed: int = 0) -> PaperPlan:
@@ -141,7 +152,11 @@ class Finding:
 
 @dataclass(frozen=True)
 class PaperStudy:
-    """Results of :func:`run_paper_study` (SI units; pressures [Pa], angles [deg])."""
+    """Results of :func:`run_paper_study` (SI units; pressures [Pa], angles [deg]).
+
+    ``vehicle`` ran the experiment-like parts (Monte Carlo, peak force),
+    ``simulation_vehicle`` the simulation figures (Table 3, Fig. 4, 5).
+    """
 
     vehicle: Vehicle
     plan: PaperPlan
@@ -156,6 +171,12 @@ class PaperStudy:
     timings_s: dict[str, float]
     out_dir: Path | None = None
     files: tuple[str, ...] = ()
+    simulation_vehicle: Vehicle | None = None
+
+    @property
+    def table3_vehicle(self) -> Vehicle:
+        """The vehicle of Table 3 and Fig. 4, 5."""
+        return self.simulation_vehicle if self.simulation_vehicle is not None else self.vehicle
 
 
 # ----------------------------------------------------------------------------- analysis
@@ -242,8 +263,9 @@ def peak_force_cases(plan: PaperPlan) -> pd.DataFrame:
     return validate_cases(pd.DataFrame(rows))
 
 
-def _add_peak_force_columns(table: pd.DataFrame) -> pd.DataFrame:
+def _add_peak_force_columns(table: pd.DataFrame, rate: float) -> pd.DataFrame:
     table = table.copy()
+    table["rate_n_per_s"] = float(rate)
     table["rod_offset_mm"] = table["e2_mm"]
     table["peak_force_abs_n"] = table["peak_force_n"].abs()
     for b in (1, 2):
@@ -436,12 +458,36 @@ def _finding_experiment(mc_corr: Mapping) -> Finding:
     )
 
 
-def _main_series(peak: pd.DataFrame) -> pd.DataFrame:
-    ok = _ok(peak)
+def _main_rate(peak: pd.DataFrame) -> float | None:
+    """The loading rate of the main series: the first rate of the study [N/s]."""
+    if "rate_n_per_s" not in peak or peak.empty:
+        return None
+    return float(peak["rate_n_per_s"].iloc[0])
+
+
+def _at_rate(peak: pd.DataFrame, rate: float | None) -> pd.DataFrame:
+    if rate is None or "rate_n_per_s" not in peak:
+        return peak
+    return peak[peak["rate_n_per_s"] == rate]
+
+
+def _main_series(peak: pd.DataFrame, rate: float | None = None) -> pd.DataFrame:
+    """The largest rod offset at one rate (default: the main rate), by force."""
+    ok = _ok(_at_rate(peak, _main_rate(peak) if rate is None else rate))
     if ok.empty:
         return ok
     main = ok["rod_offset_mm"].abs().max()
     return ok[ok["rod_offset_mm"].abs() == main].sort_values("peak_force_abs_n")
+
+
+def _knee(series: pd.DataFrame) -> float:
+    """Saturation force of one series (mean |variation| of the bogies) [N]; NaN if none."""
+    f = series["peak_force_abs_n"].to_numpy(float)
+    mag = 0.5 * (
+        series["variation_pa_1"].abs().to_numpy(float)
+        + series["variation_pa_2"].abs().to_numpy(float)
+    )
+    return saturation_force(f, mag) if f.size >= 3 else math.nan
 
 
 def _finding_peak_force(peak: pd.DataFrame) -> Finding:
@@ -470,19 +516,36 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
     else:
         verdict = "not reproduced"
     offset = float(series["rod_offset_mm"].iloc[0])
+    rate = _main_rate(peak)
+    rates = sorted(set(peak["rate_n_per_s"])) if "rate_n_per_s" in peak else []
+    knees = {r: _knee(_main_series(peak, r)) for r in rates}
+    loading = f" at {rate / 1e3:.2g} kN/s" if rate is not None else ""
+    beside = "".join(
+        f" At {r / 1e3:.3g} kN/s the knee falls at "
+        + (f"{k / 1e3:g} kN." if math.isfinite(k) else "no force of the range (no plateau).")
+        for r, k in knees.items()
+        if r != rate
+    )
     if not saturates:
         text = (
-            f"With rods 2 and 3 longer by {offset:g} mm, the mean |variation| of the two "
-            f"bogies still grows at the largest force studied ({f[-1] / 1e3:g} kN, "
-            f"{mag[-1] / 1e3:.1f} kPa): no saturation in the range (the paper: about "
-            f"{PAPER['saturation_force_n'] / 1e3:g} kN); r with the force {_fmt(r_lin)}."
+            f"With rods 2 and 3 longer by {offset:g} mm, loaded{loading}, the mean "
+            f"|variation| of the two bogies still grows at the largest force studied "
+            f"({f[-1] / 1e3:g} kN, {mag[-1] / 1e3:.1f} kPa): no saturation in the range (the "
+            f"paper: about {PAPER['saturation_force_n'] / 1e3:g} kN); r with the force "
+            f"{_fmt(r_lin)}.{beside}"
         )
         return Finding(
             "saturation",
             _SAT_PAPER,
             text,
             verdict,
-            {"saturation_force_n": None, "max_variation_pa": vmax, "r_below": r_lin},
+            {
+                "saturation_force_n": None,
+                "max_variation_pa": vmax,
+                "r_below": r_lin,
+                "rate_n_per_s": rate,
+                "knees_n": {str(r): (k if math.isfinite(k) else None) for r, k in knees.items()},
+            },
         )
     if plateau:
         after = (
@@ -496,8 +559,9 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
             f"{f[-1] / 1e3:g} kN."
         )
     text = (
-        f"With rods 2 and 3 longer by {offset:g} mm, the mean |variation| of the two bogies "
-        f"reaches {SATURATION_FRACTION:.0%} of its largest value ({vmax / 1e3:.1f} kPa) at "
+        f"With rods 2 and 3 longer by {offset:g} mm, loaded{loading}, the mean |variation| "
+        f"of the two bogies reaches {SATURATION_FRACTION:.0%} of its largest value "
+        f"({vmax / 1e3:.1f} kPa) at "
         f"{f_sat / 1e3:g} kN (the saturation force; the paper: about "
         f"{PAPER['saturation_force_n'] / 1e3:g} kN). Below it the variation grows "
         + (
@@ -505,7 +569,7 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
             if linear
             else f"with r = {_fmt(r_lin)} against the force (not almost linear);"
         )
-        + f" {after}"
+        + f" {after}{beside}"
     )
     return Finding(
         "saturation",
@@ -518,6 +582,8 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
             "force_at_max_n": f_max_var,
             "r_below": r_lin,
             "last_share": last_share,
+            "rate_n_per_s": rate,
+            "knees_n": {str(r): (k if math.isfinite(k) else None) for r, k in knees.items()},
         },
     )
 
@@ -529,7 +595,7 @@ _SAT_PAPER = (
 
 
 def _finding_scatter(peak: pd.DataFrame) -> Finding:
-    ok = _ok(peak)
+    ok = _ok(_at_rate(peak, _main_rate(peak)))
     paper = (
         "Dividing the variation by e_diag reduces its scatter (Fig. 8, right), so the "
         "variation per e_diag characterises a vehicle."
@@ -596,6 +662,7 @@ def run_paper_study(
     *,
     quick: bool = False,
     vehicle: Vehicle | None = None,
+    simulation_vehicle: Vehicle | None = None,
     plan: PaperPlan | None = None,
     workers: int | None = None,
     progress: bool = False,
@@ -609,7 +676,12 @@ def run_paper_study(
     quick : bool, default False
         Use :meth:`PaperPlan.quick` (40 Monte Carlo cases, 4 forces, one offset).
     vehicle : Vehicle, optional
-        Default: the built-in vehicle.
+        The vehicle of the experiment-like parts (Monte Carlo, peak force);
+        default: the built-in ``default`` (the car as built). Given alone, it
+        runs the simulation figures too.
+    simulation_vehicle : Vehicle, optional
+        The vehicle of Table 3 and Fig. 4, 5; default: the built-in ``seed``
+        (the paper's model), or ``vehicle`` when that is given.
     plan : PaperPlan, optional
         Study sizes; overrides ``quick``.
     workers : int, optional
@@ -622,6 +694,8 @@ def run_paper_study(
     PaperStudy
     """
     t0 = time.perf_counter()
+    if simulation_vehicle is None:
+        simulation_vehicle = vehicle if vehicle is not None else Vehicle.seed()
     vehicle = vehicle if vehicle is not None else Vehicle.default()
     plan = plan if plan is not None else (PaperPlan.quick() if quick else PaperPlan())
     settings = SweepSettings()
@@ -629,13 +703,13 @@ def run_paper_study(
     sweeps = out / "sweeps" if out is not None else None
     timings: dict[str, float] = {}
 
-    def sweep(name: str, cases: pd.DataFrame):
+    def sweep(name: str, cases: pd.DataFrame, veh: Vehicle, case_settings: SweepSettings):
         t = time.perf_counter()
         res = run_sweep(
             cases,
             sweeps / name if sweeps is not None else None,
-            vehicle=vehicle,
-            settings=settings,
+            vehicle=veh,
+            settings=case_settings,
             workers=workers,
             overwrite=True,
             progress=progress,
@@ -644,15 +718,19 @@ def run_paper_study(
         timings[name] = time.perf_counter() - t
         return res
 
-    t3 = sweep("table3", table3_cases())
+    t3 = sweep("table3", table3_cases(), simulation_vehicle, settings)
     t = time.perf_counter()
-    loops = _loops(vehicle, t3.table, settings)
+    loops = _loops(simulation_vehicle, t3.table, settings)
     timings["table3_loops"] = time.perf_counter() - t
     table3 = t3.table.copy()
     table3["hysteresis_index"] = hysteresis_index(table3)
-    mc = sweep("montecarlo", random_cases(plan.montecarlo_cases, seed=plan.seed))
-    pf = sweep("peak_force", peak_force_cases(plan))
-    peak = _add_peak_force_columns(pf.table)
+    mc = sweep("montecarlo", random_cases(plan.montecarlo_cases, seed=plan.seed), vehicle, settings)
+    parts = []
+    for rate in plan.peak_force_rates_n_per_s:
+        name = f"peak_force_{rate:.0f}_n_per_s"
+        pf = sweep(name, peak_force_cases(plan), vehicle, SweepSettings(rate=float(rate)))
+        parts.append(_add_peak_force_columns(pf.table, rate))
+    peak = pd.concat(parts, ignore_index=True)
     findings = compare_with_paper(table3, t3.correlation, mc.table, mc.correlation, peak)
     study = PaperStudy(
         vehicle=vehicle,
@@ -667,6 +745,7 @@ def run_paper_study(
         findings=findings,
         timings_s=timings,
         out_dir=out,
+        simulation_vehicle=simulation_vehicle,
     )
     if out is None:
         return study
@@ -680,7 +759,9 @@ _FIGURES = {
     "fig4_loops.png": "Fig. 4: pressure difference against lateral force, Table 3 conditions",
     "fig5_indicators.png": "Fig. 5: variation against e_LR and e_diag, Table 3 conditions",
     "fig_montecarlo.png": "Monte Carlo: variation against e_LR and e_diag, random rods",
-    "fig8_peak_force.png": "Fig. 8: variation and variation / e_diag against the peak force",
+    "fig8_peak_force.png": "Fig. 8: variation and variation / e_diag against the peak force, "
+    "main loading rate",
+    "fig8_rates.png": "Fig. 8 at each loading rate: the largest rod offset",
 }
 
 
@@ -719,11 +800,18 @@ def _correlation_frame(corrs: Mapping[str, Mapping]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _vehicle_frame(vehicle: Vehicle) -> pd.DataFrame:
-    rows = [
-        {"parameter": name, "value": vehicle.value(name), "description": doc}
-        for name, (_lo, _hi, doc) in Vehicle.numeric_fields().items()
-    ]
+def _vehicle_frame(vehicle: Vehicle, table3_vehicle: Vehicle | None = None) -> pd.DataFrame:
+    """Every parameter: ``value`` of the experiment-like parts' vehicle and, if given,
+    ``value_table3`` of the simulation figures' vehicle."""
+    names = {**Vehicle.numeric_fields(), **Vehicle.switch_fields()}
+    rows = []
+    for name, info in names.items():
+        doc = info[2] if isinstance(info, tuple) else info
+        row = {"parameter": name, "value": vehicle.value(name)}
+        if table3_vehicle is not None:
+            row["value_table3"] = table3_vehicle.value(name)
+        row["description"] = doc
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -738,9 +826,18 @@ def _figures(study: PaperStudy) -> dict[str, Any]:
             study.montecarlo, study.montecarlo_correlation
         ),
         "fig8_peak_force.png": plots.plot_variation_vs_peak_force(
-            study.peak_force, group="rod_offset_mm"
+            _at_rate(study.peak_force, _main_rate(study.peak_force)), group="rod_offset_mm"
+        ),
+        "fig8_rates.png": plots.plot_variation_vs_peak_force(
+            _largest_offset(study.peak_force), group="rate_n_per_s"
         ),
     }
+
+
+def _largest_offset(peak: pd.DataFrame) -> pd.DataFrame:
+    if peak.empty:
+        return peak
+    return peak[peak["rod_offset_mm"].abs() == peak["rod_offset_mm"].abs().max()]
 
 
 def write_study(study: PaperStudy, out: Path, compute_time_s: float | None = None) -> list[str]:
@@ -773,7 +870,7 @@ def write_study(study: PaperStudy, out: Path, compute_time_s: float | None = Non
         "peak_force.csv": study.peak_force,
         "correlations.csv": correlations,
         "findings.csv": findings,
-        "vehicle_parameters.csv": _vehicle_frame(study.vehicle),
+        "vehicle_parameters.csv": _vehicle_frame(study.vehicle, study.table3_vehicle),
     }
     for name, table in tables.items():
         table.to_csv(out / name, index=False)
@@ -792,6 +889,8 @@ def write_study(study: PaperStudy, out: Path, compute_time_s: float | None = Non
     written.append("findings.json")
     study.vehicle.to_toml(out / "vehicle.toml")
     written.append("vehicle.toml")
+    study.table3_vehicle.to_toml(out / "vehicle_table3.toml")
+    written.append("vehicle_table3.toml")
     page = _report_html(study, pngs, correlations, findings, compute_time_s)
     (out / "report.html").write_text(page, encoding="utf-8")
     written.append("report.html")
@@ -888,6 +987,7 @@ def _report_html(
     )
     failed = mc[mc["status"] != "ok"]
     pf_cols = [
+        "rate_n_per_s",
         "rod_offset_mm",
         "peak_force_abs_n",
         "e_diag_deg",
@@ -903,14 +1003,20 @@ def _report_html(
     sections = [
         ("Comparison with the paper", plain),
         (
-            "Vehicle",
+            "Vehicles",
             [
-                f"Vehicle: {study.vehicle.name}. The paper's Tables 1 and 2 are not available; "
-                "the built-in vehicle is an assumed one (MODEL.md section 8). Stationary "
-                "lateral-force test, bogies fixed, force pattern 0 N to 10 s, ramp to the peak "
-                "by 25 s, hold to 100 s, ramp to 0 by 115 s, 200 s in all; dP end value is the "
-                f"mean of the last {SweepSettings().end_window:g} s. SI units.",
-                _vehicle_frame(study.vehicle),
+                f"Table 3, Fig. 4 and Fig. 5 (the paper's simulation): "
+                f"{study.table3_vehicle.name}. Monte Carlo and peak-force study (the paper's "
+                f"experiment): {study.vehicle.name}. The paper's Tables 1 and 2 are not "
+                "available; the built-in vehicles are assumed ones (MODEL.md sections 8 and "
+                "12). Stationary lateral-force test; Table 3 and the Monte Carlo with the "
+                "force pattern 0 N to 10 s, ramp to the peak by 25 s, hold to 100 s, ramp to 0 "
+                "by 115 s, 200 s in all; the peak-force study at constant loading rates "
+                f"({', '.join(f'{r:.0f}' for r in study.plan.peak_force_rates_n_per_s)} N/s; "
+                "10 s at rest, ramp, 75 s hold, ramp, 85 s at rest). The dP end value is the "
+                f"mean of the last {SweepSettings().end_window:g} s. SI units. value: "
+                "Monte Carlo and peak force; value_table3: Table 3.",
+                _vehicle_frame(study.vehicle, study.table3_vehicle),
             ],
         ),
         (
@@ -947,8 +1053,12 @@ def _report_html(
             ],
         ),
         (
-            "Peak-force study (Fig. 8): rods 2 and 3 longer",
-            [*fig("fig8_peak_force.png"), _kpa_table(study.peak_force, pf_cols)],
+            "Peak-force study (Fig. 8): rods 2 and 3 longer, constant loading rate",
+            [
+                *fig("fig8_peak_force.png"),
+                *fig("fig8_rates.png"),
+                _kpa_table(study.peak_force, pf_cols),
+            ],
         ),
         (
             "Run",
@@ -960,7 +1070,8 @@ def _report_html(
                 f"Wall time: {timing}.",
                 "Files next to this page: the figures (PNG), table3.csv, montecarlo.csv, "
                 "peak_force.csv, correlations.csv, findings.csv/json, vehicle_parameters.csv, "
-                "vehicle.toml, and the sweeps (sweeps/*/cases.parquet, correlation.json).",
+                "vehicle.toml (Monte Carlo, peak force), vehicle_table3.toml (Table 3), and "
+                "the sweeps (sweeps/*/cases.parquet, correlation.json).",
             ],
         ),
     ]

@@ -177,6 +177,7 @@ FAIL_NONFINITE = 2
 FAIL_STEP = 3
 FAIL_MAXSTEPS = 4
 FAIL_COLUMN = 5
+FAIL_RUBBER = 6
 STATUS_MESSAGES = {
     OK: "ok",
     FAIL_STOPPER: "the lateral stopper reached its tan singularity (q = a2*pi/2): the lateral "
@@ -185,12 +186,14 @@ STATUS_MESSAGES = {
     FAIL_STEP: "the step size fell below the minimum step",
     FAIL_MAXSTEPS: "the maximum number of steps was reached",
     FAIL_COLUMN: "an air spring's air column height reached zero",
+    FAIL_RUBBER: "a laminated rubber's height reached zero (the spring is pressed flat)",
 }
 
 # RHS flags
 _RHS_OK = 0
 _RHS_STOPPER = 1
 _RHS_COLUMN = 2
+_RHS_RUBBER = 3
 
 
 @njit(cache=True)
@@ -403,7 +406,8 @@ def rhs(
     -------
     int
         0 if the state is admissible, 1 if a stopper reached its tan singularity,
-        2 if an air column height is not positive.
+        2 if an air column height is not positive, 3 if a laminated rubber
+        height is not positive.
 
     Notes
     -----
@@ -471,6 +475,8 @@ def rhs(
         phi_i = phi + twist_weight(i) * tau  # roll of the body end holding spring i
         height = spring_height(y, par, drive, i)
         h2 = y[IH2 + i]
+        if h2 <= 0.0:
+            return _RHS_RUBBER
         h1 = height - h2
         if h1 <= 0.0:
             return _RHS_COLUMN
@@ -1134,7 +1140,9 @@ def _solve_structured(
 
 @njit(cache=True)
 def _fail_code(flag):
-    return FAIL_STOPPER if flag == _RHS_STOPPER else FAIL_COLUMN
+    if flag == _RHS_STOPPER:
+        return FAIL_STOPPER
+    return FAIL_RUBBER if flag == _RHS_RUBBER else FAIL_COLUMN
 
 
 @njit(cache=True)

@@ -57,6 +57,7 @@ _UNITS: dict[str, dict[str, str]] = {
     "N/m": {"kg": "1", "s": "-2"},
     "N.s/m": {"kg": "1", "s": "-1"},
     "Pa": {"kg": "1", "m": "-1", "s": "-2"},
+    "Pa.s/kg": {"m": "-1", "s": "-1"},
     "J/(kg.K)": {"m": "2", "s": "-2", "K": "-1"},
     "deg": {"rad": "1", "factor": "0.017453292519943295"},
 }
@@ -88,7 +89,7 @@ def variable_units() -> dict[str, tuple[str, str | None]]:
 
 def build_fmu(
     out: str | Path = "lvsim_suspension.fmu",
-    vehicle: Vehicle | None = None,
+    vehicle: Vehicle | str | Path | None = None,
     rods_mm: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
 ) -> Path:
     """Build the co-simulation FMU of the four lvsim corners.
@@ -97,25 +98,43 @@ def build_fmu(
     ----------
     out : path, default "lvsim_suspension.fmu"
         FMU file to write (its folder is created).
-    vehicle : Vehicle, optional
+    vehicle : Vehicle, str or path, optional
         Vehicle whose air spring, sub tank, pneumatics and leveling valve data
-        become the start values of the FMU parameters (default vehicle); the
-        static load of each corner starts at m g/4.
+        become the start values of the FMU parameters; the static load of each
+        corner starts at m g/4. A name or path is read with
+        :meth:`lvsim.params.Vehicle.load`: a built-in vehicle (``"default"``,
+        ``"seed"``) or a vehicle TOML file. None: the built-in ``default``.
+        Only the values the corners use become FMU parameters
+        (:func:`lvsim.fmu.slave.vehicle_parameters`); the rest, including the
+        on/off fields such as ``bogie.frames_on_primary``, is kept in the FMU's
+        resources for the record and belongs to the host.
     rods_mm : sequence of 4 float
-        LV rod offsets e_1..e_4 at the lever tip [mm]; start values of
-        ``corner<n>.rod_offset`` (stored in m).
+        LV rod offsets e_1..e_4 at the lever tip [mm], e > 0 for a longer rod
+        (it holds its corner higher); start values of ``corner<n>.rod_offset``
+        (stored in m).
 
     Returns
     -------
     Path
         The FMU written.
+
+    Raises
+    ------
+    FmuBuildError
+        pythonfmu is missing or failed, or ``out`` does not end in ``.fmu``.
+    lvsim.params.VehicleError
+        ``vehicle`` names no built-in vehicle and no readable, valid vehicle file.
     """
     try:
         from pythonfmu import FmuBuilder
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise FmuBuildError("building the FMU needs pythonfmu: pip install 'lvsim[fmu]'") from exc
-    vehicle = vehicle if vehicle is not None else Vehicle.default()
+    vehicle = vehicle if isinstance(vehicle, Vehicle) else Vehicle.load(vehicle)
     rods = validate_rods(rods_mm)
+    parameters = slave.vehicle_parameters()
+    unknown = sorted({unit for _, unit, _ in parameters.values()} - set(_UNITS) - {"1"})
+    if unknown:  # a new vehicle field with a unit this builder cannot declare yet
+        raise FmuBuildError(f"no FMI unit definition for {', '.join(unknown)}")
     out = Path(out)
     if out.suffix.lower() != ".fmu":
         raise FmuBuildError(f"--out {out}: the FMU file name must end in .fmu")
@@ -124,6 +143,7 @@ def build_fmu(
         "lvsim_version": lvsim.__version__,
         "vehicle": vehicle.to_dict(),
         "rods_m": [r * 1e-3 for r in rods],
+        "parameters": {name: list(entry) for name, entry in parameters.items()},
     }
     module = slave.MODEL_IDENTIFIER
     with tempfile.TemporaryDirectory(prefix="lvsim_fmu_") as tmp:
@@ -233,7 +253,10 @@ def _documentation(vehicle: Vehicle, rods: Sequence[float]) -> str:
         "</head><body>\n<h1>lvsim suspension FMU</h1>\n"
         f"<p>lvsim {lvsim.__version__}: four air springs with laminated rubber, sub tanks and "
         "leveling valves (dead zone, dead time, rod offset), FMI 2.0 co-simulation.</p>\n"
-        f"<p>Built for vehicle <code>{vehicle.name}</code>, rod offsets {list(rods)} mm.</p>\n"
+        f"<p>Built for vehicle <code>{vehicle.name}</code>, rod offsets {list(rods)} mm "
+        "(lever angle (H - H_ref - e)/L: a longer rod, e &gt; 0, holds its corner higher); "
+        "sub tank connection: orifice in series with a laminar resistance of "
+        f"{vehicle.sub_tank.laminar_resistance:g} Pa s/kg (0: the seed's pure orifice).</p>\n"
         "<p>Inputs per corner: total air spring height [m] and its rate [m/s]; outputs: "
         "vertical force [N], air spring and sub tank pressure (gauge) [Pa], lever angle [deg], "
         "valve state, air drawn from the main tank [kg]. The host needs CPython with lvsim, "

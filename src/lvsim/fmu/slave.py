@@ -27,8 +27,12 @@ lever angle respond directly to a newly set height)
     ``corner<n>.force_height_gradient`` [N/m] (dF/dH at frozen air mass and
     rubber height), ``air_from_main_tank`` [kg] (all four).
 parameters
-    the vehicle's air spring, sub tank, pneumatics and leveling valve values
-    (same names as the vehicle TOML file), ``corner<n>.rod_offset`` [m],
+    every numeric air spring, sub tank, pneumatics and leveling valve value of
+    the vehicle (:func:`vehicle_parameters`; same names as the vehicle TOML
+    file, e.g. ``sub_tank.laminar_resistance`` [Pa s/kg], the laminar
+    resistance in series with the sub tank orifice, 0 for the seed's pure
+    orifice), ``corner<n>.rod_offset`` [m] (lever angle (H - H_ref - e)/L: a
+    longer rod, e > 0, holds its corner higher),
     ``corner<n>.static_load`` [N], ``solver.rtol`` [-], ``solver.max_step`` [s];
     calculated parameter ``corner<n>.reference_height`` [m].
 """
@@ -58,55 +62,48 @@ CONFIG_FILE = "lvsim_fmu.json"
 MODEL_IDENTIFIER = "lvsim_suspension"
 CORNERS = (1, 2, 3, 4)
 
-# FMU parameter name -> (vehicle dotted name, unit, description); start values from the vehicle
-VEHICLE_PARAMETERS: dict[str, tuple[str, str, str]] = {
-    "air_spring.effective_area": ("air_spring.effective_area", "m2", "A0, pressurised area"),
-    "air_spring.air_column_height": (
-        "air_spring.air_column_height",
-        "m",
-        "h1_ref, air column height at the reference height",
-    ),
-    "air_spring.rubber_stiffness": (
-        "air_spring.rubber_stiffness",
-        "N/m",
-        "k, laminated rubber stiffness",
-    ),
-    "air_spring.rubber_damping": (
-        "air_spring.rubber_damping",
-        "N.s/m",
-        "c, laminated rubber damping",
-    ),
-    "air_spring.rubber_free_height": (
-        "air_spring.rubber_free_height",
-        "m",
-        "h02, laminated rubber free height",
-    ),
-    "sub_tank.volume": ("sub_tank.volume", "m3", "V_sub, sub tank volume per spring"),
-    "sub_tank.orifice_area": ("sub_tank.orifice_area", "m2", "alpha_sub, orifice effective area"),
-    "pneumatics.main_tank_pressure": (
-        "pneumatics.main_tank_pressure",
-        "Pa",
-        "main tank pressure, gauge, constant",
-    ),
-    "pneumatics.atmospheric_pressure": ("pneumatics.atmospheric_pressure", "Pa", "P0"),
-    "pneumatics.temperature": ("pneumatics.temperature", "K", "T0, air temperature"),
-    "pneumatics.gas_constant": ("pneumatics.gas_constant", "J/(kg.K)", "R of air"),
-    "pneumatics.kappa": ("pneumatics.kappa", "1", "ratio of specific heats"),
-    "pneumatics.linear_band": (
-        "pneumatics.linear_band",
-        "1",
-        "nozzle flow linearised for 1 - P2/P1 below this",
-    ),
-    "leveling_valve.lever_length": ("leveling_valve.lever_length", "m", "L_lever"),
-    "leveling_valve.dead_zone_deg": (
-        "leveling_valve.dead_zone_deg",
-        "deg",
-        "lambda_dz, half width of the dead zone",
-    ),
-    "leveling_valve.dead_time": ("leveling_valve.dead_time", "s", "T_d, on-delay"),
-    "leveling_valve.inlet_area": ("leveling_valve.inlet_area", "m2", "alpha_in"),
-    "leveling_valve.exhaust_area": ("leveling_valve.exhaust_area", "m2", "alpha_ex"),
-}
+
+def fmi_unit(text: str) -> str:
+    """FMI unit name of a vehicle field's unit as its description writes it.
+
+    ``m^2`` -> ``m2``, ``N s/m`` -> ``N.s/m``, ``J/(kg K)`` -> ``J/(kg.K)``,
+    ``Pa s/kg`` -> ``Pa.s/kg``, ``-`` -> ``1`` (dimensionless).
+    """
+    text = text.strip()
+    if text in ("", "-"):
+        return "1"
+    return text.replace("^", "").replace(" ", ".")
+
+
+def vehicle_parameters() -> dict[str, tuple[str, str, str]]:
+    """The FMU's vehicle parameters: name -> (vehicle dotted name, unit, description).
+
+    Every numeric field of the vehicle sections the corners use
+    (:data:`lvsim.corner.VEHICLE_SECTIONS`: air spring, sub tank, pneumatics,
+    leveling valve), named as in the vehicle TOML file, in the vehicle's field
+    order, with the unit and description of the field (its description ends
+    in ``[unit]``). On/off fields (:meth:`lvsim.params.Vehicle.switch_fields`,
+    e.g. ``bogie.frames_on_primary``) are not numeric fields, and none of them
+    is in these sections: they describe the host's side of the car.
+    """
+    from lvsim.params import Vehicle
+
+    out: dict[str, tuple[str, str, str]] = {}
+    for dotted, (_low, _high, text) in Vehicle.numeric_fields().items():
+        if dotted.partition(".")[0] not in corner.VEHICLE_SECTIONS:
+            continue
+        doc, unit = text, "1"
+        if text.endswith("]") and "[" in text:
+            cut = text.rindex("[")
+            doc, unit = text[:cut].strip(), fmi_unit(text[cut + 1 : -1])
+        out[dotted] = (dotted, unit, doc)
+    return out
+
+
+# FMU parameter name -> (vehicle dotted name, unit, description); start values from the vehicle.
+# An FMU built by lvsim.fmu.build_fmu stores this list in its resources (``parameters``), so
+# that an instance registers the variables of its model description even under another lvsim.
+VEHICLE_PARAMETERS: dict[str, tuple[str, str, str]] = vehicle_parameters()
 
 SOLVER_PARAMETERS: dict[str, tuple[float, str, str]] = {
     "solver.rtol": (1e-6, "1", "relative tolerance of the internal step control"),
@@ -122,7 +119,7 @@ CORNER_OUTPUTS: dict[str, tuple[str, str]] = {
     "force": ("N", "vertical air spring force (gauge), pushes the body up and the bogie down"),
     "pressure": ("Pa", "air spring pressure, gauge"),
     "sub_tank_pressure": ("Pa", "sub tank pressure, gauge"),
-    "lever_angle": ("deg", "LV lever angle (H - H_ref + e)/L, positive: corner high"),
+    "lever_angle": ("deg", "LV lever angle (H - H_ref - e)/L, positive: corner high"),
     "force_height_gradient": (
         "N/m",
         "dF/dH at frozen air mass and rubber height (negative), for implicit coupling",
@@ -133,7 +130,10 @@ CORNER_OUTPUTS: dict[str, tuple[str, str]] = {
 # outputs that depend directly on the corner's height input
 FEEDTHROUGH = ("force", "pressure", "lever_angle", "force_height_gradient")
 CORNER_PARAMETERS: dict[str, tuple[str, str]] = {
-    "rod_offset": ("m", "LV rod offset e at the lever tip, > 0 for a longer rod"),
+    "rod_offset": (
+        "m",
+        "LV rod offset e at the lever tip, > 0 for a longer rod (holds the corner higher)",
+    ),
     "static_load": ("N", "static load carried at the start (sets the initial air mass)"),
 }
 
@@ -235,8 +235,15 @@ class LvsimSuspension(Fmi2Slave):
         self.version = str(config.get("lvsim_version", ""))
         vehicle = config["vehicle"]
         self._vehicle_data = vehicle
+        # the list frozen at build time (the model description's); older FMUs have none
+        stored = config.get("parameters")
+        self._parameters = (
+            {name: tuple(entry) for name, entry in stored.items()}
+            if stored is not None
+            else dict(VEHICLE_PARAMETERS)
+        )
         self._values: dict[str, float] = {}
-        for name, (dotted, _unit, doc) in VEHICLE_PARAMETERS.items():
+        for name, (dotted, _unit, doc) in self._parameters.items():
             self._values[name] = _dotted(vehicle, dotted)
             self._register_value(name, Fmi2Causality.parameter, Fmi2Variability.fixed, doc)
         for name, (start, _unit, doc) in SOLVER_PARAMETERS.items():
@@ -382,7 +389,7 @@ class LvsimSuspension(Fmi2Slave):
     def _vehicle(self):
         from lvsim.params import Vehicle
 
-        values = {dotted: self._values[name] for name, (dotted, _, _) in VEHICLE_PARAMETERS.items()}
+        values = {dotted: self._values[name] for name, (dotted, _, _) in self._parameters.items()}
         # the vehicle's consistency checks use m g/4: make it the largest static load
         loads = [self._values[f"corner{n}.static_load"] for n in CORNERS]
         gravity = _dotted(self._vehicle_data, "gravity")
