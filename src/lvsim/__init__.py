@@ -9,7 +9,7 @@ Pipeline: vehicle parameters -> scenario -> simulate -> Result.
     >>> result.summary()["variation_pa"]                     # doctest: +SKIP
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 from lvsim.params import Vehicle, VehicleError  # noqa: E402
 from lvsim.results import Result  # noqa: E402
