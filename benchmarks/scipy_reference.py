@@ -1,49 +1,115 @@
 """Independent SciPy reference implementation of the lvsim model.
 
-This module re-implements the car body / air spring / leveling valve model of
-lvsim's model specification (``MODEL.md``) with :func:`scipy.integrate.solve_ivp` and a plain
-NumPy right-hand side. It deliberately imports nothing from :mod:`lvsim`: it is
-a second, independent code path, used
+This module re-implements the car body / bogie frame / air spring / leveling
+valve model of lvsim's model specification (``MODEL.md`` sections 1-5 and 12)
+with :func:`scipy.integrate.solve_ivp` and a plain NumPy right-hand side. Its
+model code deliberately imports nothing from :mod:`lvsim`: it is a second,
+independent code path, used
 
 * as a speed peer for lvsim's compiled core (what a careful researcher would
   write with the standard SciPy tools), and
 * as an independent check: both codes must agree on the amounts of pressure
-  difference variation.
+  difference variation, for both built-in vehicles (``seed``: the paper's
+  model; ``default``: the car as built).
+
+Only the comparison driver (:func:`compare_table3`, the ``--table3`` command
+line mode) imports lvsim, to run the code under test next to this one and to
+read its vehicle data (``lvsim.Vehicle.model_dump()``), never its equations.
 
 Model summary (SI units throughout)
 -----------------------------------
-State vector (24 entries, optionally 32):
+State vector (34 entries, optionally 42):
 
-====  ==========================================  ======
-idx   meaning                                     unit
-====  ==========================================  ======
-0-5   body x, y, z, roll phi, pitch theta, yaw psi  m, rad
-6-11  their rates                                 m/s, rad/s
-12-15 laminated rubber height h2 of springs 1-4   m
-16-19 no-load air column height h01 of springs    m
-20-23 sub tank absolute pressure Psub             Pa
-24-27 (optional) air drawn from the main tank     kg
-28-31 (optional) air exhausted to atmosphere      kg
-====  ==========================================  ======
+====  ===========================================  ======
+idx   meaning                                      unit
+====  ===========================================  ======
+0-5   body x, y, z, roll phi, pitch theta, yaw psi   m, rad
+6-11  their rates                                  m/s, rad/s
+12-15 laminated rubber height h2 of springs 1-4    m
+16-19 no-load air column height h01 of springs     m
+20-23 sub tank absolute pressure Psub              Pa
+24-25 lateral damper (Maxwell) dashpot stroke u,   m
+      bogie 1, 2
+26-29 frame bounce z_f1, roll phi_f1, z_f2, phi_f2  m, rad
+30-33 their rates                                  m/s, rad/s
+34-37 (optional) air drawn from the main tank      kg
+38-41 (optional) air exhausted to atmosphere       kg
+====  ===========================================  ======
 
-Springs 1-4 sit at ``(x, y) = (+a, +b), (+a, -b), (-a, +b), (-a, -b)``, a height
-``h_g`` below the centre of gravity (CG). Forces act at displaced body points
-``r = r0 + w x r0`` (``w = (phi, theta, psi)``) and their moments about the CG
-are ``r x F``. The nozzle flow is the Saint-Venant-Wantzel law (the seed's
+Geometry. Springs 1-4 sit at ``(x, y) = (+a, +b), (+a, -b), (-a, +b), (-a, -b)``
+on the plane of the spring tops, ``h_g`` below the body's centre of gravity
+(CG). Heights above the rails: axle-box axis ``h_a``, spring seats
+``h_seat``, spring tops ``h_seat + H_ref``, CG ``h_c = h_seat + H_ref + h_g``,
+stopper contact ``h_c - h_st``, damper line ``h_c - h_d``, frame CG ``h_f``.
+A body point ``r0`` (relative to the CG) moves by ``u + w x r0`` with
+``u = (x, y, z)``, ``w = (phi, theta, psi)``; its force's moment about the CG
+is ``(r0 + w x r0) x F`` (first-order displaced lever arms, so the gravity
+roll/pitch softening appears).
+
+Bogie frames (``bogie.frames_on_primary``; otherwise they stay at rest, the
+paper's stationary test). Frame b turns by ``phi_f`` about the longitudinal
+axis through its axle boxes (lateral position 0, height ``h_a``) and bounces by
+``z_f``; a frame point at ``(y_p, h_p)`` moves by
+``(-(h_p - h_a) phi_f, z_f + y_p phi_f)``. It carries the spring seats, the
+LV rods (at the seats), the stopper base and the damper's bogie end. Each
+suspension element between body and frame is massless, so it puts on the
+frame the opposite of the force it puts on the body, on the same line of
+action: that force taken at the body point where it acts. The frame's roll
+moment about its axis is therefore
+
+    M_b = sum over its elements of  -(P_y F_z - (P_z - h_a) F_y)
+
+with ``(P_y, P_z)`` the displaced absolute position of the body point and
+``F`` the element's force on the body: for an air spring the vertical load
+acts where the spring top stands (the P-delta moment of the displaced load
+path) and the shear force at the top's height. ``P_z`` includes the point's
+vertical displacement (``z + y_i phi - x_i theta`` at a spring top), a
+second-order term in the lateral forces' moments that lvsim leaves out. It is
+the reference's remaining difference from lvsim on vehicle ``default``, below
+0.1 % of the largest Table 3 variation (with it zeroed, the two agree to 1e-6
+on case 11 at tight tolerances). With the frame weight and the
+four axle-box springs ``k_p`` and dampers ``c_p`` at ``+-b_p``,
+
+    m_f z_f''   = -4 (k_p z_f + c_p z_f') - (F_z,L + F_z,R - 2 W),
+    I_fa phi_f'' = M_b + m_f g (h_f - h_a) phi_f - 4 b_p^2 (k_p phi_f + c_p phi_f'),
+
+``I_fa = I_f + m_f (h_f - h_a)^2`` (roll inertia about the axle-box axis),
+displacements from the static equilibrium (W = m g / 4 per spring).
+
+Air spring i: total height ``H_i = H_ref + z_top,i - z_seat,i``; air column
+``h1 = H_i - h2``; ``p = P0 h01 / h1``; ``F_z = A0 (p - P0)``; laminated rubber
+``c h2' = k (h02 - h2) - F_z``. Shear ``F = -k0 q / sqrt(1 + a |q|^2)`` with
+``q`` the top's horizontal displacement minus the seat's.
+
+Sub tank connection: the nozzle law (the Saint-Venant-Wantzel form; the seed's
 printed Eq. 2 has a typesetting slip), linearised to zero in a tiny band
-``1 - P_down/P_up < linear_band``.
+``1 - P_down/P_up < linear_band``, in series with a laminar pipe resistance
+``R_lam`` (``dp = R_lam mdot + K mdot^2``, :func:`pipe_mass_flow`).
 
-Leveling valves: the lever region (below, inside or above the dead zone) is
-located exactly with terminal :func:`solve_ivp` events and the integration is
-restarted with the new discrete state. A valve closes at once when its request
-changes and opens after the dead time if the new non-zero request persists; the
-integration stops exactly at those opening instants and at the breakpoints of
-the piecewise-linear force pattern.
+Lateral stopper ``F = -sign(d) a1 tan((|d| - gap)/a2)`` beyond the gap, ``d``
+the body's lateral displacement at the stopper minus the stopper base's.
+Lateral damper (one per bogie, a Maxwell element): ``F = k_s (d - u)``,
+``c u' = F``, ``d`` the body's lateral displacement at the damper line minus
+the frame's there; the body gets ``-F``.
+
+Leveling valves: lever angle ``lambda_i = (H_i - H_ref - e_i) / L`` (the rod
+spans from the lever tip to the frame; a longer rod, ``e_i > 0``, makes the
+corner look low, so that LV holds it higher). The lever region (below, inside
+or above the dead zone) is located exactly with terminal :func:`solve_ivp`
+events and the integration is restarted with the new discrete state. A valve
+closes at once when its request changes and opens after the dead time if the
+new non-zero request persists; the integration stops exactly at those opening
+instants and at the breakpoints of the piecewise-linear force pattern.
 
 Command line::
 
-    python benchmarks/scipy_reference.py --rods 4.9,0,0,4.9 [--peak-force N]
-        [--method Radau] [--rtol R]
+    python benchmarks/scipy_reference.py --rods 4.9,0,0,4.9 [--vehicle default|seed]
+        [--peak-force N] [--method Radau] [--rtol R]
+    python benchmarks/scipy_reference.py --table3 --vehicle seed|default|both [--workers N]
+
+The ``--table3`` mode runs the 11 rod cases of MODEL.md section 9 with this
+reference and with lvsim, and writes both and their differences to
+``benchmarks/scipy_reference_table3.json`` (one entry per vehicle).
 """
 
 from __future__ import annotations
@@ -54,6 +120,7 @@ import json
 import math
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,15 +128,20 @@ from scipy.integrate import solve_ivp
 
 __all__ = [
     "DEFAULT_VEHICLE",
+    "SEED_VEHICLE",
+    "TABLE3_MM",
     "ModelLimitError",
     "ReferenceModel",
+    "compare_table3",
     "force_pattern",
     "main",
     "nozzle_mass_flow",
+    "pipe_mass_flow",
     "run_reference",
 ]
 
-#: Default (assumed) vehicle of MODEL.md section 8, in lvsim's TOML layout.
+#: Built-in vehicle ``default`` (the car as built, MODEL.md sections 8 and 12),
+#: in lvsim's TOML layout: this module's own copy of the assumed values.
 DEFAULT_VEHICLE: dict[str, Any] = {
     "gravity": 9.80665,
     "car_body": {
@@ -88,7 +160,7 @@ DEFAULT_VEHICLE: dict[str, Any] = {
         "rubber_damping": 2.0e4,
         "rubber_free_height": 0.05,
     },
-    "sub_tank": {"volume": 0.040, "orifice_area": 1.0e-4},
+    "sub_tank": {"volume": 0.040, "orifice_area": 1.0e-4, "laminar_resistance": 6.7e5},
     "pneumatics": {
         "main_tank_pressure": 780e3,
         "atmospheric_pressure": 101325.0,
@@ -111,10 +183,69 @@ DEFAULT_VEHICLE: dict[str, Any] = {
         "gap": 0.010,
         "depth_below_cg": 1.00,
     },
+    "bogie": {
+        "frames_on_primary": True,
+        "frame_mass": 2600.0,
+        "frame_roll_inertia": 1500.0,
+        "frame_cg_height": 0.60,
+        "primary_stiffness": 1.0e6,
+        "primary_damping": 1.5e4,
+        "primary_half_spacing": 0.95,
+        "axle_height": 0.43,
+        "spring_seat_height": 0.62,
+    },
+    "lateral_damper": {"damping": 3.0e4, "series_stiffness": 5.0e6, "depth_below_cg": 1.0},
 }
 
-N_DYN = 24
+#: Built-in vehicle ``seed`` (the paper's model, MODEL.md sections 1-9): frames
+#: fixed, the pure nozzle orifice, no lateral dampers.
+SEED_VEHICLE: dict[str, Any] = copy.deepcopy(DEFAULT_VEHICLE)
+SEED_VEHICLE["bogie"]["frames_on_primary"] = False
+SEED_VEHICLE["sub_tank"]["laminar_resistance"] = 0.0
+SEED_VEHICLE["lateral_damper"]["damping"] = 0.0
+
+_BASES = {"default": DEFAULT_VEHICLE, "seed": SEED_VEHICLE}
+
+#: Fields of lvsim's vehicle layout this model does not need (wheel loads,
+#: deflated runs): accepted and ignored.
+_IGNORED_FIELDS = {
+    "bogie": {"wheelset_mass", "wheelbase", "wheel_contact_spacing"},
+    "wheel_load_limits": None,
+    "emergency_spring": None,
+}
+#: Optional parts this model does not have: accepted only when switched off.
+_ABSENT_PARTS = {
+    ("differential_pressure_valve", "flow_area"),
+    ("anti_roll_bar", "roll_stiffness"),
+    ("body_torsion", "torsional_stiffness"),
+    ("proportional_valve", "full_opening_angle_deg"),
+}
+_ABSENT_SECTIONS = {section for section, _ in _ABSENT_PARTS}
+
+#: The 11 rod-length conditions of MODEL.md section 9, e_1..e_4 [mm].
+TABLE3_MM: tuple[tuple[float, float, float, float], ...] = (
+    (0.0, 0.0, 0.0, 0.0),
+    (4.9, 0.0, 0.0, 0.0),
+    (-4.9, 0.0, 0.0, 0.0),
+    (0.0, 4.9, 0.0, 0.0),
+    (4.9, 4.9, 0.0, 0.0),
+    (4.9, 4.9, 4.9, 4.9),
+    (-4.9, -4.9, -4.9, -4.9),
+    (4.9, 0.0, 0.0, 4.9),
+    (0.0, 4.9, 4.9, 0.0),
+    (4.9, 0.0, 4.9, 0.0),
+    (4.9, -4.9, -4.9, 4.9),
+)
+
+# state layout
+IH2, IH01, IPSUB = 12, 16, 20
+IDAMP = 24
+IFRAME = 26  # 26 + 2 b: bounce of frame b; 27 + 2 b: its roll
+IFRAME_RATE = 30
+N_DYN = 34
 N_AIR = 8
+
+TABLE3_JSON = Path(__file__).resolve().parent / "scipy_reference_table3.json"
 
 
 class ModelLimitError(RuntimeError):
@@ -122,14 +253,20 @@ class ModelLimitError(RuntimeError):
 
 
 # --------------------------------------------------------------------------- parameters
-def _merge_vehicle(vehicle: dict | None) -> dict[str, Any]:
-    """Return the default vehicle updated with the (nested) overrides ``vehicle``.
+def _merge_vehicle(vehicle: dict | None, base: str = "default") -> dict[str, Any]:
+    """Return the built-in vehicle ``base`` updated with the (nested) overrides ``vehicle``.
 
     Parameters
     ----------
     vehicle : dict or None
-        Overrides in lvsim's TOML layout, e.g. ``{"car_body": {"mass": 2e4}}``.
-        A top-level ``name`` is accepted and ignored.
+        Overrides in lvsim's TOML layout, e.g. ``{"car_body": {"mass": 2e4}}``, or a
+        complete ``lvsim.Vehicle.model_dump()``. A top-level ``name`` is ignored;
+        a top-level ``base`` (``"default"``, ``"seed"``) overrides the argument.
+        Sections and fields this model has no use for (wheel loads, emergency
+        spring) are ignored; the optional parts it does not model (differential
+        pressure valve, anti-roll bar, body torsion, proportional LV) must be off.
+    base : str
+        Built-in vehicle that supplies the values ``vehicle`` leaves out.
 
     Returns
     -------
@@ -140,12 +277,25 @@ def _merge_vehicle(vehicle: dict | None) -> dict[str, Any]:
     ------
     KeyError
         For an unknown section or field.
+    NotImplementedError
+        For an optional part this model does not have, switched on.
     """
-    merged = copy.deepcopy(DEFAULT_VEHICLE)
-    if not vehicle:
-        return merged
+    vehicle = dict(vehicle or {})
+    base = str(vehicle.pop("base", base)).strip().lower()
+    if base not in _BASES:
+        raise KeyError(f"unknown built-in vehicle {base!r}; built-in: {', '.join(_BASES)}")
+    merged = copy.deepcopy(_BASES[base])
     for key, value in vehicle.items():
         if key == "name":
+            continue
+        if key in _IGNORED_FIELDS and _IGNORED_FIELDS[key] is None:
+            continue
+        if key in _ABSENT_SECTIONS:
+            for field, fval in dict(value).items():
+                if (key, field) in _ABSENT_PARTS and float(fval) != 0.0:
+                    raise NotImplementedError(
+                        f"{key}.{field} = {fval!r}: the reference model has no {key}"
+                    )
             continue
         if key not in merged:
             raise KeyError(f"unknown vehicle section {key!r}")
@@ -153,9 +303,14 @@ def _merge_vehicle(vehicle: dict | None) -> dict[str, Any]:
             if not isinstance(value, dict):
                 raise KeyError(f"vehicle section {key!r} must be a table")
             for field, fval in value.items():
+                if field in (_IGNORED_FIELDS.get(key) or ()):
+                    continue
                 if field not in merged[key]:
                     raise KeyError(f"unknown vehicle field {key}.{field}")
-                merged[key][field] = float(fval)
+                if isinstance(merged[key][field], bool):
+                    merged[key][field] = bool(fval)
+                else:
+                    merged[key][field] = float(fval)
         else:
             merged[key] = float(value)
     return merged
@@ -230,6 +385,47 @@ def nozzle_mass_flow(
     return np.where(p_from >= p_to, mag, -mag)
 
 
+def pipe_mass_flow(p_from, p_to, alpha, laminar_resistance, **nozzle_kw):
+    """Signed mass flow through a laminar pipe resistance in series with a nozzle [kg/s].
+
+    The pipe's pressure drop is ``R_lam mdot``, the nozzle's ``K mdot^2`` with
+    ``K`` fixed by the nozzle law at the whole pressure difference,
+    ``K = |dp| / mdot_n^2`` (``mdot_n`` = :func:`nozzle_mass_flow` at ``dp``).
+    Writing ``mdot = s mdot_n``, the series condition
+    ``R_lam mdot + K mdot |mdot| = dp`` becomes ``s^2 + beta s - 1 = 0`` with
+    ``beta = R_lam mdot_n / dp`` (``R_lam`` times the nozzle's secant
+    conductance, >= 0), so ``s = 2 / (beta + sqrt(beta^2 + 4))`` in (0, 1].
+    ``R_lam = 0`` is the bare nozzle; ``dp = 0`` gives no flow.
+
+    Parameters
+    ----------
+    p_from, p_to : float or numpy.ndarray
+        Absolute pressures [Pa].
+    alpha : float
+        Effective nozzle area [m^2].
+    laminar_resistance : float
+        ``R_lam`` [Pa s/kg], >= 0.
+    **nozzle_kw
+        ``kappa``, ``gas_constant``, ``temperature``, ``linear_band`` of
+        :func:`nozzle_mass_flow`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Mass flow [kg/s], positive from ``p_from`` to ``p_to``.
+    """
+    nozzle = nozzle_mass_flow(p_from, p_to, alpha, **nozzle_kw)
+    if laminar_resistance <= 0.0:
+        return nozzle
+    dp = np.asarray(p_from, dtype=float) - np.asarray(p_to, dtype=float)
+    dp, nozzle = np.broadcast_arrays(dp, nozzle)
+    safe = dp != 0.0
+    beta = np.zeros_like(dp)
+    np.divide(laminar_resistance * nozzle, dp, out=beta, where=safe)
+    share = 2.0 / (beta + np.sqrt(beta * beta + 4.0))
+    return np.where(safe, share * nozzle, 0.0)
+
+
 # --------------------------------------------------------------------------- the model
 class ReferenceModel:
     """Right-hand side, initial state and valve logic helpers for one run.
@@ -237,13 +433,17 @@ class ReferenceModel:
     Parameters
     ----------
     vehicle : dict or None
-        Nested overrides of :data:`DEFAULT_VEHICLE`.
+        Nested overrides of the built-in vehicle ``base`` (lvsim's TOML layout), or
+        a complete ``lvsim.Vehicle.model_dump()``.
     rods_m : sequence of 4 float
-        LV rod offsets ``e_1..e_4`` as lever-tip displacement [m].
+        LV rod offsets ``e_1..e_4`` as lever-tip displacement [m], > 0 for a
+        longer rod.
     pattern : (times, forces)
         Piecewise-linear lateral force at the CG [s], [N].
     track_air : bool
         Integrate the cumulative air drawn/exhausted per valve (8 more states).
+    base : str
+        ``"default"`` (the car as built) or ``"seed"`` (the paper's model).
     """
 
     def __init__(
@@ -252,11 +452,13 @@ class ReferenceModel:
         rods_m: Sequence[float],
         pattern: tuple[np.ndarray, np.ndarray],
         track_air: bool = False,
+        base: str = "default",
     ):
-        v = _merge_vehicle(vehicle)
+        v = _merge_vehicle(vehicle, base)
         cb, asp, st = v["car_body"], v["air_spring"], v["sub_tank"]
         pn, lv = v["pneumatics"], v["leveling_valve"]
         sh, sp = v["shear_spring"], v["lateral_stopper"]
+        bg, ld = v["bogie"], v["lateral_damper"]
         self.vehicle = v
         self.g = v["gravity"]
         self.m = cb["mass"]
@@ -267,6 +469,7 @@ class ReferenceModel:
         self.xs = np.array([a, a, -a, -a])[:, None]
         self.ys = np.array([b, -b, b, -b])[:, None]
         self.xb = np.array([a, -a])[:, None]
+        self.bogie_of = np.array([0, 0, 1, 1])  # bogie (frame) of spring i
         self.area = asp["effective_area"]
         self.h1_ref = asp["air_column_height"]
         self.k = asp["rubber_stiffness"]
@@ -274,6 +477,7 @@ class ReferenceModel:
         self.h02 = asp["rubber_free_height"]
         self.v_sub = st["volume"]
         self.alpha_sub = st["orifice_area"]
+        self.r_lam = st["laminar_resistance"]
         self.p0 = pn["atmospheric_pressure"]
         self.p_mt = pn["main_tank_pressure"] + self.p0
         self.t0 = pn["temperature"]
@@ -293,6 +497,20 @@ class ReferenceModel:
         self.gap = sp["gap"]
         self.hst = sp["depth_below_cg"]
         self.q_limit = self.a2 * math.pi / 2.0
+        # lateral damper (Maxwell element), one per bogie
+        self.c_ld = ld["damping"]
+        self.k_ld = ld["series_stiffness"]
+        self.h_ld = ld["depth_below_cg"]
+        # bogie frames on their primary suspension
+        self.frames = bool(bg["frames_on_primary"])
+        self.m_f = bg["frame_mass"]
+        self.k_p = bg["primary_stiffness"]
+        self.c_p = bg["primary_damping"]
+        self.b_p = bg["primary_half_spacing"]
+        self.h_a = bg["axle_height"]
+        self.h_seat = bg["spring_seat_height"]
+        self.h_fcg = bg["frame_cg_height"]
+        self.i_fa = bg["frame_roll_inertia"] + self.m_f * (self.h_fcg - self.h_a) ** 2
         self.rods = np.asarray(rods_m, dtype=float).reshape(4)
         self.track_air = bool(track_air)
         self.n_state = N_DYN + (N_AIR if track_air else 0)
@@ -305,6 +523,9 @@ class ReferenceModel:
             raise ValueError("laminated rubber compressed below zero by the static load")
         self.p_static = self.p0 + self.weight / self.area
         self.h_ref = self.h1_ref + self.h2_static
+        # heights above the rails [m]
+        self.h_top = self.h_seat + self.h_ref  # spring tops
+        self.h_cg = self.h_top + self.hg  # car body CG
         # discrete valve state s_i (+1 inlet, -1 exhaust, 0 closed), set by the driver
         self.valve = np.zeros((4, 1))
         self.n_calls = 0
@@ -315,35 +536,49 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ helpers
     def initial_state(self) -> np.ndarray:
-        """Static equilibrium at the reference pose, body at rest, valves closed.
+        """Static equilibrium at the reference pose, everything at rest, valves closed.
 
         Returns
         -------
         numpy.ndarray
-            State vector of length :attr:`n_state`.
+            State vector of length :attr:`n_state`; the frame and damper states
+            are zero (they are measured from the static equilibrium).
         """
         y0 = np.zeros(self.n_state)
-        y0[12:16] = self.h2_static
-        y0[16:20] = self.p_static * self.h1_ref / self.p0
-        y0[20:24] = self.p_static
+        y0[IH2 : IH2 + 4] = self.h2_static
+        y0[IH01 : IH01 + 4] = self.p_static * self.h1_ref / self.p0
+        y0[IPSUB : IPSUB + 4] = self.p_static
         return y0
 
     def lateral_force(self, t: float) -> float:
         """External lateral force at the CG [N] at time ``t`` [s]."""
         return float(np.interp(t, self.pattern_t, self.pattern_f))
 
-    def lever_angles(self, y: np.ndarray) -> np.ndarray:
-        """Lever angles lambda_i [rad] of LVs 1-4 (rows) for states ``y`` (columns)."""
+    def height_changes(self, y: np.ndarray) -> np.ndarray:
+        """Spring height changes H_i - H_ref [m] (rows 1-4) for states ``y`` (columns).
+
+        The body's corner (spring top) vertical displacement
+        ``z + y_i phi - x_i theta`` minus the frame seat's ``z_f + y_i phi_f``.
+        """
         y2 = y.reshape(y.shape[0], -1)
-        zi = y2[2] + self.ys * y2[3] - self.xs * y2[4]
-        return (zi + self.rods[:, None]) / self.lever
+        dz = y2[2] + self.ys * y2[3] - self.xs * y2[4]
+        if self.frames:
+            k = self.bogie_of
+            dz = dz - (y2[IFRAME + 2 * k] + self.ys * y2[IFRAME + 1 + 2 * k])
+        return dz
+
+    def lever_angles(self, y: np.ndarray) -> np.ndarray:
+        """Lever angles lambda_i = (H_i - H_ref - e_i)/L [rad] (rows) for states ``y``.
+
+        Positive: the corner stands high (the LV wants to exhaust).
+        """
+        return (self.height_changes(y) - self.rods[:, None]) / self.lever
 
     def pressures(self, y: np.ndarray) -> np.ndarray:
         """Absolute air spring pressures [Pa] (rows 1-4) for states ``y`` (columns)."""
         y2 = y.reshape(y.shape[0], -1)
-        zi = y2[2] + self.ys * y2[3] - self.xs * y2[4]
-        h1 = self.h_ref + zi - y2[12:16]
-        return self.p0 * y2[16:20] / h1
+        h1 = self.h_ref + self.height_changes(y2) - y2[IH2 : IH2 + 4]
+        return self.p0 * y2[IH01 : IH01 + 4] / h1
 
     def region(self, angle: float) -> int:
         """Lever region: -1 below the dead zone, +1 above it, 0 inside."""
@@ -379,31 +614,46 @@ class ReferenceModel:
         self.n_calls += 1
         self.n_columns += y2.shape[1]
         xs, ys, hg = self.xs, self.ys, self.hg
+        xb = self.xb
         x, yy, z, phi, th, psi = y2[0], y2[1], y2[2], y2[3], y2[4], y2[5]
-        h2, h01, psub = y2[12:16], y2[16:20], y2[20:24]
+        h2, h01, psub = y2[IH2 : IH2 + 4], y2[IH01 : IH01 + 4], y2[IPSUB : IPSUB + 4]
+        zf = y2[[IFRAME, IFRAME + 2]]  # (2, k) frame bounce
+        phf = y2[[IFRAME + 1, IFRAME + 3]]  # (2, k) frame roll
+        if not self.frames:
+            zf = np.zeros_like(zf)
+            phf = np.zeros_like(phf)
+        zf_i, phf_i = zf[self.bogie_of], phf[self.bogie_of]  # per spring (4, k)
+
+        # spring tops r0 = (x_i, y_i, -h_g); arms r = r0 + w x r0, displacements u + w x r0
+        rx = xs - th * hg - psi * ys
+        ry = ys + psi * xs + phi * hg
+        rz = -hg + phi * ys - th * xs
+        top_dx = x + (rx - xs)
+        top_dy = yy + (ry - ys)
+        top_dz = z + (rz + hg)
+        # seats on the frames: (y_i, h_seat) moves by (-(h_seat - h_a) phi_f, z_f + y_i phi_f)
+        seat_dy = -(self.h_seat - self.h_a) * phf_i
+        seat_dz = zf_i + ys * phf_i
 
         # vertical: air spring in series with the laminated rubber
-        zi = z + ys * phi - xs * th
-        h1 = self.h_ref + zi - h2
+        h1 = self.h_ref + top_dz - seat_dz - h2
         if np.any(h1 <= 0.0):
             raise ModelLimitError(f"air column height <= 0 at t = {t:.6f} s")
         p = self.p0 * h01 / h1
         fz = self.area * (p - self.p0)
         dh2 = (self.k * (self.h02 - h2) - fz) / self.c
 
-        # horizontal shear at the spring tops; lever arms r = r0 + w x r0
-        rx = xs - th * hg - psi * ys
-        ry = ys + psi * xs + phi * hg
-        rz = -hg + phi * ys - th * xs
-        qx = x + (rx - xs)
-        qy = yy + (ry - ys)
+        # horizontal shear: spring top relative to its seat
+        qx = top_dx
+        qy = top_dy - seat_dy
         ks = self.k0 / np.sqrt(1.0 + self.a_shear * (qx * qx + qy * qy))
         fx = -ks * qx
         fy = -ks * qy
 
-        # lateral stoppers at (x_b, 0, -h_st)
-        xb, hst = self.xb, self.hst
-        d = yy + psi * xb + phi * hst
+        # lateral stoppers: body point (x_b, 0, -h_st) against the base on the frame
+        hst = self.hst
+        base_st = -(self.h_cg - hst - self.h_a) * phf
+        d = yy + psi * xb + phi * hst - base_st
         q = np.abs(d) - self.gap
         if np.any(q >= self.q_limit):
             raise ModelLimitError(
@@ -414,16 +664,59 @@ class ReferenceModel:
         srx = xb - th * hst
         srz = -hst - th * xb
 
+        # lateral dampers (Maxwell): body point (x_b, 0, -h_d) against the frame there
+        u = y2[IDAMP : IDAMP + 2]
+        hd = self.h_ld
+        if self.c_ld > 0.0:
+            base_ld = -(self.h_cg - hd - self.h_a) * phf
+            stretch = yy + psi * xb + phi * hd - base_ld - u
+            f_ld = -self.k_ld * stretch  # lateral force of the damper on the body
+            du = -f_ld / self.c_ld
+        else:
+            f_ld = np.zeros_like(u)
+            du = np.zeros_like(u)
+        drx = xb - th * hd
+        drz = -hd - th * xb
+
         f_lat = self.lateral_force(t)
         force_x = fx.sum(axis=0)
-        force_y = fy.sum(axis=0) + fst.sum(axis=0) + f_lat
+        force_y = fy.sum(axis=0) + fst.sum(axis=0) + f_ld.sum(axis=0) + f_lat
         force_z = fz.sum(axis=0) - self.m * self.g
-        mom_x = (ry * fz - rz * fy).sum(axis=0) - (srz * fst).sum(axis=0)
+        mom_x = (ry * fz - rz * fy).sum(axis=0) - (srz * fst).sum(axis=0) - (drz * f_ld).sum(0)
         mom_y = (rz * fx - rx * fz).sum(axis=0)
-        mom_z = (rx * fy - ry * fx).sum(axis=0) + (srx * fst).sum(axis=0)
+        mom_z = (rx * fy - ry * fx).sum(axis=0) + (srx * fst).sum(axis=0) + (drx * f_ld).sum(0)
+
+        dy = np.empty_like(y2)
+        # bogie frames: the body's forces, reversed, at their (displaced) body points,
+        # about the frame's axle-box axis (lateral 0, height h_a)
+        if self.frames:
+            # M_x = P_y F_z - (P_z - h_a) F_y with F = -(force on the body)
+            arm_top = self.h_top - self.h_a + top_dz  # spring tops above the axis
+            m_spring = (ys + top_dy) * (-fz) - arm_top * (-fy)
+            arm_st = self.h_cg - hst - self.h_a + z - th * xb  # stopper contacts
+            arm_ld = self.h_cg - hd - self.h_a + z - th * xb  # damper line
+            m_frame = np.vstack([m_spring[0:2].sum(axis=0), m_spring[2:4].sum(axis=0)])
+            m_frame = m_frame - arm_st * (-fst) - arm_ld * (-f_ld)
+            # the frame's own weight, its CG displaced by -(h_f - h_a) phi_f
+            m_frame = m_frame + self.m_f * self.g * (self.h_fcg - self.h_a) * phf
+            load = np.vstack([fz[0:2].sum(axis=0), fz[2:4].sum(axis=0)])
+            zf_rate = y2[[IFRAME_RATE, IFRAME_RATE + 2]]
+            phf_rate = y2[[IFRAME_RATE + 1, IFRAME_RATE + 3]]
+            acc_z = (
+                -4.0 * (self.k_p * zf + self.c_p * zf_rate) - (load - 2.0 * self.weight)
+            ) / self.m_f
+            acc_phi = (
+                m_frame - 4.0 * self.b_p**2 * (self.k_p * phf + self.c_p * phf_rate)
+            ) / self.i_fa
+            dy[[IFRAME, IFRAME + 2]] = zf_rate
+            dy[[IFRAME + 1, IFRAME + 3]] = phf_rate
+            dy[[IFRAME_RATE, IFRAME_RATE + 2]] = acc_z
+            dy[[IFRAME_RATE + 1, IFRAME_RATE + 3]] = acc_phi
+        else:
+            dy[IFRAME : IFRAME_RATE + 4] = 0.0
 
         # pneumatics
-        m_sub = nozzle_mass_flow(psub, p, self.alpha_sub, **self._flow_kw)
+        m_sub = pipe_mass_flow(psub, p, self.alpha_sub, self.r_lam, **self._flow_kw)
         s = self.valve
         m_lv = np.zeros_like(p)
         if np.any(s > 0):
@@ -433,7 +726,6 @@ class ReferenceModel:
             outflow = np.maximum(nozzle_mass_flow(p, self.p0, self.alpha_ex, **self._flow_kw), 0.0)
             m_lv = np.where(s < 0, -outflow, m_lv)
 
-        dy = np.empty_like(y2)
         dy[0:6] = y2[6:12]
         dy[6] = force_x / self.m
         dy[7] = force_y / self.m
@@ -441,12 +733,13 @@ class ReferenceModel:
         dy[9] = mom_x / self.inertia[0]
         dy[10] = mom_y / self.inertia[1]
         dy[11] = mom_z / self.inertia[2]
-        dy[12:16] = dh2
-        dy[16:20] = self.rt / (self.area * self.p0) * (m_lv + m_sub)
-        dy[20:24] = -self.rt / self.v_sub * m_sub
+        dy[IH2 : IH2 + 4] = dh2
+        dy[IH01 : IH01 + 4] = self.rt / (self.area * self.p0) * (m_lv + m_sub)
+        dy[IPSUB : IPSUB + 4] = -self.rt / self.v_sub * m_sub
+        dy[IDAMP : IDAMP + 2] = du
         if self.track_air:
-            dy[24:28] = np.maximum(m_lv, 0.0)
-            dy[28:32] = np.maximum(-m_lv, 0.0)
+            dy[N_DYN : N_DYN + 4] = np.maximum(m_lv, 0.0)
+            dy[N_DYN + 4 : N_DYN + 8] = np.maximum(-m_lv, 0.0)
         return dy.reshape(shape)
 
     # ------------------------------------------------------------------ events
@@ -465,7 +758,7 @@ class ReferenceModel:
         Returns
         -------
         callable
-            Event function for :func:`solve_ivp`.
+            Event function for :func:`solve_ivp`: lambda_i(y) - level [rad].
         """
         xi, yi, ei, lever = (
             float(self.xs[i, 0]),
@@ -473,9 +766,14 @@ class ReferenceModel:
             float(self.rods[i]),
             self.lever,
         )
+        jz = IFRAME + 2 * int(self.bogie_of[i])
+        frames = self.frames
 
         def event(t, y):
-            return (y[2] + yi * y[3] - xi * y[4] + ei) / lever - level
+            dz = y[2] + yi * y[3] - xi * y[4]
+            if frames:
+                dz -= y[jz] + yi * y[jz + 1]
+            return (dz - ei) / lever - level
 
         event.terminal = True
         event.direction = direction
@@ -487,11 +785,13 @@ def _default_atol(model: ReferenceModel, rtol: float) -> np.ndarray:
     """Absolute tolerances: ``rtol`` times a typical magnitude of each state."""
     scale = np.empty(model.n_state)
     scale[0:12] = 1e-2  # m, rad, m/s, rad/s
-    scale[12:16] = 1e-2  # h2 [m]
-    scale[16:20] = 1e-1  # h01 [m]
-    scale[20:24] = 1e5  # Psub [Pa]
+    scale[IH2 : IH2 + 4] = 1e-2  # h2 [m]
+    scale[IH01 : IH01 + 4] = 1e-1  # h01 [m]
+    scale[IPSUB : IPSUB + 4] = 1e5  # Psub [Pa]
+    scale[IDAMP : IDAMP + 2] = 1e-2  # damper stroke [m]
+    scale[IFRAME:N_DYN] = 1e-2  # frame bounce, roll and rates [m, rad, m/s, rad/s]
     if model.track_air:
-        scale[24:32] = 1e-3  # kg
+        scale[N_DYN : N_DYN + N_AIR] = 1e-3  # kg
     return rtol * scale
 
 
@@ -513,6 +813,7 @@ def run_reference(
     atol=None,
     method="Radau",
     *,
+    base: str = "default",
     pattern: tuple[Sequence[float], Sequence[float]] | None = None,
     sample_dt: float = 0.05,
     peak_window=(90.0, 100.0),
@@ -528,19 +829,24 @@ def run_reference(
     ----------
     rods_mm : sequence of 4 float
         LV rod offsets e_1..e_4 at the lever tip [mm] (positive: rod longer, the
-        LV holds its corner lower).
+        LV holds its corner higher).
     peak_force : float
         Plateau of the default force pattern [N] (ignored if ``pattern`` given).
     duration : float
         Simulated time [s].
     vehicle : dict or None
-        Nested overrides of :data:`DEFAULT_VEHICLE` (lvsim's TOML layout).
+        Nested overrides of the built-in vehicle ``base`` (lvsim's TOML layout),
+        or a complete ``lvsim.Vehicle.model_dump()``.
     rtol : float
-        Relative tolerance of :func:`solve_ivp`.
+        Relative tolerance of :func:`solve_ivp` [-].
     atol : float, array or None
-        Absolute tolerance; default ``rtol`` times a typical magnitude per state.
+        Absolute tolerance (state units); default ``rtol`` times a typical
+        magnitude per state.
     method : str
         :func:`solve_ivp` method (an implicit one: ``"Radau"``, ``"BDF"``, ``"LSODA"``).
+    base : str
+        Built-in vehicle the data start from: ``"default"`` (the car as built)
+        or ``"seed"`` (the paper's model).
     pattern : (times, forces) or None
         Custom piecewise-linear force pattern [s], [N].
     sample_dt : float
@@ -556,23 +862,28 @@ def run_reference(
     track_air : bool
         Integrate the air drawn from the main tank / exhausted per valve.
     return_series : bool
-        Also return the sampled time series (``t``, ``dp_pa``, ``f_lat``).
+        Also return the sampled time series (``t``, ``dp_pa``, ``f_lat``, ``states``).
 
     Returns
     -------
     dict
         ``variation_pa``, ``dp_start_pa``, ``dp_peak_pa``, ``dp_end_pa`` (per
-        bogie), ``valve_events`` (time [s], valve 1-4, new state), ``n_rhs``
-        (solve_ivp's ``nfev`` summed), ``n_jac``, ``n_lu``, ``n_steps``,
-        ``n_rhs_columns`` (all right-hand side columns incl. Jacobians),
-        ``n_segments``, ``wall_time_s`` and, if asked, the air amounts and series.
+        bogie) [Pa], ``valve_events`` (time [s], valve 1-4, new state),
+        ``n_rhs`` (solve_ivp's ``nfev`` summed), ``n_jac``, ``n_lu``,
+        ``n_steps``, ``n_rhs_columns`` (all right-hand side columns incl.
+        Jacobians), ``n_segments``, ``wall_time_s`` [s] and, if asked, the air
+        amounts [kg] and series.
     """
     wall0 = time.perf_counter()
     if pattern is None:
         pattern = force_pattern(peak_force)
     pattern = (np.asarray(pattern[0], dtype=float), np.asarray(pattern[1], dtype=float))
     model = ReferenceModel(
-        vehicle, np.asarray(rods_mm, dtype=float) * 1e-3, pattern, track_air=track_air
+        vehicle,
+        np.asarray(rods_mm, dtype=float) * 1e-3,
+        pattern,
+        track_air=track_air,
+        base=base,
     )
     if atol is None:
         atol = _default_atol(model, rtol)
@@ -699,8 +1010,8 @@ def run_reference(
         "n_segments": int(n_seg),
     }
     if track_air:
-        out["air_in_kg"] = [float(v) for v in y[24:28]]
-        out["air_out_kg"] = [float(v) for v in y[28:32]]
+        out["air_in_kg"] = [float(v) for v in y[N_DYN : N_DYN + 4]]
+        out["air_out_kg"] = [float(v) for v in y[N_DYN + 4 : N_DYN + 8]]
     if return_series:
         out["t"] = grid
         out["dp_pa"] = dp
@@ -710,16 +1021,121 @@ def run_reference(
     return out
 
 
+# --------------------------------------------------------------------------- Table 3
+def _table3_case(job: tuple[str, int, float]) -> dict:
+    """One Table 3 case with both codes: (vehicle name, case index 0-10, rtol [-])."""
+    import lvsim  # the code under test; only its data and public simulate()
+
+    name, k, rtol = job
+    rods = TABLE3_MM[k]
+    vehicle = lvsim.Vehicle.builtin(name)
+    t0 = time.perf_counter()
+    ours = lvsim.simulate(vehicle, lvsim.LateralLoadTest(), rods).variation()
+    t_lvsim = time.perf_counter() - t0
+    ref = run_reference(rods, vehicle=vehicle.model_dump(), base=name, rtol=rtol)
+    return {
+        "case": k + 1,
+        "rods_mm": list(rods),
+        "variation_lvsim_pa": [float(v) for v in ours],
+        "variation_reference_pa": ref["variation_pa"],
+        "valve_switches_reference": len(ref["valve_events"]),
+        "wall_time_lvsim_s": t_lvsim,
+        "wall_time_reference_s": ref["wall_time_s"],
+    }
+
+
+def compare_table3(name: str, *, rtol: float = 1e-6, workers: int = 1) -> dict:
+    """Run the 11 Table 3 cases with lvsim and with this reference, and compare.
+
+    Parameters
+    ----------
+    name : str
+        Built-in vehicle, ``"seed"`` or ``"default"``; both codes get lvsim's
+        data for it (``lvsim.Vehicle.builtin(name).model_dump()``).
+    rtol : float
+        Relative tolerance of the reference's :func:`solve_ivp` [-] (lvsim runs
+        with its default options).
+    workers : int
+        Processes running cases in parallel.
+
+    Returns
+    -------
+    dict
+        Per case the variations of both codes [Pa] and their difference
+        relative to the largest |variation| of the 11 cases (the agreement
+        measure, ``diff_rel_table_max``) and, for cases whose variation is at
+        least 10 % of that largest one, relative to the case's own largest
+        |variation| (``diff_rel_case``); the maxima of both; wall times [s].
+    """
+    jobs = [(name, k, rtol) for k in range(len(TABLE3_MM))]
+    if workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            cases = list(pool.map(_table3_case, jobs))
+    else:
+        cases = [_table3_case(job) for job in jobs]
+    ours = np.array([c["variation_lvsim_pa"] for c in cases])
+    theirs = np.array([c["variation_reference_pa"] for c in cases])
+    largest = float(np.max(np.abs(theirs)))
+    diff = np.abs(ours - theirs)
+    case_scale = np.max(np.maximum(np.abs(ours), np.abs(theirs)), axis=1)
+    meaningful = case_scale >= 0.1 * largest
+    for k, c in enumerate(cases):
+        c["diff_pa"] = [float(v) for v in ours[k] - theirs[k]]
+        c["diff_rel_table_max"] = float(np.max(diff[k]) / largest)
+        c["diff_rel_case"] = float(np.max(diff[k]) / case_scale[k]) if meaningful[k] else None
+    return {
+        "vehicle": name,
+        "reference_rtol": rtol,
+        "largest_abs_variation_pa": largest,
+        "max_diff_rel_table_max": float(np.max(diff) / largest),
+        "max_diff_rel_case": float(
+            np.max(np.max(diff, axis=1)[meaningful] / case_scale[meaningful])
+        ),
+        "cases_per_case_measure": [int(k + 1) for k in np.flatnonzero(meaningful)],
+        "cases": cases,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
+
+
 def main(argv: Sequence[str] | None = None) -> None:
-    """Command line entry: run one case and print the result as JSON."""
+    """Command line entry: run one case and print it as JSON, or the Table 3 comparison."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rods", default="0,0,0,0", help="e1,e2,e3,e4 at the lever tip [mm]")
+    ap.add_argument(
+        "--vehicle",
+        default="default",
+        help="built-in vehicle: default, seed (with --table3 also: both)",
+    )
     ap.add_argument("--peak-force", type=float, default=20e3, help="plateau force [N]")
     ap.add_argument("--duration", type=float, default=200.0, help="simulated time [s]")
     ap.add_argument("--method", default="Radau", help="solve_ivp method")
     ap.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance")
     ap.add_argument("--max-step", type=float, default=np.inf, help="maximum step [s]")
+    ap.add_argument(
+        "--table3",
+        action="store_true",
+        help=f"compare the 11 Table 3 cases with lvsim; write {TABLE3_JSON.name}",
+    )
+    ap.add_argument("--workers", type=int, default=1, help="processes for --table3")
+    ap.add_argument("--out", default=str(TABLE3_JSON), help="JSON file of --table3")
     args = ap.parse_args(argv)
+    if args.table3:
+        names = ["seed", "default"] if args.vehicle == "both" else [args.vehicle]
+        out_path = Path(args.out)
+        stored = json.loads(out_path.read_text()) if out_path.exists() else {}
+        for name in names:
+            res = compare_table3(name, rtol=args.rtol, workers=args.workers)
+            stored[name] = res
+            out_path.write_text(json.dumps(stored, indent=2) + "\n")
+            print(
+                f"{name}: largest |variation| {res['largest_abs_variation_pa']:.0f} Pa, "
+                f"max |lvsim - reference| {100 * res['max_diff_rel_table_max']:.3f} % of it, "
+                f"{100 * res['max_diff_rel_case']:.3f} % per case (cases "
+                f"{res['cases_per_case_measure']})"
+            )
+        return
     rods = [float(v) for v in args.rods.split(",")]
     if len(rods) != 4:
         ap.error("--rods needs four comma-separated values")
@@ -730,6 +1146,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         method=args.method,
         rtol=args.rtol,
         max_step=args.max_step,
+        base=args.vehicle,
     )
     for key in ("dp_peak_pa", "dp_end_pa", "variation_pa"):
         res[key] = [None if math.isnan(v) else v for v in res[key]]

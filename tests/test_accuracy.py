@@ -1,5 +1,12 @@
 """Numerical accuracy: convergence in tolerance, valve timing resolution, Jacobian age,
-and an independent scipy integration of the same right-hand side."""
+a scipy integration of lvsim's own right-hand side, and the independent SciPy
+reference model (``benchmarks/scipy_reference.py``) for both built-in vehicles.
+
+The full 11-case Table 3 comparison of lvsim and the reference, for both
+vehicles, is too slow for the suite (SciPy Radau takes 10-40 s per 200 s case):
+``python benchmarks/scipy_reference.py --table3 --vehicle both`` runs it and
+writes ``benchmarks/scipy_reference_table3.json``. The suite checks a subset.
+"""
 
 import importlib.util
 from pathlib import Path
@@ -49,14 +56,18 @@ def test_table3_reproduces_the_papers_findings(default_table):
 
     e_lr, e_diag = rod_indicators(np.array([rod_angles_deg(r, 0.15) for r in TABLE3]))
     corr = correlation_summary(e_lr, e_diag, default_table[:, 0], default_table[:, 1])
-    # MODEL.md section 10: strong correlation with e_diag (negative on bogie 1), weak with e_LR
-    assert corr["bogie_1"]["r_e_diag"] < -0.95
-    assert corr["bogie_2"]["r_e_diag"] > 0.95
+    # MODEL.md section 10: strong correlation with e_diag, weak with e_LR; with the
+    # corrected rod sign (MODEL.md sections 4 and 7) a positive e_diag gives var_1 > 0
+    # and var_2 < 0, so the correlation is positive on bogie 1 and negative on bogie 2.
+    # 0.95: 'strong' in the paper's sense (its experiment: |r| = 0.997-0.998)
+    assert corr["bogie_1"]["r_e_diag"] > 0.95
+    assert corr["bogie_2"]["r_e_diag"] < -0.95
     # 0.5: 'weak' in the paper's sense, well apart from the 0.95 above
     assert abs(corr["bogie_1"]["r_e_lr"]) < 0.5 and abs(corr["bogie_2"]["r_e_lr"]) < 0.5
     # diagonal cases 8 and 11 give a large variation of opposite sign on the two bogies
     for k in (7, 10):
         assert default_table[k, 0] * default_table[k, 1] < 0
+        # 10: 'large' against the nominal case's residual roll variation
         assert min(abs(default_table[k])) > 10 * max(abs(default_table[0]))
 
 
@@ -69,35 +80,119 @@ def _load_reference():
     return module
 
 
-def test_scipy_radau_on_lvsims_own_rhs_agrees(vehicle, monkeypatch):
-    """solve_ivp (Radau) with its own event handling, driving lvsim's compiled rhs."""
+def _reference_to_lvsim_indices(ref):
+    """lvsim state index of each of the reference's dynamic states (the layouts differ)."""
+    index = np.empty(ref.N_DYN, dtype=np.int64)
+    index[:24] = np.arange(24)  # body pose and rates, h2, h01, Psub: same order
+    index[ref.IDAMP : ref.IDAMP + 2] = [solver.IDAMP, solver.IDAMP + 1]
+    index[ref.IFRAME : ref.IFRAME + 4] = solver.IFRAME + np.arange(4)
+    index[ref.IFRAME_RATE : ref.IFRAME_RATE + 4] = solver.IFRAME_RATE + np.arange(4)
+    return index
+
+
+BUILTIN = ("seed", "default")
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_scipy_radau_on_lvsims_own_rhs_agrees(name, monkeypatch):
+    """solve_ivp (Radau) with its own event handling, driving lvsim's compiled rhs.
+
+    This checks lvsim's integrator and valve timing (not its equations), on the
+    paper's model and on the car as built (frames and lateral dampers included).
+    """
     ref = _load_reference()
+    vehicle = lvsim.Vehicle.builtin(name)
     rods = (4.9, 0.0, 0.0, 4.9)
     par = solver.pack_parameters(vehicle, np.asarray(rods) * 1e-3)
     drive = np.zeros(solver.N_DRIVE)
-    work = np.empty(6)
+    work = np.empty(solver.N_WORK)
+    index = _reference_to_lvsim_indices(ref)
 
     def compiled_rhs(self, t, y):
         drive[solver.D_FORCE_Y] = self.lateral_force(t)
         state = np.zeros(solver.N_STATE)
-        state[: y.size] = y
+        state[index] = y
         out = np.empty(solver.N_STATE)
         solver.rhs(t, state, par, self.valve[:, 0].astype(np.int64), drive, out, work)
-        return out[: y.size]
+        return out[index]
 
     monkeypatch.setattr(ref.ReferenceModel, "rhs", compiled_rhs)
-    radau = ref.run_reference(rods, rtol=1e-7, vectorized=False)
+    radau = ref.run_reference(
+        rods, vehicle=vehicle.model_dump(), base=name, rtol=1e-7, vectorized=False
+    )
     ours = lvsim.simulate(vehicle, LateralLoadTest(), rods).variation()
     # the issue's bound: within 1 % on a case where the valves act
     assert np.allclose(ours, radau["variation_pa"], rtol=0.01)
+    # 1e4 Pa: the valves did act (the case is not trivially zero on either bogie)
     assert min(abs(ours)) > 1e4
 
 
-def test_independent_reference_model_agrees(vehicle):
-    """The benchmark's own numpy model and solve_ivp (no lvsim code)."""
+@pytest.mark.parametrize("name", BUILTIN)
+def test_reference_vehicles_match_lvsims_builtins(name):
+    """The reference's own copy of the built-in data (used by its command line and by
+    benchmarks/run.py) is lvsim's, field for field where the reference uses it."""
     ref = _load_reference()
-    rods = (4.9, 0.0, 0.0, 4.9)
-    theirs = np.array(ref.run_reference(rods, rtol=1e-6)["variation_pa"])
-    ours = lvsim.simulate(vehicle, LateralLoadTest(), rods).variation()
-    # 1 % of the larger of the two values (issue 6's agreement bound)
-    assert np.max(np.abs(ours - theirs)) < 0.01 * np.max(np.abs(theirs))
+    ours = lvsim.Vehicle.builtin(name).model_dump()
+    theirs = ref.SEED_VEHICLE if name == "seed" else ref.DEFAULT_VEHICLE
+    for section, fields in theirs.items():
+        if isinstance(fields, dict):
+            for field, value in fields.items():
+                assert ours[section][field] == value, f"{section}.{field}"
+        else:
+            assert ours[section] == fields, section
+    # and lvsim's data give the same merged parameters as the reference's own copy
+    assert ref._merge_vehicle(ours, name) == ref._merge_vehicle(None, name)
+
+
+def test_reference_pipe_flow_is_the_series_law():
+    """R_lam mdot + K mdot |mdot| = dp, K from the nozzle at the whole dp (MODEL.md section 12)."""
+    ref = _load_reference()
+    kw = dict(kappa=1.4, gas_constant=287.05, temperature=293.15, linear_band=1e-5)
+    p_tank = 400e3
+    p_spring = p_tank + np.array([-50e3, -2e3, -10.0, -1e-3, 0.0, 1e-3, 10.0, 2e3, 50e3])
+    r_lam = 6.7e5
+    noz = ref.nozzle_mass_flow(p_tank, p_spring, 1e-4, **kw)
+    m = ref.pipe_mass_flow(p_tank, p_spring, 1e-4, r_lam, **kw)
+    dp = p_tank - p_spring
+    k_noz = np.divide(np.abs(dp), noz**2, out=np.zeros_like(dp), where=noz != 0.0)
+    # 1e-9 relative: the closed form is exact, this is round-off only
+    assert np.allclose(r_lam * m + k_noz * m * np.abs(m), dp, rtol=1e-9, atol=1e-9)
+    assert m[4] == 0.0
+    # R_lam = 0 is the bare nozzle (the seed); small dp: the laminar limit dp / R_lam
+    assert np.array_equal(ref.pipe_mass_flow(p_tank, p_spring, 1e-4, 0.0, **kw), noz)
+    # 1e-3: at |dp| = 1 mPa the nozzle is in its linear band, its conductance capped
+    # near 100 / R_lam, so its share of the drop is ~(1/100)^2 = 1e-4 of the total
+    assert np.allclose(m[3:6], dp[3:6] / r_lam, rtol=1e-3, atol=0.0)
+
+
+# Cases of the Table 3 subset in the suite (0-based): no. 3 (one rod shorter, an
+# asymmetric case, roll and warp together) and no. 11 (strong diagonal, the largest
+# variation of the table on both vehicles). The full table: --table3 (module doc).
+SUBSET = (2, 10)
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_independent_reference_model_agrees(name):
+    """The benchmark's own numpy model and solve_ivp (no lvsim equations) against lvsim,
+    for the paper's model (seed) and the car as built (default: frames on the primary,
+    laminar sub-tank pipe, lateral dampers)."""
+    ref = _load_reference()
+    vehicle = lvsim.Vehicle.builtin(name)
+    rods = [TABLE3[k] for k in SUBSET]
+    theirs = np.array(
+        [
+            ref.run_reference(r, vehicle=vehicle.model_dump(), base=name)["variation_pa"]
+            for r in rods
+        ]
+    )
+    ours = np.array([lvsim.simulate(vehicle, LateralLoadTest(), r).variation() for r in rods])
+    # The issue's bound: 1 % of the largest |variation| of the case set (here case 11,
+    # the table's largest), not per case: the valve timing decides the small values
+    # (a crossing shifted by the integrators' tolerances moves them by a fixed amount
+    # in Pa), so a per-case bound would be meaningless for them. Observed over the
+    # whole table (scipy_reference_table3.json): 0.03 % (seed) and 0.09 % (default)
+    # of the largest, at most 0.15 % per case where the case is large.
+    largest = np.max(np.abs(theirs))
+    assert np.max(np.abs(ours - theirs)) < 0.01 * largest
+    # 1e4 Pa: the valves acted on both bogies in the diagonal case
+    assert np.min(np.abs(theirs[1])) > 1e4
