@@ -291,6 +291,13 @@ class LateralLoadTest:
             object.__setattr__(self, "rate", float(self.rate))
             if self.duration is None:
                 object.__setattr__(self, "duration", rate_pattern.times[-1])
+            unloaded = rate_pattern.times[-2] + float(self.end_window)
+            if isinstance(self.duration, numbers.Real) and self.duration < unloaded:
+                raise ScenarioError(
+                    f"duration = {self.duration:g} s ends before the constant-rate pattern "
+                    f"({abs(self.peak_force) / 1e3:g} kN at {self.rate:g} N/s) has unloaded "
+                    f"and rested for the end window: needs at least {unloaded:g} s"
+                )
         if self.duration is None:
             object.__setattr__(self, "duration", 200.0)
         for name in ("peak_force", "duration", "end_window", "force_height"):
