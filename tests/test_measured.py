@@ -3,7 +3,9 @@
 Every record here is synthetic and written by the tests: a trapezoid lateral
 force, pressures whose dP per bogie follows the force and takes a known step
 (the variation) during the hold, levers at known rest offsets that move with
-the force, and seeded Gaussian noise.
+the force, and seeded Gaussian noise. The levers follow MODEL.md 4: the lever
+angle is (H - H_ref - e)/L (> 0: corner high), so at rest a lever whose rod is
+e longer (e > 0 holds its corner higher) reads -e at its tip.
 """
 
 from __future__ import annotations
@@ -77,19 +79,21 @@ def synth(
         sig[f"p{2 * b + 2}_pa"] = base[b] - 0.5 * dp
     roll = (8.0, -8.0, 8.0, -8.0)  # lever motion at the peak force [mm]
     for k in range(4):
-        sig[f"lever{k + 1}_mm"] = rods_mm[k] + roll[k] * f / peak
+        # at rest the lever tip reads minus the rod offset (MODEL.md 4)
+        sig[f"lever{k + 1}_mm"] = -rods_mm[k] + roll[k] * f / peak
     if noise:
         sig["lateral_force_n"] = sig["lateral_force_n"] + rng.normal(0, NOISE_N, n)
         for k in range(1, 5):
             sig[f"p{k}_pa"] = sig[f"p{k}_pa"] + rng.normal(0, NOISE_PA, n)
             sig[f"lever{k}_mm"] = sig[f"lever{k}_mm"] + rng.normal(0, NOISE_MM, n)
-    angles = rod_angles_deg(rods_mm, LEVER_LENGTH)
-    e_lr, e_diag = rod_indicators(angles)
+    rod_angles = rod_angles_deg(rods_mm, LEVER_LENGTH)
+    e_lr, e_diag = rod_indicators(rod_angles)  # seed Eq. 5, 6 on the rod offsets
     known = dict(
         dp_before=np.array(dp_before),
         variation=np.array(variation),
         dp_after=np.array(dp_before) + np.array(variation),
-        angles=angles,
+        angles=-rod_angles,  # the lever readings at rest [deg]
+        rods=np.array(rods_mm, dtype=float),
         e_lr=e_lr,
         e_diag=e_diag,
         peak=peak,
@@ -133,6 +137,8 @@ TOL_DP_PA = 15.0
 # Lever angle: 0.05 mm noise over 1000 samples -> 0.0016 mm = 6e-4 deg sd; the
 # issue asks for e_diag within 0.02 deg, we hold 0.005 deg.
 TOL_DEG = 0.005
+# Rod offsets: the same lever means in mm, 0.0016 mm sd; 0.01 mm is 6 sd.
+TOL_MM = 0.01
 # Peak: 50 N noise smoothed over 0.5 s (25 samples) -> 10 N sd; the maximum
 # over a 25 s hold is biased up by a few sd: 100 N (0.5 % of 20 kN).
 TOL_PEAK_N = 100.0
@@ -143,6 +149,7 @@ def check_against_known(res, known):
     assert np.allclose(res.dp_after_pa, known["dp_after"], atol=TOL_DP_PA)
     assert np.allclose(res.variation_pa, known["variation"], atol=TOL_DP_PA)
     assert np.allclose(res.lever_rest_deg, known["angles"], atol=TOL_DEG)
+    assert np.allclose(res.rods_mm, known["rods"], atol=TOL_MM)
     assert res.e_lr_deg == pytest.approx(known["e_lr"], abs=TOL_DEG)
     assert res.e_diag_deg == pytest.approx(known["e_diag"], abs=TOL_DEG)
     assert res.phases.peak_force_n == pytest.approx(known["peak"], abs=TOL_PEAK_N)
@@ -171,22 +178,38 @@ def test_canonical_record_recovers_known_values(record_csv):
 
 
 def test_sign_convention_of_e_diag(tmp_path):
-    # Rods 1 and 4 longer: lever 1 and 4 read positive at rest -> e_diag > 0
-    # (MODEL.md 4, 7): e_diag = (1 + 1)/2 - 0 mm -> 1 mm / 150 mm in deg.
-    sig, _ = synth(rods_mm=(1.0, 0.0, 0.0, 1.0), noise=False)
+    # Rods 1 and 4 longer by 1 mm (e > 0 holds the corner higher): at rest their
+    # levers read -1 mm, as if the corner were low (MODEL.md 4). The rods are
+    # minus the readings, e = (1, 0, 0, 1) mm, so e_diag = (1 + 1)/2 - 0 mm
+    # -> +1 mm / 150 mm in deg (MODEL.md 7), the sign of the model's e_diag.
+    sig, _ = synth(rods_mm=(0.0, 0.0, 0.0, 0.0), noise=False)
+    for k in (1, 4):
+        sig[f"lever{k}_mm"] = sig[f"lever{k}_mm"] - 1.0
     res = analyze_record(read_record(write_csv(tmp_path / "d.csv", sig)))
+    # 10 significant digits in the CSV: relative 1e-9 and absolute 1e-12 are above them
     assert res.e_diag_deg == pytest.approx(math.degrees(1e-3 / 0.150), rel=1e-9)
     assert res.e_lr_deg == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(res.rods_mm, [1.0, 0.0, 0.0, 1.0], rtol=0, atol=1e-12)
+    assert res.lever_rest_deg[0] == pytest.approx(-math.degrees(1e-3 / 0.150), rel=1e-9)
+    row = res.to_row()
+    assert [row[f"e{k}_mm"] for k in range(1, 5)] == list(res.rods_mm)
+    # the same readings in degrees give the same rods (10 significant digits of about
+    # 0.4 deg in the CSV: 1e-11 deg = 3e-11 mm, so 1e-9 either way is ample)
+    sig["lever1_deg"] = np.degrees(sig.pop("lever1_mm") * 1e-3 / LEVER_LENGTH)
+    res_deg = analyze_record(read_record(write_csv(tmp_path / "deg.csv", sig)))
+    np.testing.assert_allclose(res_deg.rods_mm, res.rods_mm, rtol=0, atol=1e-9)
+    assert res_deg.e_diag_deg == pytest.approx(res.e_diag_deg, rel=1e-9)
 
 
 def test_noise_free_record_is_exact(tmp_path):
     # Without noise the only errors are the CSV's 10 significant digits and
-    # the trapezoid on a linear ramp piece: 1e-3 Pa and 1e-9 deg are far above them.
+    # the trapezoid on a linear ramp piece: 1e-3 Pa and 1e-9 deg or mm are far above them.
     sig, known = synth(noise=False)
     res = analyze_record(read_record(write_csv(tmp_path / "exact.csv", sig)))
     assert np.allclose(res.dp_before_pa, known["dp_before"], atol=1e-3)
     assert np.allclose(res.variation_pa, known["variation"], atol=1e-3)
     assert np.allclose(res.lever_rest_deg, known["angles"], atol=1e-9)
+    assert np.allclose(res.rods_mm, known["rods"], atol=1e-9)
     assert res.phases.peak_force_n == pytest.approx(20e3, rel=1e-9)
     assert res.phases.t_load_start_s == pytest.approx(T_LOAD, abs=1e-6)
     assert res.phases.t_unload_end_s == pytest.approx(T_REST, abs=1e-6)
@@ -581,13 +604,13 @@ def test_mapping_naming_an_absent_column(tmp_path):
 
 
 def make_study(tmp_path, n=5):
-    """Records whose variation is exactly proportional to e_diag (-/+ per bogie)."""
+    """Records whose variation is exactly proportional to e_diag (+/- per bogie, MODEL.md 7)."""
     paths, known = [], []
     for i in range(n):
         d = -2.0 + i  # diagonal offset of rods 1 and 4 [mm]
         rods = (d, (0.4, -0.6, 0.9, -0.1, 0.2)[i % 5], -0.2, d)  # e_LR apart from e_diag
         e_lr, e_diag = rod_indicators(rod_angles_deg(rods, LEVER_LENGTH))
-        var = (-2000.0 * e_diag, 1800.0 * e_diag)
+        var = (2000.0 * e_diag, -1800.0 * e_diag)
         sig, k = synth(rods_mm=rods, variation=var, seed=20 + i, peak=(8 + 3 * i) * 1e3)
         paths.append(write_csv(tmp_path / f"case{i:02d}.csv", sig))
         known.append(k)
@@ -607,14 +630,16 @@ def test_analyze_records_keeps_failures_and_correlates(tmp_path):
     assert len(analyses) == 5
     ok = table[table["status"] == "ok"]
     assert np.allclose(ok["e_diag_deg"], [k["e_diag"] for k in known], atol=TOL_DEG)
+    for k in range(4):
+        assert np.allclose(ok[f"e{k + 1}_mm"], [kn["rods"][k] for kn in known], atol=TOL_MM)
     from lvsim.measured import correlation_from_table
 
     corr = correlation_from_table(table)
-    # variation = -2000/+1800 Pa/deg * e_diag plus noise of a few Pa on
-    # variations of up to 1.5 kPa: r within 1e-3 of -1 / +1, slope within 1 %.
-    assert corr["bogie_1"]["r_e_diag"] == pytest.approx(-1.0, abs=1e-3)
-    assert corr["bogie_2"]["r_e_diag"] == pytest.approx(1.0, abs=1e-3)
-    assert corr["bogie_1"]["slope_pa_per_deg"] == pytest.approx(-2000.0, rel=0.01)
+    # variation = +2000/-1800 Pa/deg * e_diag plus noise of a few Pa on
+    # variations of up to 1.5 kPa: r within 1e-3 of +1 / -1, slope within 1 %.
+    assert corr["bogie_1"]["r_e_diag"] == pytest.approx(1.0, abs=1e-3)
+    assert corr["bogie_2"]["r_e_diag"] == pytest.approx(-1.0, abs=1e-3)
+    assert corr["bogie_1"]["slope_pa_per_deg"] == pytest.approx(2000.0, rel=0.01)
     assert corr["bogie_1"]["n_cases"] == 5
 
 
@@ -636,6 +661,9 @@ def test_write_analysis(tmp_path):
         "dp_after_pa_2",
         "variation_pa_1",
         "variation_pa_2",
+        "e1_mm",
+        "e4_mm",
+        "lever_rest_deg_1",
         "message",
     ):
         assert col in stored

@@ -118,7 +118,9 @@ def test_report_is_self_contained_with_figures_tables_and_parameters(study_dir):
     assert "bogie.frames_on_primary" in page and "value_table3" in page  # both vehicles
     from lvsim import Vehicle
 
-    assert Vehicle.seed().name in page and Vehicle.default().name in page
+    import html
+
+    assert html.escape(Vehicle.seed().name) in page and html.escape(Vehicle.default().name) in page
     for word in ("reproduced", "e_diag", "saturation", "-0.998"):
         assert word in page
 

@@ -39,6 +39,9 @@ from tests.conftest import TABLE3
 
 runner = CliRunner()
 SHORT = SweepSettings(duration=130.0)
+# Constant-rate loading at 4 kN/s: a 20 kN case has unloaded at 95 s, so 110 s leaves
+# more than the 10 s end window.
+RATE = SweepSettings(rate=4000.0, duration=110.0)
 
 
 def _equal(a: pd.DataFrame, b: pd.DataFrame) -> None:
@@ -106,6 +109,8 @@ def test_sweep_row_equals_lvsim_run_summary():
     summary = lvsim.simulate(lvsim.Vehicle.default(), scenario, rods).summary()
     for key in ("dp_start_pa", "dp_peak_pa", "dp_end_pa", "variation_pa"):
         assert row[f"{key}_1"] == summary[key][0] and row[f"{key}_2"] == summary[key][1]
+    for key in ("variation_warp_pa", "variation_roll_pa"):
+        assert row[key] == summary[key]
     assert row["e_diag_deg"] == summary["e_diag_deg"]
     assert row["valve_openings"] == sum(summary["valve_openings"])
     assert row["status"] == "ok" and row["message"] == ""
@@ -152,13 +157,28 @@ def test_table3_cli_writes_the_contract_and_reproduces_the_signs(tmp_path):
                 "message"):  # fmt: skip
         assert col in t.columns
     assert (t["status"] == "ok").all()
+    for col in ("variation_warp_pa", "variation_roll_pa"):
+        assert col in t.columns
+    # warp and roll parts of the same rows: the same floats combined the same way, exact
+    v1, v2 = t["variation_pa_1"].to_numpy(), t["variation_pa_2"].to_numpy()
+    np.testing.assert_array_equal(t["variation_warp_pa"], 0.5 * (v1 - v2))
+    np.testing.assert_array_equal(t["variation_roll_pa"], 0.5 * (v1 + v2))
     case8 = t[t["case"] == 8].iloc[0]
-    assert case8["variation_pa_1"] < 0.0 < case8["variation_pa_2"]  # MODEL.md section 7
+    # Rods 1 and 4 longer: e_diag > 0 gives var_1 > 0 > var_2 (MODEL.md section 7)
+    assert case8["e_diag_deg"] > 0.0
+    assert case8["variation_pa_1"] > 0.0 > case8["variation_pa_2"]
+    assert case8["variation_warp_pa"] > 0.0
     corr = json.loads((out / "correlation.json").read_text())
-    # MODEL.md section 10: strong with e_diag (the experiment: -0.998 / 0.997), weak with e_LR.
-    assert corr["bogie_1"]["r_e_diag"] < -0.9 and corr["bogie_2"]["r_e_diag"] > 0.9
+    # MODEL.md section 10: strong with e_diag, weak with e_LR; the sign is the model's
+    # (MODEL.md section 7: var_1 rises with e_diag). The experiment's -0.998 / +0.997 have
+    # the opposite sign pattern: its lever angles are sensor readings (MODEL.md section 7).
+    assert corr["bogie_1"]["r_e_diag"] > 0.9 and corr["bogie_2"]["r_e_diag"] < -0.9
     assert abs(corr["bogie_1"]["r_e_lr"]) < 0.5 and abs(corr["bogie_2"]["r_e_lr"]) < 0.5
-    assert corr["bogie_1"]["slope_pa_per_deg"] < 0.0 and corr["bogie_2"]["n_cases"] == 11
+    assert corr["bogie_1"]["slope_pa_per_deg"] > 0.0 and corr["bogie_2"]["n_cases"] == 11
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["vehicle_name"] == lvsim.Vehicle.default().name
+    assert manifest["settings"]["rate_n_per_s"] is None
+    assert manifest["settings"]["duration_s"] == 200.0
 
 
 def test_cases_csv_with_peak_force_and_vehicle_overrides(tmp_path):
@@ -197,6 +217,11 @@ def test_cases_csv_with_peak_force_and_vehicle_overrides(tmp_path):
         (["--table3", "--workers", "0"], "--workers"),
         (["--table3", "--duration", "-1"], "--duration"),
         (["--cases", "missing.csv"], "not found"),
+        (["--table3", "--rate", "0"], "--rate"),
+        (["--table3", "--rate", "-100"], "--rate"),
+        (["--table3", "--rate", "nan"], "--rate"),
+        (["--table3", "--rate", "2000", "--duration", "30"], "duration"),
+        (["--table3", "--vehicle", "sead"], "'sead'"),
     ],
 )
 def test_bad_sweep_arguments_exit_2(args, needle, tmp_path):
@@ -213,6 +238,13 @@ def test_existing_sweep_needs_resume_or_overwrite_and_same_inputs(tmp_path):
         run_sweep(random_cases(2, seed=2), tmp_path, workers=1, settings=SHORT, resume=True)
     with pytest.raises(SweepError, match="settings"):
         run_sweep(random_cases(2, seed=1), tmp_path, workers=1, resume=True)
+    with pytest.raises(SweepError, match="settings"):  # another loading rate
+        run_sweep(random_cases(2, seed=1), tmp_path, workers=1, settings=RATE, resume=True)
+    with pytest.raises(SweepError, match="vehicle"):
+        run_sweep(
+            random_cases(2, seed=1), tmp_path, workers=1, settings=SHORT, resume=True,
+            vehicle=lvsim.Vehicle.seed(),
+        )  # fmt: skip
     again = run_sweep(random_cases(2, seed=2), tmp_path, workers=1, settings=SHORT, overwrite=True)
     assert again.n_computed == 2
 
@@ -289,3 +321,48 @@ def test_dask_local_cluster_gives_the_local_results(tmp_path):
     _equal(remote.table, local.table)
     assert remote.table["status"].tolist().count("failed") == 1
     assert len(list((tmp_path / "dask" / "parts").glob("part-*.parquet"))) == 3
+
+
+# ----------------------------------------------------------------------------- loading rate
+def test_sweep_settings_rate_and_duration():
+    assert SweepSettings().duration == 200.0 and SweepSettings().rate is None
+    free = SweepSettings(rate=2000.0)
+    assert free.duration is None  # each case runs to the end of its own pattern
+    assert (
+        free.scenario(-10e3).duration
+        == lvsim.LateralLoadTest(peak_force=-10e3, rate=2000.0).duration
+    )
+    for settings in (SweepSettings(), RATE, free):
+        assert SweepSettings.from_dict(settings.to_dict()) == settings
+    assert RATE.to_dict()["rate_n_per_s"] == 4000.0
+    for bad in (0.0, -1.0, float("nan"), float("inf"), True, "fast"):
+        with pytest.raises(SweepError, match="rate"):
+            SweepSettings(rate=bad)
+
+
+def test_rate_sweep_with_per_case_peak_force_matches_lvsim_run(tmp_path):
+    csv = tmp_path / "cases.csv"
+    csv.write_text(
+        "case,e1_mm,e2_mm,e3_mm,e4_mm,peak_force_n\n1,4.9,0,0,4.9,\n2,0,4.9,4.9,0,-15000\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    r = runner.invoke(
+        app, ["sweep", "--cases", str(csv), "--rate", "4000", "--duration", "110",
+              "--vehicle", "seed", "--workers", "1", "--out", str(out), "--quiet"],
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    t = pd.read_parquet(out / "cases.parquet")
+    assert list(t["peak_force_n"]) == [20e3, -15e3] and (t["status"] == "ok").all()
+    for row, peak, rods in ((0, 20e3, (4.9, 0, 0, 4.9)), (1, -15e3, (0, 4.9, 4.9, 0))):
+        scenario = lvsim.LateralLoadTest(peak_force=peak, rate=4000.0, duration=110.0)
+        summary = lvsim.simulate(lvsim.Vehicle.seed(), scenario, rods).summary()
+        # the same case through the same compiled code: bit-identical
+        assert list(t[["variation_pa_1", "variation_pa_2"]].iloc[row]) == summary["variation_pa"]
+        assert t["variation_warp_pa"].iloc[row] == summary["variation_warp_pa"]
+        assert t["variation_roll_pa"].iloc[row] == summary["variation_roll_pa"]
+    manifest = json.loads((out / "sweep.json").read_text())
+    assert manifest["settings"]["rate_n_per_s"] == 4000.0
+    assert manifest["settings"]["duration_s"] == 110.0
+    assert manifest["vehicle_name"] == lvsim.Vehicle.seed().name
+    assert manifest["vehicle"]["bogie"]["frames_on_primary"] is False

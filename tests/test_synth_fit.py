@@ -44,13 +44,20 @@ SHORT = ForcePattern.from_points(
     [(0, 0), (10, 0), (25, 1), (55, 1), (70, 0), (120, 0)]
 )  # shape, scaled to the peak [-]
 
-# The car the calibration records are made from: the three fitted areas off the
-# default by +12 %, -10 % and +15 %; the fit starts from the default.
+# The car the calibration records are made from: the built-in default car with the
+# two LV areas off by +12 % and -10 % and the sub tank connection's laminar resistance
+# off by +15 %; the fit starts from the default. In the default car (MODEL.md 12)
+# the laminar resistance dominates the connection at the flows of a stationary
+# test, so it, not the orifice area in series with it, is what these records
+# determine: changing the orifice area by +-15 % moves the residual RMS of these
+# records by less than 0.1 Pa (against 15 Pa of noise), a 2 % change of the
+# laminar resistance by 1 Pa or more.
 TRUTH = {
     "leveling_valve.inlet_area": 2.0e-6 * 1.12,
     "leveling_valve.exhaust_area": 2.0e-6 * 0.90,
-    "sub_tank.orifice_area": 1.0e-4 * 1.15,
+    "sub_tank.laminar_resistance": 6.7e5 * 1.15,
 }
+FITTED = "alpha_in,alpha_ex,sub_tank.laminar_resistance"
 CAL_RODS = [(1.5, -0.5, 0.7, 2.0), (-1.0, 2.0, 1.0, -2.5)]  # [mm]
 
 
@@ -136,6 +143,11 @@ def test_synthetic_record_analysed_back_to_the_truth(tmp_path, rods, seed, jitte
     path = write_record(rec, tmp_path / "r.csv")
     an = analyze_record(read_record(path))
     truth = rec.truth
+    # The rods come back with their sign: at rest a lever reads minus its rod
+    # offset (MODEL.md 4) and the analysis takes e = -reading. ~1000 lever samples
+    # of 0.02 mm noise on the rest before loading: the mean is good to ~6e-4 mm;
+    # 0.005 mm is 8 sd.
+    np.testing.assert_allclose(an.rods_mm, truth["rods_mm"], rtol=0, atol=0.005)
     # Issue 4: e_diag within 0.02 deg. The rest before loading holds ~1000 lever
     # samples of 0.02 mm noise: the mean is good to ~1e-3 mm = 4e-4 deg.
     assert an.e_diag_deg == pytest.approx(truth["e_diag_deg"], abs=0.02)
@@ -146,6 +158,46 @@ def test_synthetic_record_analysed_back_to_the_truth(tmp_path, rods, seed, jitte
         tol = max(0.02 * abs(truth["variation_pa"][b]), 20.0)
         assert an.variation_pa[b] == pytest.approx(truth["variation_pa"][b], abs=tol)
     assert an.phases.peak_force_n == pytest.approx(20e3, rel=0.01)
+
+
+def test_cli_synth_diagonal_rods_analysed_back_with_their_sign(tmp_path):
+    # Rods 1 and 4 longer by 4.9 mm, loaded at 4 kN/s (ramps of 5 s, unloaded at 95 s,
+    # so a 110 s record keeps 15 s of rest for the 10 s end window), on the paper's model.
+    path = tmp_path / "diag.csv"
+    res = invoke(
+        "synth", "--rods", "4.9,0,0,4.9", "--load-rate", 4000, "--duration", 110,
+        "--vehicle", "seed", "--seed", 3, "--out", path, "--quiet",
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    truth = read_truth(path)
+    assert truth["load_rate_n_per_s"] == 4000.0 and truth["duration_s"] == 110.0
+    assert truth["vehicle_name"] == lvsim.Vehicle.seed().name
+    assert truth["vehicle_switches"] == {"bogie.frames_on_primary": False}
+    # e_diag = 4.9 mm / 150 mm > 0, and then var_1 > 0 > var_2 (MODEL.md 7)
+    assert truth["e_diag_deg"] == pytest.approx(math.degrees(4.9e-3 / 0.15), rel=1e-12)
+    assert truth["variation_pa"][0] > 0.0 > truth["variation_pa"][1]
+    v1, v2 = truth["variation_pa"]
+    assert truth["variation_warp_pa"] == 0.5 * (v1 - v2)  # the same floats: exact
+    out = tmp_path / "an"
+    res = invoke("analyze", path, "--out", out, "--quiet")
+    assert res.exit_code == 0, res.output
+    row = pd.read_parquet(out / "records.parquet").iloc[0]
+    # ~1000 lever samples of 0.02 mm noise at rest: 6e-4 mm sd; 0.005 mm is 8 sd
+    rods = [row[f"e{k}_mm"] for k in range(1, 5)]
+    np.testing.assert_allclose(rods, [4.9, 0.0, 0.0, 4.9], rtol=0, atol=0.005)
+    # the levers of the longer rods read as a low corner at rest (MODEL.md 4)
+    assert row["lever_rest_deg_1"] < 0.0 and row["lever_rest_deg_4"] < 0.0
+    # same sign and size as the truth; 0.02 deg as in the tests above
+    assert row["e_diag_deg"] == pytest.approx(truth["e_diag_deg"], abs=0.02)
+    assert row["e_diag_deg"] > 0.0
+    # the measured force ramps at 4 kN/s: the 20 kN peak about 5 s after the onset
+    # (phase detection on 50 N noise: 0.5 s)
+    assert row["peak_force_n"] == pytest.approx(20e3, rel=0.01)  # 50 N noise, 0.5 % bias
+    assert row["t_hold_start_s"] - row["t_load_start_s"] == pytest.approx(0.9 * 5.0, abs=0.5)
+    # the variation of the record is the model's (tolerance as in the tests above)
+    for b in range(2):
+        tol = max(0.02 * abs(truth["variation_pa"][b]), 20.0)
+        assert row[f"variation_pa_{b + 1}"] == pytest.approx(truth["variation_pa"][b], abs=tol)
 
 
 # ------------------------------------------------------------------ fitting helpers
@@ -203,8 +255,10 @@ def test_force_pattern_fitted_to_a_noisy_trapezoid():
 # ------------------------------------------------------------------ calibration
 
 
-def test_calibration_recovers_perturbed_valve_and_orifice_areas(calibration_records):
-    res = fit_records(calibration_records, "alpha_in,alpha_ex,alpha_sub")
+def test_calibration_recovers_perturbed_valve_areas_and_sub_tank_resistance(
+    calibration_records,
+):
+    res = fit_records(calibration_records, FITTED)
     # Issue 4: within 5 %. The start (the default car) is 12 %, 10 % and 15 % off.
     for name, true in TRUTH.items():
         assert res.fitted[name] == pytest.approx(true, rel=0.05), (name, res.fitted[name])
@@ -244,7 +298,11 @@ def test_cli_synth_analyze_fit_end_to_end(tmp_path):
     assert list(table["status"]) == ["ok", "ok"]
     for p, (_, row) in zip(paths, table.iterrows(), strict=True):
         truth = read_truth(p)
+        # the analysis' e_diag is the truth's (same sign): see the test above for 0.02 deg
         assert row["e_diag_deg"] == pytest.approx(truth["e_diag_deg"], abs=0.02)
+        rods = [row[f"e{k}_mm"] for k in range(1, 5)]
+        # ~1000 lever samples of 0.02 mm noise at rest: 6e-4 mm sd; 0.005 mm is 8 sd
+        np.testing.assert_allclose(rods, truth["rods_mm"], rtol=0, atol=0.005)
         assert row["peak_force_n"] == pytest.approx(truth["peak_force_n"], rel=0.01)
     corr = json.loads((out / "correlation.json").read_text())
     assert corr["bogie_1"]["n_cases"] == 2
@@ -280,6 +338,15 @@ def test_cli_synth_and_fit_reject_bad_options(tmp_path):
         invoke("synth", "--set", "alpha_in=-1", "--out", out), "leveling_valve.inlet_area"
     )
     assert_input_error(invoke("synth", "--jitter", 1.5, "--out", out), "jitter")
+    assert_input_error(invoke("synth", "--load-rate", 0, "--out", out), "--load-rate")
+    assert_input_error(invoke("synth", "--load-rate", "nan", "--out", out), "--load-rate")
+    pattern = tmp_path / "p.csv"
+    pattern.write_text("time_s,lateral_force_n\n0,0\n5,1\n60,0\n")
+    assert_input_error(
+        invoke("synth", "--load-rate", 500, "--pattern", pattern, "--out", out),
+        "exclude each other",
+    )
+    assert_input_error(invoke("synth", "--vehicle", "sead", "--out", out), "'sead'", "seed")
     assert not out.exists()
     rec = tmp_path / "r.csv"
     write_record(synthesize_record(pattern=SHORT, duration=120.0), rec)

@@ -16,6 +16,7 @@ __all__ = [
     "pearson_r",
     "rod_indicators",
     "rod_angles_deg",
+    "rods_from_lever_rest",
     "window_mean",
     "pressure_differences",
 ]
@@ -23,6 +24,12 @@ __all__ = [
 
 def rod_angles_deg(rods_mm: Sequence[float], lever_length: float) -> np.ndarray:
     """Rod offsets as lever angles theta_i = e_i / L_lever [deg].
+
+    Sign (MODEL.md 4): e_i > 0 is a longer rod, which holds its corner higher.
+    theta_i is the rod offset as an angle, the opposite of the lever reading
+    that the offset causes at rest (a lever reading > 0 means corner high; at
+    rest a lever with rod offset e reads lambda = -e / L, see
+    :func:`rods_from_lever_rest`).
 
     Parameters
     ----------
@@ -35,6 +42,31 @@ def rod_angles_deg(rods_mm: Sequence[float], lever_length: float) -> np.ndarray:
     return np.degrees(rods / lever_length)
 
 
+def rods_from_lever_rest(lever_rest_deg: Sequence[float], lever_length: float) -> np.ndarray:
+    """Rod offsets from the lever angles read at rest, e_i = -L_lever * lambda_i [mm].
+
+    The lever angle is lambda_i = (H_i - H_ref - e_i) / L_lever (MODEL.md 4;
+    > 0: corner high). At rest, with the corner at its reference height, a
+    lever reads lambda_i = -e_i / L_lever: a longer rod (e_i > 0, which holds
+    its corner higher) reads as a low corner. In lever-tip displacement the
+    rod offset is minus the tip reading, e_i = -(L_lever lambda_i).
+
+    Parameters
+    ----------
+    lever_rest_deg : sequence of float
+        Lever angles at rest (any shape; the levers along the last axis) [deg].
+    lever_length : float
+        Lever length [m].
+
+    Returns
+    -------
+    ndarray
+        Rod offsets e_i as lever-tip displacement [mm], the shape of the input.
+    """
+    lam = np.radians(np.asarray(lever_rest_deg, dtype=float))
+    return -lam * lever_length * 1e3
+
+
 def rod_indicators(angles_deg: Sequence[float]) -> tuple[float, float]:
     """Left/right and diagonal difference of the LV rod angles (seed Eq. 5, 6) [deg].
 
@@ -42,6 +74,10 @@ def rod_indicators(angles_deg: Sequence[float]) -> tuple[float, float]:
     e_diag = (theta_1 + theta_4)/2 - (theta_2 + theta_3)/2
 
     Positions: 1 bogie 1 left, 2 bogie 1 right, 3 bogie 2 left, 4 bogie 2 right.
+    The angles are the rod offsets theta_i = e_i / L_lever (:func:`rod_angles_deg`;
+    e_i > 0 longer rod, holds its corner higher), not the lever readings at
+    rest, which have the opposite sign; so e_diag > 0 when rods 1 and 4 are
+    longer, and then var_1 > 0, var_2 < 0 (MODEL.md 7).
     """
     th = np.asarray(angles_deg, dtype=float)
     if th.shape[-1] != 4:

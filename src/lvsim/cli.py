@@ -2,6 +2,13 @@
 
 Exit codes: 0 success, 2 invalid input (one line on stderr naming the field or
 option, no traceback), 1 the simulation failed (with the reason).
+
+Every command that takes a vehicle takes ``--vehicle NAME|FILE.toml``: a
+built-in vehicle (``lvsim vehicle --list``: ``default``, the car as built, and
+``seed``, the paper's model) or a vehicle TOML file; without it, ``default``.
+Rod offsets ``--rods E1,E2,E3,E4`` are at the lever tip [mm]; e > 0 is a longer
+rod, which holds its corner higher (MODEL.md 4); a lever reading > 0 means
+its corner is high.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from typing import Annotated
 
 import typer
 
-from lvsim.params import Vehicle, VehicleError
+from lvsim.params import BUILTIN_VEHICLES, Vehicle, VehicleError
 from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError
 from lvsim.simulation import SimulationError, SolverOptions, simulate, validate_rods
 
@@ -95,8 +102,36 @@ def parse_rods(text: str) -> tuple[float, float, float, float]:
         raise InputError(f"--rods: {exc}") from None
 
 
-def load_vehicle(path: Path | None) -> Vehicle:
-    return Vehicle.default() if path is None else Vehicle.from_toml(path)
+def load_vehicle(value: str | Path | None) -> Vehicle:
+    """The vehicle of a ``--vehicle`` option: a built-in name or a TOML file; None: default.
+
+    Raises
+    ------
+    InputError
+        The value is neither a built-in name nor an existing file, or the file
+        is not a valid vehicle; the message names the value and what is allowed.
+    """
+    if value is None:
+        return Vehicle.default()
+    return _load_named_vehicle("--vehicle", value)
+
+
+def _load_named_vehicle(option: str, value: str | Path | None) -> Vehicle | None:
+    """A vehicle option's vehicle (built-in name or TOML file); None stays None."""
+    if value is None:
+        return None
+    text = str(value).strip()
+    names = ", ".join(BUILTIN_VEHICLES)
+    if text.lower() not in BUILTIN_VEHICLES and not Path(text).exists():
+        what = "no such vehicle file" if text.lower().endswith(".toml") else "unknown vehicle"
+        raise InputError(
+            f"{option} {text!r}: {what}; give a built-in vehicle ({names}) or a vehicle "
+            ".toml file (`lvsim vehicle --list`, `lvsim vehicle --write FILE.toml`)"
+        )
+    try:
+        return Vehicle.load(text)
+    except VehicleError as exc:
+        raise InputError(f"{option} {text!r}: {exc}") from None
 
 
 def _check_finite(name: str, value: float | None) -> None:
@@ -110,12 +145,40 @@ def _positive(name: str, value: float | None) -> None:
         raise InputError(f"{name} = {value:g}: must be > 0")
 
 
+def _check_load_rate(name: str, rate: float | None, pattern: Path | None) -> None:
+    """A loading rate [N/s]: finite, > 0, and not together with a force pattern file."""
+    if rate is None:
+        return
+    if not math.isfinite(rate) or rate <= 0.0:
+        raise InputError(f"{name} = {rate:g}: the loading rate must be a finite number > 0 N/s")
+    if pattern is not None:
+        raise InputError(
+            f"{name} and --pattern exclude each other: a constant-rate test builds its own "
+            "force pattern (ramp to the peak and back at that rate)"
+        )
+
+
 VehicleOpt = Annotated[
-    Path | None, typer.Option("--vehicle", help="vehicle TOML file (default: built-in vehicle)")
+    str | None,
+    typer.Option(
+        "--vehicle",
+        metavar="NAME|FILE.toml",
+        help="built-in vehicle (" + ", ".join(BUILTIN_VEHICLES) + "; `lvsim vehicle --list`) "
+        "or a vehicle TOML file; default: default",
+    ),
 ]
 RodsOpt = Annotated[
-    str, typer.Option("--rods", help="LV rod offsets E1,E2,E3,E4 at the lever tip [mm]")
+    str,
+    typer.Option(
+        "--rods",
+        help="LV rod offsets E1,E2,E3,E4 at the lever tip [mm]; > 0: longer rod, holds its "
+        "corner higher",
+    ),
 ]
+LoadRateHelp = (
+    "load to the peak force and back at this constant rate [N/s] (10 s rest, ramp, 75 s "
+    "hold, ramp, 85 s rest; the 20 kN default pattern is 1333.33 N/s); not with --pattern"
+)
 
 
 @app.command()
@@ -131,7 +194,11 @@ def run(
         Path | None,
         typer.Option("--pattern", help="force series CSV with columns time_s,lateral_force_n"),
     ] = None,
-    duration: Annotated[float, typer.Option("--duration", help="simulated time [s]")] = 200.0,
+    rate: Annotated[float | None, typer.Option("--rate", "--load-rate", help=LoadRateHelp)] = None,
+    duration: Annotated[
+        float | None,
+        typer.Option("--duration", help="simulated time [s] (default 200, or the --rate pattern)"),
+    ] = None,
     end_window: Annotated[
         float, typer.Option("--end-window", help="window of the end mean of dP [s]")
     ] = 10.0,
@@ -149,10 +216,18 @@ def run(
     """Simulate the stationary lateral-force test and write time series and summary."""
     rods_mm = parse_rods(rods)
     _check_finite("--peak-force", peak_force)
+    _check_load_rate("--rate", rate, pattern)
     _positive("--duration", duration)
     _positive("--end-window", end_window)
     veh = load_vehicle(vehicle)
-    if pattern is not None:
+    if rate is not None:
+        scenario = LateralLoadTest(
+            peak_force=20e3 if peak_force is None else peak_force,
+            rate=rate,
+            duration=duration,
+            end_window=end_window,
+        )
+    elif pattern is not None:
         force_pattern = ForcePattern.from_csv(pattern)
         scenario = LateralLoadTest(
             peak_force=peak_force if peak_force is not None else force_pattern.peak_force,
@@ -171,10 +246,10 @@ def run(
     result = simulate(veh, scenario, rods_mm, options)
     summary = result.write(out, csv=csv)
     if not quiet:
-        _print_summary(summary, out)
+        _print_summary(summary, out, veh)
 
 
-def _print_summary(summary: dict, out: Path) -> None:
+def _print_summary(summary: dict, out: Path, vehicle: Vehicle | None = None) -> None:
     from rich.console import Console
     from rich.table import Table
 
@@ -192,6 +267,8 @@ def _print_summary(summary: dict, out: Path) -> None:
         table.add_row(label, f"{v[0] / 1e3:.3f}", f"{v[1] / 1e3:.3f}")
     console = Console()
     console.print(table)
+    if vehicle is not None:
+        console.print(f"vehicle: {vehicle.name}", highlight=False)
     console.print(
         f"rods {summary['rods_mm']} mm, e_LR = {summary['e_lr_deg']:.3f} deg, "
         f"e_diag = {summary['e_diag_deg']:.3f} deg; max roll {summary['max_roll_deg']:.3f} deg, "
@@ -210,8 +287,21 @@ def vehicle_cmd(
     ] = None,
     vehicle: VehicleOpt = None,
     show: Annotated[bool, typer.Option("--show", help="print the vehicle as TOML")] = False,
+    list_: Annotated[
+        bool, typer.Option("--list", help="list the built-in vehicles with their descriptions")
+    ] = False,
 ) -> None:
-    """Write the default (or a given) vehicle as an editable TOML file, or check one."""
+    """Write the default (or a given) vehicle as an editable TOML file, or check one.
+
+    --list prints the built-in vehicles; --vehicle seed --write f.toml writes
+    the built-in seed vehicle's file.
+    """
+    if list_:
+        width = max(len(n) for n in BUILTIN_VEHICLES)
+        for name, description in BUILTIN_VEHICLES.items():
+            typer.echo(f"{name:<{width}}  {description}")
+        if write is None and not show and vehicle is None:
+            return
     veh = load_vehicle(vehicle)
     if write is not None:
         veh.to_toml(write)
@@ -220,26 +310,58 @@ def vehicle_cmd(
         typer.echo(veh.to_toml(), nl=False)
 
 
+def _switch_value(vehicle: Vehicle, dotted: str) -> bool:
+    section, field_name = dotted.split(".", 1)
+    return bool(getattr(getattr(vehicle, section), field_name))
+
+
 @app.command("params")
+@handle_errors
 def params_cmd(
     as_json: Annotated[bool, typer.Option("--json", help="machine-readable output")] = False,
+    vehicle: VehicleOpt = None,
 ) -> None:
-    """List every vehicle parameter with its allowed range and unit."""
+    """List every vehicle parameter with its allowed range and unit, then the on/off switches.
+
+    The value column is the chosen vehicle's (--vehicle; default: the built-in
+    default). In --json, "default" is the built-in default vehicle's value and
+    "value" the chosen vehicle's; switches have "lower" and "upper" null and
+    "kind" "switch".
+    """
     fields = Vehicle.numeric_fields()
+    switches = Vehicle.switch_fields()
     default = Vehicle.default()
+    veh = load_vehicle(vehicle)
     if as_json:
-        typer.echo(
-            json.dumps(
-                {
-                    k: {"default": default.value(k), "lower": lo, "upper": hi, "doc": doc}
-                    for k, (lo, hi, doc) in fields.items()
-                },
-                indent=2,
-            )
-        )
+        data: dict[str, dict] = {
+            k: {
+                "default": default.value(k),
+                "lower": lo,
+                "upper": hi,
+                "doc": doc,
+                "value": veh.value(k),
+                "kind": "number",
+            }
+            for k, (lo, hi, doc) in fields.items()
+        }
+        for k, doc in switches.items():
+            data[k] = {
+                "default": _switch_value(default, k),
+                "lower": None,
+                "upper": None,
+                "doc": doc,
+                "value": _switch_value(veh, k),
+                "kind": "switch",
+            }
+        typer.echo(json.dumps(data, indent=2))
         return
+    if vehicle is not None:
+        typer.echo(f"# vehicle: {veh.name}")
     for name, (lo, hi, doc) in fields.items():
-        typer.echo(f"{name:40s} {default.value(name):<12g} [{lo:g}, {hi:g}]  {doc}")
+        typer.echo(f"{name:40s} {veh.value(name):<12g} [{lo:g}, {hi:g}]  {doc}")
+    for name, doc in switches.items():
+        value = "true" if _switch_value(veh, name) else "false"
+        typer.echo(f"{name:40s} {value:<12s} [true, false]  {doc}")
 
 
 @app.command("sweep")
@@ -266,6 +388,15 @@ def sweep_cmd(
         float,
         typer.Option("--peak-force", help="peak lateral force of cases without their own [N]"),
     ] = 20000.0,
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            "--rate",
+            "--load-rate",
+            help="load every case to its peak force and back at this constant rate [N/s] "
+            "(10 s rest, ramp, 75 s hold, ramp, 85 s rest)",
+        ),
+    ] = None,
     workers: Annotated[
         int | None, typer.Option("--workers", help="local worker processes (default: all cores)")
     ] = None,
@@ -279,7 +410,12 @@ def sweep_cmd(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="discard an earlier sweep in --out")
     ] = False,
-    duration: Annotated[float, typer.Option("--duration", help="simulated time [s]")] = 200.0,
+    duration: Annotated[
+        float | None,
+        typer.Option(
+            "--duration", help="simulated time [s] (default 200, or each case's --rate pattern)"
+        ),
+    ] = None,
     end_window: Annotated[
         float, typer.Option("--end-window", help="window of the end mean of dP [s]")
     ] = 10.0,
@@ -291,7 +427,9 @@ def sweep_cmd(
     """Simulate many rod settings; write DIR/cases.parquet and DIR/correlation.json.
 
     A failed case is recorded (status failed, with its message) and the sweep
-    goes on; the exit code stays 0 and the summary counts the failures.
+    goes on; the exit code stays 0 and the summary counts the failures. The
+    vehicle's name and the settings (peak force, loading rate, duration, end
+    window, solver) are recorded in DIR/sweep.json.
     """
     from lvsim import sweep
 
@@ -304,6 +442,7 @@ def sweep_cmd(
     if chunk_size is not None and chunk_size < 1:
         raise InputError(f"--chunk-size = {chunk_size}: must be >= 1")
     _check_finite("--peak-force", peak_force)
+    _check_load_rate("--rate", rate, None)
     _positive("--duration", duration)
     _positive("--end-window", end_window)
     veh = load_vehicle(vehicle)
@@ -315,7 +454,7 @@ def sweep_cmd(
         else:
             table = sweep.read_cases_csv(cases)
         settings = sweep.SweepSettings(
-            peak_force=peak_force, duration=duration, end_window=end_window
+            peak_force=peak_force, duration=duration, end_window=end_window, rate=rate
         )
         result = sweep.run_sweep(
             table,
@@ -379,7 +518,24 @@ def paper_cmd(
     quick: Annotated[
         bool, typer.Option("--quick", help="reduced study for smoke tests (under a minute)")
     ] = False,
-    vehicle: VehicleOpt = None,
+    vehicle: Annotated[
+        str | None,
+        typer.Option(
+            "--vehicle",
+            metavar="NAME|FILE.toml",
+            help="built-in vehicle (" + ", ".join(BUILTIN_VEHICLES) + ") or a vehicle TOML "
+            "file of the experiment-like parts (Monte Carlo, peak force), and of Table 3 too "
+            "unless --simulation-vehicle is given; default: default (Table 3 then on seed)",
+        ),
+    ] = None,
+    simulation_vehicle: Annotated[
+        str | None,
+        typer.Option(
+            "--simulation-vehicle",
+            metavar="NAME|FILE.toml",
+            help="vehicle of Table 3 and Fig. 4, 5 (default: seed, or --vehicle when given)",
+        ),
+    ] = None,
     mc_cases: Annotated[
         int | None,
         typer.Option("--mc-cases", help="Monte Carlo cases (default 1000, quick 40)"),
@@ -390,7 +546,13 @@ def paper_cmd(
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars, no summary")] = False,
 ) -> None:
-    """Run the seed paper's study: Fig. 4, 5, 8, a Monte Carlo, and DIR/report.html."""
+    """Run the seed paper's study: Fig. 4, 5, 8, a Monte Carlo, and DIR/report.html.
+
+    Without --vehicle the simulation figures (Table 3, Fig. 4, 5) run on the
+    paper's model (seed) and the experiment-like parts on the car as built
+    (default); --vehicle runs everything on that vehicle, --simulation-vehicle
+    sets the vehicle of the simulation figures.
+    """
     import dataclasses
 
     from lvsim import paper, sweep
@@ -401,13 +563,20 @@ def paper_cmd(
         raise InputError(f"--seed = {seed}: must be >= 0")
     if workers is not None and workers < 1:
         raise InputError(f"--workers = {workers}: must be >= 1")
-    veh = load_vehicle(vehicle)
+    # None lets the study choose: seed for the simulation figures, default for the rest
+    veh = load_vehicle(vehicle) if vehicle is not None else None
+    sim_veh = _load_named_vehicle("--simulation-vehicle", simulation_vehicle)
     plan = paper.PaperPlan.quick(seed) if quick else paper.PaperPlan(seed=seed)
     if mc_cases is not None:
         plan = dataclasses.replace(plan, montecarlo_cases=mc_cases)
     try:
         study = paper.run_paper_study(
-            out, vehicle=veh, plan=plan, workers=workers, progress=not quiet
+            out,
+            vehicle=veh,
+            simulation_vehicle=sim_veh,
+            plan=plan,
+            workers=workers,
+            progress=not quiet,
         )
     except sweep.SweepError as exc:
         raise InputError(str(exc)) from None
@@ -493,10 +662,13 @@ def analyze_cmd(
 ) -> None:
     """Analyse measured stationary-test records: dP before/after, variation, e_LR, e_diag.
 
-    Writes DIR/records.parquet, DIR/correlation.json, figures and
-    DIR/analysis.html. A record that cannot be analysed is kept in the table
-    (status failed, with its message) and named on stderr; the exit code is
-    then 2, after the good records are written.
+    The rod offsets are read from the levers at rest, e_i = -L * lambda_i (a
+    lever reading > 0: corner high; e > 0: longer rod, holds its corner
+    higher), and e_LR, e_diag come from them. Writes DIR/records.parquet,
+    DIR/correlation.json, figures and DIR/analysis.html. A record that cannot
+    be analysed is kept in the table (status failed, with its message) and
+    named on stderr; the exit code is then 2, after the good records are
+    written.
     """
     from lvsim import measured
 
@@ -557,9 +729,23 @@ def synth_cmd(
         Path | None,
         typer.Option("--pattern", help="force shape CSV time_s,lateral_force_n (scaled to peak)"),
     ] = None,
-    duration: Annotated[float, typer.Option("--duration", help="record length [s]")] = 200.0,
+    load_rate: Annotated[
+        float | None,
+        typer.Option(
+            "--load-rate",
+            help=LoadRateHelp + " (--rate is the sampling rate here)",
+        ),
+    ] = None,
+    duration: Annotated[
+        float | None,
+        typer.Option(
+            "--duration", help="record length [s] (default 200, or the --load-rate pattern)"
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="seed of every random draw")] = 0,
-    rate: Annotated[float, typer.Option("--rate", help="sampling rate [Hz]")] = 100.0,
+    rate: Annotated[
+        float, typer.Option("--rate", "--sample-rate", help="sampling rate [Hz]")
+    ] = 100.0,
     jitter: Annotated[
         float, typer.Option("--jitter", help="timing jitter, share of the interval [0, 1)")
     ] = 0.3,
@@ -583,14 +769,18 @@ def synth_cmd(
 ) -> None:
     """Write a synthetic measured record: the model seen through noisy sensors.
 
-    Columns time [s], force [kN], p1..p4 [kPa] (gauge), lever1..4 [mm]; the
-    truth (rods, e_diag, the model's variation, sensor settings) is in a
-    '# truth:' comment line on top. `lvsim analyze` and `lvsim fit` read it.
+    Columns time [s], force [kN], p1..p4 [kPa] (gauge), lever1..4 [mm] (lever-tip
+    displacement, > 0 corner high; at rest a lever reads minus its rod offset);
+    the truth (rods, e_diag, the model's variation, sensor settings) is in a
+    '# truth:' comment line on top. `lvsim analyze` and `lvsim fit` read it
+    and recover the rods as e_i = -(lever reading at rest). Here --rate is the
+    sampling rate [Hz]; the loading rate is --load-rate [N/s].
     """
     from lvsim import synth
 
     rods_mm = parse_rods(rods)
     _check_finite("--peak-force", peak_force)
+    _check_load_rate("--load-rate", load_rate, pattern)
     _positive("--duration", duration)
     if seed < 0:
         raise InputError(f"--seed = {seed}: must be >= 0")
@@ -610,7 +800,7 @@ def synth_cmd(
         dropouts=dropouts,
     )
     record = synth.synthesize_record(
-        veh, rods_mm, peak_force, force_pattern, duration, sensors, seed=seed
+        veh, rods_mm, peak_force, force_pattern, duration, sensors, seed=seed, load_rate=load_rate
     )
     synth.write_record(record, out)
     if not quiet:
@@ -671,7 +861,8 @@ def fit_cmd(
     """Fit vehicle parameters to measured records by robust least squares.
 
     Each record is simulated with its own measured force and the rod offsets
-    read from its levers at rest; the residuals are the pressure changes and
+    read from its levers at rest (e_i = -L * lambda_i: a longer rod, e > 0,
+    reads as a low corner); the residuals are the pressure changes and
     lever displacements on a fixed grid. Writes DIR/fit_summary.json,
     DIR/fitted_vehicle.toml, DIR/fit_channels.parquet, DIR/fit_overlay.png and
     DIR/fit.html.

@@ -9,9 +9,13 @@ Model inputs from the record
 Each record is simulated with its own inputs: the measured lateral force
 (re-zeroed on the rest before loading, then *fitted* by a piecewise-linear
 pattern, :func:`force_pattern_from_record`) and the rod offsets e_i from the
-lever readings at rest before loading (MODEL.md 4: at rest the lever reading
-is the rod offset). The model starts in static equilibrium, as the car does
-before the test.
+lever readings at rest before loading. The lever angle is
+lambda_i = (H_i - H_ref - e_i) / L_lever (MODEL.md 4; a reading > 0: corner
+high), so at rest, the corner at its reference height, a lever reads
+lambda_i = -e_i / L_lever, and the rod offset is minus the lever-tip reading,
+e_i = -L_lever * lambda_i (e_i > 0: longer rod, which holds its corner
+higher; :attr:`lvsim.measured.RecordAnalysis.rods_mm`). The model starts in
+static equilibrium, as the car does before the test.
 
 Why the force is fitted and not copied: the lightly damped lateral/roll mode
 of the car body keeps the levers swinging across the dead-zone boundary
@@ -69,8 +73,19 @@ valve decision, after which the two trajectories part. The robust loss keeps
 such stretches from dominating. On synthetic records (12 fits of two
 random 120 s records each, pressure noise 100 or 300 Pa, the three areas
 started 3-16 % off) the valve areas came back within 0.5 % and the sub tank
-orifice within 4.3 % (10 of 12 within 1.6 %), at 100-280 evaluations. Fit
-several records: their valve events part at different times.
+orifice within 4.3 % (10 of 12 within 1.6 %), at 100-280 evaluations (figures
+for a car with the seed's pure orifice). Fit several records: their valve
+events part at different times.
+
+Which parameters a record determines depends on the car. In the built-in
+``default`` car (MODEL.md 12) the sub tank connection has a laminar resistance
+in series with the orifice, and at the flows of a stationary test the laminar
+term dominates: on two 120 s synthetic records, changing ``alpha_sub`` by
++-15 % moved the residual RMS by less than 0.1 Pa (15 Pa of noise), so the fit
+returns it with a large standard error and it can sit 10 % off;
+``sub_tank.laminar_resistance`` (2 % moves the RMS by 1 Pa or more) and the
+two valve areas came back within 0.6 %. Fit ``alpha_sub`` on a car whose
+connection is the orifice (``seed``, or ``sub_tank.laminar_resistance = 0``).
 
 Parameters and derivatives
 --------------------------
@@ -342,7 +357,9 @@ class FitTarget:
         Simulated time, the record's span [s]; model time 0 is the record's
         first sample.
     rods_mm : 4 floats
-        Rod offsets from the lever readings at rest before loading [mm].
+        Rod offsets e_1..e_4 at the lever tip from the lever readings at rest
+        before loading, e_i = -L_lever * lambda_rest_i [mm]; e > 0: longer rod,
+        holds its corner higher.
     pattern : ForcePattern
         Lateral force, re-zeroed and simplified, on model time [N].
     grid_s : array (g,)
@@ -350,11 +367,11 @@ class FitTarget:
     pressure_change_pa : array (g, 4)
         Measured p_i minus its mean over the rest before loading, bin means [Pa].
     lever_mm : array (g, 4)
-        Measured lever-tip displacement, bin means [mm].
+        Measured lever-tip displacement, bin means [mm]; > 0: corner high.
     variation_pa : array (2,)
         Measured variation per bogie (``analyze_record``) [Pa].
     e_diag_deg : float
-        Measured diagonal rod indicator [deg].
+        Diagonal rod indicator of the record, from ``rods_mm`` [deg].
     stage_ends_s : dict
         End of each fitting stage (:data:`STAGES`) on model time [s].
     """
@@ -676,7 +693,7 @@ def prepare_target(
     p_grid = bin_means(tm, p - p_rest, grid, o.grid_step_s)
     lever_mm = np.radians(rec.lever_angles_deg(lever)) * lever * 1e3
     l_grid = bin_means(tm, lever_mm, grid, o.grid_step_s)
-    rods = tuple(float(x) for x in np.radians(an.lever_rest_deg) * lever * 1e3)
+    rods = tuple(float(x) for x in an.rods_mm)  # e_i = -L * lambda_rest_i (MODEL.md 4)
     pattern = force_pattern_from_record(tm, an.force_n, o.force_tolerance_n)
     ph = an.phases
     ends = {

@@ -6,9 +6,9 @@ displacement sensors on the four LV levers, sampled against time. This module
 reads such records onto the canonical channel names, finds the test phases
 from the force channel and computes the same quantities as the model
 (MODEL.md section 7): dP per bogie before loading and after unloading, the
-variation amount, the peak lateral force, the lever angles at rest and
-e_LR / e_diag (seed Eq. 5, 6); over many records the correlations (seed
-Fig. 7, 8).
+variation amount, the peak lateral force, the lever angles at rest, the rod
+offsets they reveal and e_LR / e_diag (seed Eq. 5, 6); over many records the
+correlations (seed Fig. 7, 8).
 
 Canonical channels (SI inside, lever channels in mm or deg)
 -----------------------------------------------------------
@@ -19,6 +19,15 @@ Canonical channels (SI inside, lever channels in mm or deg)
 positive lever reading is the lever turned as if its corner were higher
 (MODEL.md 4); a sensor mounted the other way round needs ``scale = -1`` in a
 mapping file.
+
+Rod offsets from the levers (MODEL.md 4): the lever angle is
+lambda_i = (H_i - H_ref - e_i) / L_lever, so at rest, with the corners at
+their reference height, a lever reads lambda_i = -e_i / L_lever: a longer rod
+(e_i > 0, which holds its corner higher) reads as a low corner. The analysis
+therefore takes the rod offsets as e_i = -L_lever * lambda_rest_i (as lever-tip
+displacement: e_i = minus the tip reading at rest), and e_LR, e_diag from
+those rod offsets, theta_i = e_i / L_lever; so a record of a car with rods 1
+and 4 longer has e_diag > 0, as the model's rod indicators do.
 
 Column names and units
 ----------------------
@@ -92,8 +101,8 @@ What is assumed about the data
   record; it enters dP before/after but cancels in the variation (after -
   before). Lever channels are taken as given: their zero is taken to be the
   nominal lever position (the centre of the dead zone), so a lever sensor's
-  zero error goes straight into e_LR and e_diag; correct it with a mapping
-  ``offset``. The force channel is re-zeroed on the rest before loading (its
+  zero error goes straight into the rod offsets, e_LR and e_diag; correct it
+  with a mapping ``offset``. The force channel is re-zeroed on the rest before loading (its
   mean there is subtracted and reported as ``force_offset_n``); this needs the
   record to start at rest, i.e. the raw force there below ``rest_fraction`` of
   the peak, otherwise the record is rejected (give an ``offset`` then).
@@ -127,6 +136,7 @@ from lvsim.analysis import (
     pressure_differences,
     rod_angles_deg,
     rod_indicators,
+    rods_from_lever_rest,
     window_mean,
 )
 
@@ -1367,9 +1377,15 @@ class RecordAnalysis:
         dP per bogie, mean over the rest before loading, mean over the last
         ``end_window_s`` of the final rest, and after - before [Pa].
     lever_rest_deg : array (4,)
-        Lever angles, mean over the rest before loading [deg].
+        Lever angles, mean over the rest before loading [deg]; > 0: corner
+        high (MODEL.md 4).
+    rods_mm : array (4,)
+        Rod offsets e_1..e_4 as lever-tip displacement read from the levers at
+        rest, e_i = -L_lever * lambda_rest_i [mm]; e > 0: longer rod, which
+        holds its corner higher.
     e_lr_deg, e_diag_deg : float
-        Seed Eq. 5, 6 from ``lever_rest_deg`` [deg].
+        Seed Eq. 5, 6 from the rod offsets ``rods_mm`` as angles e_i / L_lever
+        [deg] (the opposite sign of the lever readings at rest).
     end_window_s, lever_length_m : float
         Settings used [s], [m].
     time_s, force_n, dp_pa : arrays
@@ -1385,6 +1401,7 @@ class RecordAnalysis:
     dp_after_pa: np.ndarray
     variation_pa: np.ndarray
     lever_rest_deg: np.ndarray
+    rods_mm: np.ndarray
     e_lr_deg: float
     e_diag_deg: float
     end_window_s: float
@@ -1410,6 +1427,8 @@ class RecordAnalysis:
         }
         for k in range(4):
             row[f"lever_rest_deg_{k + 1}"] = float(self.lever_rest_deg[k])
+        for k in range(4):
+            row[f"e{k + 1}_mm"] = float(self.rods_mm[k])
         for b in range(2):
             row[f"dp_before_pa_{b + 1}"] = float(self.dp_before_pa[b])
         for b in range(2):
@@ -1449,6 +1468,7 @@ TABLE_COLUMNS: tuple[str, ...] = tuple(
         "e_diag_deg",
     ]
     + [f"lever_rest_deg_{k}" for k in range(1, 5)]
+    + [f"e{k}_mm" for k in range(1, 5)]
     + [
         "dp_before_pa_1",
         "dp_before_pa_2",
@@ -1471,7 +1491,11 @@ TABLE_COLUMNS: tuple[str, ...] = tuple(
     ]
 )
 """Columns of the records table, in order. Units in the names; the
-``variation_per_e_diag`` columns are NaN where e_diag is 0."""
+``variation_per_e_diag`` columns are NaN where e_diag is 0. ``lever_rest_deg_k``
+are the lever readings at rest (> 0: corner high), ``ek_mm`` the rod offsets
+they reveal, e_k = -L_lever * lambda_rest_k (> 0: longer rod, holds its corner
+higher; the names of the rod columns of a sweep's case table); e_LR and e_diag
+come from the rod offsets."""
 
 
 def _check_settings(end_window: float, lever_length: float) -> None:
@@ -1498,7 +1522,8 @@ def analyze_record(
         The "after" dP is the mean over the last ``end_window`` of the final
         rest [s]; the final rest must last at least this long.
     lever_length : float, default 0.150
-        LV lever length converting lever-tip displacement to angle [m].
+        LV lever length converting lever-tip displacement to angle and lever
+        angles to rod offsets [m].
     phases : PhaseOptions, optional
 
     Returns
@@ -1534,15 +1559,22 @@ def analyze_record(
     dp = pressure_differences(record.pressures_pa)
     dp_before = window_mean(t, dp, ph.t_start_s, ph.t_load_start_s)
     dp_after = window_mean(t, dp, ph.t_end_s - end_window, ph.t_end_s)
-    # Lever means in the channels' own units, then to angles: mm via analysis.rod_angles_deg.
+    # Lever means in the channels' own units, then to angles (mm via analysis.rod_angles_deg)
+    # and to rod offsets: at rest a lever reads minus its rod offset (MODEL.md 4).
     lever_rest = np.empty(4)
+    rods = np.empty(4)
     for k in range(1, 5):
         col = record.lever_channel(k)
         mean = float(
             window_mean(t, record.data[col].to_numpy(float), ph.t_start_s, ph.t_load_start_s)
         )
-        lever_rest[k - 1] = rod_angles_deg([mean], lever_length)[0] if col.endswith("_mm") else mean
-    e_lr, e_diag = rod_indicators(lever_rest)
+        if col.endswith("_mm"):
+            lever_rest[k - 1] = rod_angles_deg([mean], lever_length)[0]
+            rods[k - 1] = -mean
+        else:
+            lever_rest[k - 1] = mean
+            rods[k - 1] = rods_from_lever_rest([mean], lever_length)[0]
+    e_lr, e_diag = rod_indicators(rod_angles_deg(rods, lever_length))
     return RecordAnalysis(
         name=record.name,
         source=record.source,
@@ -1552,6 +1584,7 @@ def analyze_record(
         dp_after_pa=np.asarray(dp_after, dtype=float),
         variation_pa=np.asarray(dp_after - dp_before, dtype=float),
         lever_rest_deg=lever_rest,
+        rods_mm=rods,
         e_lr_deg=float(e_lr),
         e_diag_deg=float(e_diag),
         end_window_s=float(end_window),
@@ -1721,8 +1754,10 @@ def write_analysis(
         f"{end_window:g} s, lever length {lever_length:g} m.",
         "Variation = dP after unloading (mean over the last end window of the final rest) "
         "minus dP before loading (mean over the rest before loading), dP_1 = p1 - p2, "
-        "dP_2 = p3 - p4; e_LR, e_diag from the lever angles at rest before loading "
-        "(seed Eq. 5, 6).",
+        "dP_2 = p3 - p4; rod offsets e_i = -L_lever * lambda_i from the lever angles "
+        "lambda_i at rest before loading (e > 0: longer rod, holds its corner higher; a "
+        "lever reading > 0: corner high), and e_LR, e_diag from the rod offsets (seed "
+        "Eq. 5, 6).",
     ]
     sections: list[tuple[str, list[Any]]] = [
         ("Summary", summary),

@@ -5,6 +5,11 @@ for every row of a case table and collects one summary row per case::
 
     cases (DataFrame) -> chunks -> workers (local processes or Dask) -> parts -> table
 
+Every case has the same loading (:class:`SweepSettings`): the default pattern
+(MODEL.md section 8) scaled to the case's peak force, or with ``rate`` a
+constant-rate ramp to the peak and back (MODEL.md section 12). Rod offsets are
+e_i at the lever tip, e > 0 a longer rod that holds its corner higher.
+
 Case tables
     :func:`table3_cases` (the 11 conditions of MODEL.md section 9),
     :func:`random_cases` (rod offsets drawn uniformly within +-4.9 mm) and
@@ -115,6 +120,8 @@ OUTPUT_COLUMNS = (
     "dp_end_pa_2",
     "variation_pa_1",
     "variation_pa_2",
+    "variation_warp_pa",
+    "variation_roll_pa",
     "max_roll_deg",
     "max_lateral_mm",
     "valve_openings",
@@ -122,7 +129,13 @@ OUTPUT_COLUMNS = (
     "status",
     "message",
 )
-"""Columns a sweep adds to the inputs of each case (pressures [Pa], angles [deg])."""
+"""Columns a sweep adds to the inputs of each case (pressures [Pa], angles [deg]).
+
+``variation_warp_pa`` = (var_1 - var_2)/2 is the diagonal part of the variation
+(opposite on the two bogies: an internal force that unloads wheels) and
+``variation_roll_pa`` = (var_1 + var_2)/2 the part with the same sign on both
+(:func:`lvsim.results.warp_and_roll`). ``e_lr_deg``, ``e_diag_deg`` come from the
+rod offsets (e > 0: longer rod, holds its corner higher)."""
 
 _FLOAT_OUTPUTS = tuple(
     c for c in OUTPUT_COLUMNS if c not in ("valve_openings", "status", "message")
@@ -148,50 +161,83 @@ class SweepSettings:
     Parameters
     ----------
     peak_force : float, default 20e3
-        Peak lateral force of the default pattern (MODEL.md section 8) for
-        cases without their own ``peak_force_n`` [N]; negative pushes right.
-    duration : float, default 200.0
-        Simulated time of each case [s].
+        Peak lateral force for cases without their own ``peak_force_n`` [N];
+        negative pushes right.
+    duration : float, optional
+        Simulated time of each case [s]. Default 200 s; with ``rate``, the end
+        of each case's constant-rate pattern (which depends on its peak force).
     end_window : float, default 10.0
         Window of the end mean of dP [s].
     options : SolverOptions
         Integrator settings (the defaults of ``lvsim run``).
+    rate : float, optional
+        Load every case to its peak force and back at this constant rate
+        [N/s], > 0 (``LateralLoadTest(rate=...)``: 10 s at rest, ramp, 75 s
+        hold, ramp, 85 s at rest). Default: the 20 kN pattern of MODEL.md
+        section 8 scaled to the peak (fixed 15 s ramps).
     """
 
     peak_force: float = 20e3
-    duration: float = 200.0
+    duration: float | None = None
     end_window: float = 10.0
     options: SolverOptions = field(default_factory=SolverOptions)
+    rate: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("peak_force", "duration", "end_window"):
+        if self.duration is None and self.rate is None:
+            object.__setattr__(self, "duration", 200.0)
+        for name in ("peak_force", "duration", "end_window", "rate"):
             value = getattr(self, name)
-            if not isinstance(value, int | float) or not math.isfinite(value):
+            if value is None and name in ("duration", "rate"):
+                continue
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not math.isfinite(value)
+            ):
                 raise SweepError(f"{name} = {value!r}: must be a finite number")
             object.__setattr__(self, name, float(value))
+        if self.rate is not None and self.rate <= 0.0:
+            raise SweepError(f"rate = {self.rate:g} N/s: the loading rate must be > 0")
         # The scenario checks duration and end_window with named messages.
         try:
             LateralLoadTest(
-                peak_force=self.peak_force, duration=self.duration, end_window=self.end_window
+                peak_force=self.peak_force,
+                duration=self.duration,
+                end_window=self.end_window,
+                rate=self.rate,
             )
         except ScenarioError as exc:
             raise SweepError(str(exc)) from None
 
+    def scenario(self, peak_force: float) -> LateralLoadTest:
+        """The stationary test of one case with peak force ``peak_force`` [N]."""
+        return LateralLoadTest(
+            peak_force=float(peak_force),
+            duration=self.duration,
+            end_window=self.end_window,
+            rate=self.rate,
+        )
+
     def to_dict(self) -> dict[str, Any]:
+        """The settings as JSON-able data (``sweep.json``); ``rate_n_per_s`` None: no rate."""
         return {
             "peak_force_n": self.peak_force,
             "duration_s": self.duration,
             "end_window_s": self.end_window,
             "solver": asdict(self.options),
+            "rate_n_per_s": self.rate,
         }
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> SweepSettings:
+        """Settings from :meth:`to_dict` data (``rate_n_per_s`` may be absent)."""
         return cls(
             peak_force=data["peak_force_n"],
             duration=data["duration_s"],
             end_window=data["end_window_s"],
             options=SolverOptions(**data["solver"]),
+            rate=data.get("rate_n_per_s"),
         )
 
 
@@ -386,6 +432,9 @@ def _outputs(summary: Mapping[str, Any]) -> dict[str, Any]:
     for key in ("dp_start_pa", "dp_peak_pa", "dp_end_pa", "variation_pa"):
         out[f"{key}_1"] = float(summary[key][0])
         out[f"{key}_2"] = float(summary[key][1])
+    var = (out["variation_pa_1"], out["variation_pa_2"])
+    out["variation_warp_pa"] = float(summary.get("variation_warp_pa", 0.5 * (var[0] - var[1])))
+    out["variation_roll_pa"] = float(summary.get("variation_roll_pa", 0.5 * (var[0] + var[1])))
     out["max_roll_deg"] = float(summary["max_roll_deg"])
     out["max_lateral_mm"] = float(summary["max_lateral_mm"])
     out["valve_openings"] = int(sum(summary["valve_openings"]))
@@ -413,17 +462,13 @@ def simulate_case(
     peak_force : float
         Peak lateral force [N].
     settings : SweepSettings, optional
-        Duration, end window and solver options.
+        Duration, end window, loading rate and solver options.
     """
     settings = settings if settings is not None else SweepSettings()
     rods = tuple(float(r) for r in rods_mm)
     row = _failed_row(rods, vehicle.leveling_valve.lever_length, "")
     try:
-        scenario = LateralLoadTest(
-            peak_force=float(peak_force),
-            duration=settings.duration,
-            end_window=settings.end_window,
-        )
+        scenario = settings.scenario(peak_force)
         result = simulate(vehicle, scenario, rods, settings.options)
         row.update(_outputs(result.summary()))
         row["status"], row["message"] = "ok", ""
@@ -598,6 +643,7 @@ def _manifest(cases: pd.DataFrame, vehicle: Vehicle, settings: SweepSettings) ->
         "lvsim_version": __version__,
         "n_cases": len(cases),
         "cases_sha256": _cases_digest(cases),
+        "vehicle_name": vehicle.name,
         "vehicle": vehicle.to_dict(),
         "settings": settings.to_dict(),
     }
@@ -637,7 +683,7 @@ def _prepare_out(
         for key, what in (
             ("cases_sha256", "case table"),
             ("vehicle", "vehicle"),
-            ("settings", "settings (peak force, duration, end window, solver)"),
+            ("settings", "settings (peak force, loading rate, duration, end window, solver)"),
             ("lvsim_version", "lvsim version"),
         ):
             if previous.get(key) != manifest[key]:
@@ -836,9 +882,13 @@ def run_sweep(
         (what was run, checked on resume) and ``parts/`` (one Parquet file per
         finished chunk). Without it nothing is written and nothing can be resumed.
     vehicle : Vehicle, optional
-        Base vehicle (default: built-in); override columns change it per case.
+        Base vehicle (default: the built-in ``default``); override columns
+        change it per case. Its name is recorded in ``sweep.json``
+        (``vehicle_name``, beside the full ``vehicle``).
     settings : SweepSettings, optional
-        Default peak force [N], duration [s], end window [s], solver options.
+        Default peak force [N], loading rate [N/s] (``rate``: every case loads
+        to its peak and back at that rate), duration [s], end window [s],
+        solver options; recorded in ``sweep.json`` (``settings``).
     workers : int, optional
         Local worker processes; default all cores this process may use. 1
         runs in this process.

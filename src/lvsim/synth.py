@@ -22,10 +22,13 @@ Sensor model (every value a parameter of :class:`SensorModel`):
   ``pressure_resolution_pa``;
 - force: lateral force + zero offset ``force_offset_n`` + white noise
   ``noise_n``;
-- lever: lever-tip displacement ``lambda * L_lever`` (MODEL.md 4: the rod
-  offset plus the corner's height change; zero = centre of the dead zone) +
-  offset ``lever_offset_mm`` (default 0: a lever zero error would go
-  straight into e_diag, see :mod:`lvsim.measured`) + white noise ``noise_mm``;
+- lever: lever-tip displacement ``lambda * L_lever`` (MODEL.md 4: the
+  corner's height change minus the rod offset, H - H_ref - e; > 0 corner
+  high; zero = centre of the dead zone; so at rest a lever with rod offset e,
+  e > 0 a longer rod that holds its corner higher, reads -e) + offset
+  ``lever_offset_mm`` (default 0: a lever zero error would go straight into
+  the rod offsets and e_diag that :mod:`lvsim.measured` reads back) + white
+  noise ``noise_mm``;
 - ``dropouts`` isolated single samples are left empty (the reader
   interpolates them).
 
@@ -147,10 +150,13 @@ class SyntheticRecord:
     table : DataFrame
         The record as written: columns :data:`HEADERS` (s, kN, kPa, mm).
     truth : dict
-        Rods [mm], e_LR / e_diag [deg], the model's variation [Pa] and dP
-        start/end [Pa], peak force [N], the sensor settings, the seed, the
-        pressure offsets [Pa] and the vehicle values that differ from the
-        default.
+        Rods [mm] (e > 0: longer rod, holds its corner higher), e_LR / e_diag
+        [deg] from the rods, the model's variation [Pa] (also as its warp and
+        roll parts) and dP start/end [Pa], peak force [N], the loading rate
+        [N/s] (None: the default pattern or a given one), the sensor settings,
+        the seed, the pressure offsets [Pa], the vehicle's name, its on/off
+        switches and the numeric values that differ from the built-in
+        ``default``.
     """
 
     table: pd.DataFrame
@@ -167,33 +173,44 @@ def _changed_values(vehicle: Vehicle) -> dict[str, float]:
     return out
 
 
+def _switches(vehicle: Vehicle) -> dict[str, bool]:
+    out = {}
+    for name in Vehicle.switch_fields():
+        section, field_name = name.split(".", 1)
+        out[name] = bool(getattr(getattr(vehicle, section), field_name))
+    return out
+
+
 def synthesize_record(
     vehicle: Vehicle | None = None,
     rods_mm: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
     peak_force: float = 20e3,
     pattern: ForcePattern | None = None,
-    duration: float = 200.0,
+    duration: float | None = None,
     sensors: SensorModel | None = None,
     seed: int = 0,
     end_window: float = 10.0,
     solver_options: SolverOptions | None = None,
+    load_rate: float | None = None,
 ) -> SyntheticRecord:
     """Simulate a stationary test and sample it through the sensor model.
 
     Parameters
     ----------
     vehicle : Vehicle, optional
-        The car; the default vehicle when omitted.
+        The car; the built-in ``default`` vehicle when omitted.
     rods_mm : 4 floats
-        True LV rod offsets e_1..e_4 at the lever tip [mm].
+        True LV rod offsets e_1..e_4 at the lever tip [mm]; e > 0: longer rod,
+        which holds its corner higher (at rest its lever reads -e).
     peak_force : float, default 20e3
         Peak lateral force [N]; scales ``pattern`` when one is given.
     pattern : ForcePattern, optional
         Force pattern [N]; default MODEL.md section 8 (ramps 10-25 s and
-        100-115 s).
-    duration : float, default 200.0
+        100-115 s). Not with ``load_rate``.
+    duration : float, optional
         Record length [s]; must leave at least ``end_window`` of rest after
-        the force returns to 0.
+        the force returns to 0. Default 200 s, or the end of the
+        constant-rate pattern with ``load_rate``.
     sensors : SensorModel, optional
     seed : int, default 0
         Seed of every random draw (offsets, noise, jitter, dropouts).
@@ -202,6 +219,10 @@ def synthesize_record(
     solver_options : SolverOptions, optional
         Integrator settings; its ``output_step`` is replaced by the
         oversampled sampling interval.
+    load_rate : float, optional
+        Load to ``peak_force`` and back at this constant rate [N/s], > 0
+        (:func:`lvsim.scenarios.constant_rate_pattern`, as
+        ``LateralLoadTest(rate=...)``).
 
     Returns
     -------
@@ -218,7 +239,9 @@ def synthesize_record(
         scale_pattern=pattern is not None,
         duration=duration,
         end_window=end_window,
+        rate=load_rate,
     )
+    duration = float(scenario.duration)
     dt = 1.0 / s.rate_hz
     base = solver_options if solver_options is not None else SolverOptions()
     opts = SolverOptions(**{**asdict(base), "output_step": dt / s.oversample})
@@ -255,14 +278,18 @@ def synthesize_record(
 
     e_lr, e_diag = rod_indicators(rod_angles_deg(rods, veh.leveling_valve.lever_length))
     summary = res.summary(end_window)
+    variation = [float(v) for v in summary["variation_pa"]]
     truth = {
         "rods_mm": [float(r) for r in rods],
         "e_lr_deg": float(e_lr),
         "e_diag_deg": float(e_diag),
         "variation_pa": summary["variation_pa"],
+        "variation_warp_pa": 0.5 * (variation[0] - variation[1]),
+        "variation_roll_pa": 0.5 * (variation[0] + variation[1]),
         "dp_start_pa": summary["dp_start_pa"],
         "dp_end_pa": summary["dp_end_pa"],
         "peak_force_n": summary["peak_force_n"],
+        "load_rate_n_per_s": None if load_rate is None else float(load_rate),
         "duration_s": float(duration),
         "end_window_s": float(end_window),
         "seed": int(seed),
@@ -270,6 +297,7 @@ def synthesize_record(
         "sensors": asdict(s),
         "vehicle_changes": _changed_values(veh),
         "vehicle_name": veh.name,
+        "vehicle_switches": _switches(veh),
     }
     return SyntheticRecord(table=table, truth=truth)
 
