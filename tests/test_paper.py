@@ -7,6 +7,7 @@ what it wrote.
 
 from __future__ import annotations
 
+import html
 import json
 import re
 import shutil
@@ -18,6 +19,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from lvsim import Vehicle
 from lvsim.cli import app
 from lvsim.paper import (
     PaperPlan,
@@ -101,8 +103,6 @@ def test_quick_study_writes_figures_tables_and_report(study_dir):
     assert list(dict.fromkeys(peak["rate_n_per_s"])) == pytest.approx([500.0, 20e3 / 15])
     assert (study_dir / "sweeps" / "montecarlo" / "cases.parquet").is_file()
     # Table 3 ran on the paper's model, the experiment-like parts on the car as built
-    from lvsim import Vehicle
-
     assert Vehicle.from_toml(study_dir / "vehicle_table3.toml") == Vehicle.seed()
     assert Vehicle.from_toml(study_dir / "vehicle.toml") == Vehicle.default()
 
@@ -116,10 +116,6 @@ def test_report_is_self_contained_with_figures_tables_and_parameters(study_dir):
     assert page.count("<table") >= 6
     assert "leveling_valve.dead_time" in page and "car_body.mass" in page  # vehicle table
     assert "bogie.frames_on_primary" in page and "value_table3" in page  # both vehicles
-    from lvsim import Vehicle
-
-    import html
-
     assert html.escape(Vehicle.seed().name) in page and html.escape(Vehicle.default().name) in page
     for word in ("reproduced", "e_diag", "saturation", "-0.998"):
         assert word in page
@@ -166,8 +162,6 @@ def test_api_study_without_output_folder_keeps_loops_and_table_consistent():
     assert list(loop["dp_before_pa"]) == [row["dp_start_pa_1"], row["dp_start_pa_2"]]
     assert len(study.montecarlo) == 3 and len(study.peak_force) == 3 * 2  # two rates
     assert {f.key for f in study.findings} >= {"hysteresis", "saturation", "scatter"}
-    from lvsim import Vehicle
-
     assert study.table3_vehicle == Vehicle.seed() and study.vehicle == Vehicle.default()
     knees = study.findings[[f.key for f in study.findings].index("saturation")].values
     assert set(knees["knees_n"]) == {"500.0", str(20e3 / 15)}
