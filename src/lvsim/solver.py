@@ -1050,9 +1050,26 @@ def _has_structure(jac: np.ndarray, active: np.ndarray) -> bool:
 
 
 @njit(cache=True)
+def _active_positions(active, idx) -> int:
+    """Indices k of the active position/velocity pairs into ``idx``; returns their number."""
+    n = 0
+    for k in range(N_POS):
+        if active[k]:
+            idx[n] = k
+            n += 1
+    return n
+
+
+@njit(cache=True)
 def _factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv) -> bool:
-    """Factorise the stage matrix through its bogie blocks and the Schur complement."""
+    """Factorise the stage matrix through its bogie blocks and the Schur complement.
+
+    Only the active position/velocity pairs enter the Schur complement (its
+    leading n_act x n_act block); a switched-off pair is solved apart.
+    """
     inv = 1.0 / hg
+    idx = np.empty(N_POS, dtype=np.int64)
+    na = _active_positions(active, idx)
     for g in range(2):
         for a in range(N_GROUP):
             ra = GROUP_STATES[g, a]
@@ -1061,28 +1078,23 @@ def _factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv) -> bool:
             bmat[g, a, a] += inv
         if not _lu_factor(bmat[g], bpiv[g], N_GROUP):
             return False
-        # W_g = B_g^-1 E_g, E = J_cp
-        for p in range(N_POS):
-            col = wmat[g, :, p]
+        # W_g = B_g^-1 E_g, E = J_cp (active columns, stored in order)
+        for q in range(na):
+            col = wmat[g, :, q]
             for a in range(N_GROUP):
-                col[a] = jac[GROUP_STATES[g, a], POS_STATES[p]]
+                col[a] = jac[GROUP_STATES[g, a], POS_STATES[idx[q]]]
             _lu_solve(bmat[g], bpiv[g], col, N_GROUP)
-    for r in range(N_POS):
-        vr = VEL_STATES[r]
-        for c in range(N_POS):
+    for qr in range(na):
+        vr = VEL_STATES[idx[qr]]
+        for qc in range(na):
+            c = idx[qc]
             acc = -jac[vr, POS_STATES[c]] - inv * jac[vr, VEL_STATES[c]]
             for g in range(2):
                 for a in range(N_GROUP):
-                    acc -= jac[vr, GROUP_STATES[g, a]] * wmat[g, a, c]
-            smat[r, c] = acc
-        smat[r, r] += inv * inv
-    for k in range(N_POS):
-        if not active[k]:
-            for c in range(N_POS):
-                smat[k, c] = 0.0
-                smat[c, k] = 0.0
-            smat[k, k] = 1.0
-    return _lu_factor(smat, spiv, N_POS)
+                    acc -= jac[vr, GROUP_STATES[g, a]] * wmat[g, a, qc]
+            smat[qr, qc] = acc
+        smat[qr, qr] += inv * inv
+    return _lu_factor(smat, spiv, na)
 
 
 @njit(cache=True)
@@ -1091,6 +1103,8 @@ def _solve_structured(
 ) -> None:
     """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_structured`."""
     inv = 1.0 / hg
+    idx = np.empty(N_POS, dtype=np.int64)
+    na = _active_positions(active, idx)
     for r in range(N_STATE):
         rhs_v[r] = rhs_in[r]
     for k in range(N_POS):
@@ -1101,41 +1115,70 @@ def _solve_structured(
             u_v = hg * rhs_in[v]
             u[p] = u_p
             u[v] = u_v
-            for r in range(N_STATE):
-                rhs_v[r] += jac[r, p] * u_p + jac[r, v] * u_v
+            if u_p != 0.0 or u_v != 0.0:
+                for r in range(N_STATE):
+                    rhs_v[r] += jac[r, p] * u_p + jac[r, v] * u_v
             rhs_v[p] = 0.0
             rhs_v[v] = 0.0
     for g in range(2):
         for a in range(N_GROUP):
             zbuf[g, a] = rhs_v[GROUP_STATES[g, a]]
         _lu_solve(bmat[g], bpiv[g], zbuf[g], N_GROUP)
-    for r in range(N_POS):
-        vr = VEL_STATES[r]
-        acc = rhs_v[vr] + inv * rhs_v[POS_STATES[r]]
-        for c in range(N_POS):
+    for qr in range(na):
+        vr = VEL_STATES[idx[qr]]
+        acc = rhs_v[vr] + inv * rhs_v[POS_STATES[idx[qr]]]
+        for qc in range(na):
+            c = idx[qc]
             acc -= jac[vr, VEL_STATES[c]] * rhs_v[POS_STATES[c]]
         for g in range(2):
             for a in range(N_GROUP):
                 acc += jac[vr, GROUP_STATES[g, a]] * zbuf[g, a]
-        up[r] = acc
-    _lu_solve(smat, spiv, up, N_POS)
-    for r in range(N_POS):
-        if active[r]:
-            u[POS_STATES[r]] = up[r]
-            u[VEL_STATES[r]] = inv * up[r] - rhs_v[POS_STATES[r]]
-        else:
-            up[r] = 0.0
+        up[qr] = acc
+    _lu_solve(smat, spiv, up, na)
+    for qr in range(na):
+        k = idx[qr]
+        u[POS_STATES[k]] = up[qr]
+        u[VEL_STATES[k]] = inv * up[qr] - rhs_v[POS_STATES[k]]
     for g in range(2):
         for a in range(N_GROUP):
             acc = zbuf[g, a]
-            for p in range(N_POS):
-                acc += wmat[g, a, p] * up[p]
+            for q in range(na):
+                acc += wmat[g, a, q] * up[q]
             u[GROUP_STATES[g, a]] = acc
     for r in range(N_DYN, N_STATE):
         acc = rhs_in[r]
         for c in range(N_DYN):
             acc += jac[r, c] * u[c]
         u[r] = hg * acc
+
+
+@njit(cache=True)
+def _frozen_states(par: np.ndarray) -> np.ndarray:
+    """Dynamic states whose rate is identically zero for these parameters (N_DYN,) bool.
+
+    The frames when fixed, the body twist of a rigid body, the damper
+    elongations without dampers, the air of deflated springs. Such a state
+    keeps its initial value, so its Jacobian column only ever multiplies a
+    zero stage increment: the integrator leaves it zero instead of spending a
+    right-hand side on it.
+    """
+    frozen = np.zeros(N_DYN, dtype=np.bool_)
+    options = par[P_OPTIONS] != 0.0
+    if par[P_FRAMES] == 0.0:
+        for k in range(4):
+            frozen[IFRAME + k] = True
+            frozen[IFRAME_RATE + k] = True
+    if not (options and par[P_TORS_K] > 0.0):
+        frozen[ITWIST] = True
+        frozen[ITWIST_RATE] = True
+    if not (options and par[P_LD_C] > 0.0):
+        frozen[IDAMP] = True
+        frozen[IDAMP + 1] = True
+    if options and par[P_DEFLATED] != 0.0:
+        for i in range(4):
+            frozen[IH01 + i] = True
+            frozen[IPSUB + i] = True
+    return frozen
 
 
 @njit(cache=True)
@@ -1250,6 +1293,7 @@ def integrate(
     active = np.ones(N_POS, dtype=np.bool_)
     structured = False
 
+    frozen = _frozen_states(par)
     valve = np.zeros(4, dtype=np.int64)
     request = np.zeros(4, dtype=np.int64)
     region = np.zeros(4, dtype=np.int64)
@@ -1311,6 +1355,8 @@ def integrate(
         if jac_age >= jac_every or jac_age < 0:
             drive_at(pt, pd, t, drv)
             for j in range(n):
+                if frozen[j]:  # never moves: its column stays zero (see _frozen_states)
+                    continue
                 yj = y[j]
                 delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
                 y[j] = yj + delta
