@@ -647,7 +647,11 @@ def _parse_assignments(items: list[str] | None) -> dict[str, float]:
 @handle_errors
 def analyze_cmd(
     records: Annotated[
-        list[Path], typer.Argument(help="measured records (.csv, .txt, .xlsx)", show_default=False)
+        list[Path],
+        typer.Argument(
+            help="measured records (.csv, .txt, .xlsx; .tdms, .mf4, .mat, .h5: lvsim[daq])",
+            show_default=False,
+        ),
     ],
     out: Annotated[Path, typer.Option("--out", help="output folder")],
     map_file: MapOpt = None,
@@ -715,7 +719,12 @@ def analyze_cmd(
 @app.command("synth")
 @handle_errors
 def synth_cmd(
-    out: Annotated[Path, typer.Option("--out", help="record file to write (.csv)")],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out", help="record file to write (.csv; .tdms, .mf4, .mat, .h5/.hdf5 set --format)"
+        ),
+    ],
     rods: RodsOpt = "0,0,0,0",
     vehicle: VehicleOpt = None,
     set_values: Annotated[
@@ -765,6 +774,15 @@ def synth_cmd(
     dropouts: Annotated[
         int, typer.Option("--dropouts", help="isolated empty samples (the reader fills them)")
     ] = 0,
+    fmt: Annotated[
+        str | None,
+        typer.Option(
+            "--format",
+            help="file format: csv, tdms, mf4, mat or h5 (default: from the --out suffix, "
+            "else csv); tdms/mf4/h5 need pip install 'lvsim[daq]'",
+            show_default=False,
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Write a synthetic measured record: the model seen through noisy sensors.
@@ -775,9 +793,20 @@ def synth_cmd(
     '# truth:' comment line on top. `lvsim analyze` and `lvsim fit` read it
     and recover the rods as e_i = -(lever reading at rest). Here --rate is the
     sampling rate [Hz]; the loading rate is --load-rate [N/s].
+
+    --format tdms|mf4|mat|h5 writes the same numbers as a TDMS, MDF4, MATLAB v5
+    or HDF5 file with the units in the channel metadata and the truth in the
+    file's metadata (docs/daq.md); `lvsim analyze` reads them without a
+    mapping file.
     """
     from lvsim import synth
 
+    if fmt is None:
+        fmt = synth.format_for_path(out)
+    elif fmt.strip().lower() not in synth.FORMATS:
+        raise InputError(f"--format {fmt!r}: allowed {', '.join(synth.FORMATS)}")
+    fmt = synth.check_format(fmt)
+    synth.require_writer(fmt)  # a missing optional library fails before the simulation
     rods_mm = parse_rods(rods)
     _check_finite("--peak-force", peak_force)
     _check_load_rate("--load-rate", load_rate, pattern)
@@ -802,11 +831,12 @@ def synth_cmd(
     record = synth.synthesize_record(
         veh, rods_mm, peak_force, force_pattern, duration, sensors, seed=seed, load_rate=load_rate
     )
-    synth.write_record(record, out)
+    synth.write_record(record, out, fmt)
     if not quiet:
         tr = record.truth
         typer.echo(
-            f"written: {out} ({len(record.table)} samples at {rate:g} Hz); rods {list(rods_mm)} "
+            f"written: {out} ({fmt}, {len(record.table)} samples at {rate:g} Hz); "
+            f"rods {list(rods_mm)} "
             f"mm, e_diag {tr['e_diag_deg']:+.3f} deg, model variation "
             f"{tr['variation_pa'][0] / 1e3:+.3f} / {tr['variation_pa'][1] / 1e3:+.3f} kPa"
         )
@@ -816,7 +846,11 @@ def synth_cmd(
 @handle_errors
 def fit_cmd(
     records: Annotated[
-        list[Path], typer.Argument(help="measured records (.csv, .txt, .xlsx)", show_default=False)
+        list[Path],
+        typer.Argument(
+            help="measured records (.csv, .txt, .xlsx; .tdms, .mf4, .mat, .h5: lvsim[daq])",
+            show_default=False,
+        ),
     ],
     params: Annotated[
         str,

@@ -131,6 +131,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from lvsim import daq
 from lvsim.analysis import (
     correlation_summary,
     pressure_differences,
@@ -1098,17 +1099,81 @@ def _fill_gaps(
     return out
 
 
+def _without_time_mapping(m: ColumnMapping) -> ColumnMapping:
+    """For DAQ files the time is the file's own time stamps [s]: drop time mappings."""
+    cols = {k: v for k, v in m.columns.items() if v.name != "time"}
+    return m if len(cols) == len(m.columns) else replace(m, columns=cols)
+
+
+_DAQ_TIME_HEADER = "time [s]"
+
+
+def _read_binary_table(
+    path: Path, fmt: str, m: ColumnMapping, opts: ReadOptions, source: str
+) -> tuple[pd.DataFrame, list[int], list[str]]:
+    """Raw table of a DAQ file on one time base: headers ``name [unit]`` or ``name``.
+
+    Only the channels that map onto canonical channels are put on the time base
+    (the slowest of them sets it); the others are kept as empty-valued columns
+    so that the usual column resolution lists them as ignored. Missing samples
+    of a channel that is resampled are checked and filled on its own time
+    stamps first (same limits as for a CSV column).
+    """
+    channels = daq.read_channels(path, fmt)
+    notes = [f"format {fmt}"]
+    timeish = [c for c in channels if (_recognise(c.name) or ("",))[0] == "time"]
+    if timeish and not any(c.name in m.columns for c in timeish):
+        channels = [c for c in channels if c not in timeish]
+        notes.append(
+            f"time from the file's time stamps; channel(s) {', '.join(c.name for c in timeish)} "
+            "not used"
+        )
+    header_of = {c.name: c.name if c.unit is None else f"{c.name} [{c.unit}]" for c in channels}
+    headers = [header_of[c.name] for c in channels]
+    if len(set(headers)) != len(headers):
+        dup = sorted({h for h in headers if headers.count(h) > 1})
+        raise RecordError(f"{source}: repeated channel name(s) {dup}")
+    chosen, _ = _resolve_columns([_DAQ_TIME_HEADER, *headers], m, source)
+    used = {h for h, _ in chosen.values()}
+    picked = [c for c in channels if header_of[c.name] in used]
+    prepared = []
+    for c in picked:
+        t = np.asarray(c.time_s, dtype=float)
+        v = daq._numeric(c, source)
+        if t.size > 1 and np.isfinite(t).all() and (np.diff(t) > 0).all():
+            base = (_recognise(header_of[c.name]) or (c.name,))[0]
+            v = _fill_gaps(t, v, base, header_of[c.name], opts, source, notes)
+        prepared.append(daq.Channel(c.name, c.unit, t, v))
+    if not prepared:
+        t = np.zeros(0)
+        values: dict[str, np.ndarray] = {}
+    else:
+        t, values, note = daq.to_common_time_base(prepared, source=source)
+        if note:
+            notes.append(note)
+    table = {_DAQ_TIME_HEADER: t}
+    for c in channels:
+        table[header_of[c.name]] = values.get(c.name, np.full(t.size, np.nan))
+    df = pd.DataFrame(table)
+    return df, list(range(1, t.size + 1)), notes
+
+
 def read_record(
     path: str | Path,
     mapping: ColumnMapping | str | Path | Mapping | None = None,
     options: ReadOptions | None = None,
 ) -> Record:
-    """Read a measured record (CSV or .xlsx) onto the canonical channels.
+    """Read a measured record (CSV, .xlsx, TDMS, MDF4, .mat, HDF5) onto the canonical channels.
 
     Parameters
     ----------
     path : str or Path
-        ``.csv`` / ``.txt`` / ``.tsv`` / ``.dat`` (delimited text) or ``.xlsx``.
+        ``.csv`` / ``.txt`` / ``.tsv`` / ``.dat`` (delimited text), ``.xlsx``, or a
+        TDMS, MDF4, MATLAB (v5, v7.3) or HDF5 file; the format is found from the
+        content (:func:`lvsim.daq.sniff_format`). For the DAQ formats the units
+        come from the channels' metadata and channels at different sampling
+        rates are put on one time base (:mod:`lvsim.daq`); then the same checks
+        apply as for a CSV file.
     mapping : ColumnMapping, path of a TOML mapping file, dict or None
         Column names, units and reader settings (module docstring); None uses
         the default aliases and units in the header.
@@ -1132,13 +1197,23 @@ def read_record(
     opts = options if options is not None else m.read
     source = str(p)
     try:
-        df, rows = _read_table(p, m)
+        fmt = daq.sniff_format(p)
     except OSError as exc:
         raise RecordError(f"{source}: cannot read the file: {exc.strerror or exc}") from None
-    headers = [str(c).strip() for c in df.columns]
-    df.columns = headers
-    notes: list[str] = []
-    df, rows, headers = _apply_unit_row(df, rows, headers, source, notes)
+    binary = fmt in daq.BINARY_FORMATS
+    if binary:
+        m = _without_time_mapping(m)
+        df, rows, notes = _read_binary_table(p, fmt, m, opts, source)
+        headers = list(df.columns)
+    else:
+        try:
+            df, rows = _read_table(p, m)
+        except OSError as exc:
+            raise RecordError(f"{source}: cannot read the file: {exc.strerror or exc}") from None
+        headers = [str(c).strip() for c in df.columns]
+        df.columns = headers
+        notes = []
+        df, rows, headers = _apply_unit_row(df, rows, headers, source, notes)
     if len(set(headers)) != len(headers):
         dup = sorted({h for h in headers if headers.count(h) > 1})
         raise RecordError(f"{source}: repeated column name(s) {dup}")
@@ -1152,7 +1227,10 @@ def read_record(
     origin: dict[str, str] = {}
     for base in _BASE_KIND:
         header, spec = chosen[base]
-        raw = _to_float(df[header], m.decimal, source, header, rows)
+        if binary:
+            raw = df[header].to_numpy(float)
+        else:
+            raw = _to_float(df[header], m.decimal, source, header, rows)
         canon, vals = _convert(raw, header, spec, source)
         converted[canon] = vals
         origin[canon] = header
