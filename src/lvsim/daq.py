@@ -298,11 +298,22 @@ def _read_tdms(path: Path, source: str) -> list[Channel]:
     log = logging.getLogger("nptdms")
     cap = _LogCapture()
     log.addHandler(cap)
+    # nptdms's own loggers print their warnings to stderr; lvsim reports them
+    # in its one-line error instead, so their handlers are set aside meanwhile
+    muted = {
+        name: logger.handlers[:]
+        for name, logger in logging.Logger.manager.loggerDict.items()
+        if name.startswith("nptdms.") and isinstance(logger, logging.Logger)
+    }
+    for name in muted:
+        logging.getLogger(name).handlers = []
     try:
         f = nptdms.TdmsFile.read(str(path))
         groups = f.groups()
     finally:
         log.removeHandler(cap)
+        for name, handlers in muted.items():
+            logging.getLogger(name).handlers = handlers
     bad = [m for m in cap.messages if "less data" in m or "not a multiple" in m or "size" in m]
     if not groups:
         raise _error(f"{source}: the TDMS file has no groups")
