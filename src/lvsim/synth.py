@@ -615,18 +615,12 @@ def write_record(record: SyntheticRecord, path: str | Path, fmt: str | None = No
 
 
 def _sniff(path: Path) -> str:
-    """``csv``, ``tdms``, ``mf4``, ``mat`` or ``h5`` from the first bytes of a file."""
-    with open(path, "rb") as fh:
-        head = fh.read(2056)
-    if head.startswith(b"TDSm"):
-        return "tdms"
-    if head.startswith(b"MDF "):
-        return "mf4"
-    if head.startswith(b"MATLAB 5.0 MAT-file"):
-        return "mat"
-    if any(head[o : o + 8] == b"\x89HDF\r\n\x1a\n" for o in (0, 512, 1024, 2048)):
-        return "h5"
-    return "csv"
+    """``csv``, ``tdms``, ``mf4``, ``mat`` or ``h5`` from the first bytes of a file
+    (:func:`lvsim.daq.sniff_format`; text and anything else count as CSV)."""
+    from lvsim.daq import sniff_format
+
+    fmt = sniff_format(path)
+    return fmt if fmt in ("tdms", "mf4", "mat", "h5") else "csv"
 
 
 def _binary_truth(path: Path, fmt: str) -> str | None:
