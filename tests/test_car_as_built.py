@@ -192,11 +192,12 @@ def test_frame_roll_matches_the_primary_roll_stiffness():
     stiffness = 4 * bg.primary_stiffness * bg.primary_half_spacing**2
     softening = bg.frame_mass * g * (bg.frame_cg_height - bg.axle_height)
     for b in range(2):
-        roll = window_mean(res.time, res.states[:, solver.IFRAME + 2 * b + 1], 60.0, 100.0)
+        roll = window_mean(res.time, res.frame_motion[:, b, 1], 60.0, 100.0)
         # 0.5 %: the held state is settled (the roll mode is damped); what is left is the
         # first-order geometry
         assert roll == pytest.approx(moment / (stiffness - softening), rel=5e-3)
-        # no bounce: the frame carries the same load as at rest
+        # no bounce: the frame carries the same load as at rest; 1e-9 m is the
+        # solver's absolute tolerance on the frame states (rtol 1e-6 x 10 mm) / 10
         assert abs(res.states[-1, solver.IFRAME + 2 * b]) < 1e-9
 
 
@@ -272,7 +273,9 @@ def test_inflated_twist_test_settles_below_a_lifted_wheel():
     unl = res.wheel_unloading
     assert np.max(unl) < 1.0  # no wheel lifts (the seed's reaches 1.08 and grows)
     late = np.searchsorted(res.time, res.time[-1] - 20.0)
-    assert np.max(np.abs(unl[-1] - unl[late])) < 1e-3  # settled: dQ/Q0 flat for 20 s
+    # settled: dQ/Q0 flat for 20 s; 1e-3 is 0.1 % of a lifted wheel (measured: 3e-6),
+    # while the seed's still grows by about 0.07 over the same 20 s
+    assert np.max(np.abs(unl[-1] - unl[late])) < 1e-3
 
 
 def test_creep_through_a_curve_leaves_a_diagonal_support():

@@ -246,7 +246,9 @@ def test_leveling_valves_make_the_twist_worse_over_time(name):
     if name == "seed":
         assert np.all(end > 5 * after)  # from a few per cent to tens of per cent
     else:
-        assert np.all(end > 1.5 * after) and np.all(end < 4 * after)  # worse, but bounded
+        # worse, but bounded: measured 0.0147 -> 0.0396 (2.7 x) against the seed's 8.5 x;
+        # 1.5-4 x leaves room either side without admitting the seed's behaviour
+        assert np.all(end > 1.5 * after) and np.all(end < 4 * after)
     assert s["dp_end_pa"][0] * s["dp_end_pa"][1] < 0  # a diagonal pattern
     assert np.all(np.array(s["valve_openings"]) > 0)
 

@@ -40,7 +40,8 @@ def test_structured_solve_equals_dense_lu(vehicle, hg):
     wmat = np.empty((2, solver.N_GROUP, solver.N_POS))
     smat = np.empty((solver.N_POS, solver.N_POS))
     spiv = np.zeros(solver.N_POS, dtype=np.int64)
-    assert solver._factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv)
+    idx = np.empty(solver.N_POS, dtype=np.int64)
+    assert solver._factor_structured(jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv)
     mat = np.eye(n) / hg - jac[:n, :n]
     piv = np.zeros(n, dtype=np.int64)
     assert solver._lu_factor(mat, piv, n)
@@ -53,6 +54,7 @@ def test_structured_solve_equals_dense_lu(vehicle, hg):
             jac,
             hg,
             active,
+            idx,
             bmat,
             bpiv,
             wmat,

@@ -831,10 +831,10 @@ def _correlation_frame(corrs: Mapping[str, Mapping]) -> pd.DataFrame:
 def _vehicle_frame(vehicle: Vehicle, table3_vehicle: Vehicle | None = None) -> pd.DataFrame:
     """Every parameter: ``value`` of the experiment-like parts' vehicle and, if given,
     ``value_table3`` of the simulation figures' vehicle."""
-    names = {**Vehicle.numeric_fields(), **Vehicle.switch_fields()}
+    docs = {name: doc for name, (_lo, _hi, doc) in Vehicle.numeric_fields().items()}
+    docs.update(Vehicle.switch_fields())
     rows = []
-    for name, info in names.items():
-        doc = info[2] if isinstance(info, tuple) else info
+    for name, doc in docs.items():
         row = {"parameter": name, "value": vehicle.value(name)}
         if table3_vehicle is not None:
             row["value_table3"] = table3_vehicle.value(name)

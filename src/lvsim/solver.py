@@ -228,20 +228,6 @@ def frame_roll(y: np.ndarray, b: int) -> float:
 
 
 @njit(cache=True)
-def seat_vertical(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> float:
-    """Vertical displacement of the bogie seat of spring i [m].
-
-    The track's input (the frame rigidly on its wheelsets) plus, with frames on
-    their primary, the frame's z_f + y_i phi_f.
-    """
-    z = drive[D_SEAT_Z + i]
-    if par[P_FRAMES] != 0.0:
-        b = i // 2
-        z += frame_point_vertical(y[IFRAME + 2 * b], y[IFRAME + 2 * b + 1], corner_y(par, i))
-    return z
-
-
-@njit(cache=True)
 def seat_lateral(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> float:
     """Lateral displacement of the bogie seat of spring i [m] (track plus frame roll)."""
     return drive[D_SEAT_Y + i] + frame_point_lateral(
@@ -274,7 +260,7 @@ def lever_stroke_of(v: np.ndarray, par: np.ndarray, i: int) -> float:
     out = v[IZ] + wy * (v[IROLL] + twist_weight(i) * v[ITWIST]) - corner_x(par, i) * v[IPITCH]
     if par[P_FRAMES] != 0.0:
         b = i // 2
-        out -= v[IFRAME + 2 * b] + wy * v[IFRAME + 2 * b + 1]
+        out -= frame_point_vertical(v[IFRAME + 2 * b], v[IFRAME + 2 * b + 1], wy)
     return out
 
 
@@ -282,17 +268,11 @@ def lever_stroke_of(v: np.ndarray, par: np.ndarray, i: int) -> float:
 def spring_height(y: np.ndarray, par: np.ndarray, drive: np.ndarray, i: int) -> float:
     """Total height of air spring i (spring + rubber), body corner minus seat [m].
 
-    H_i = H_ref + z + y_i (phi +- tau/2) - x_i theta - z_seat,i, the seat
-    from :func:`seat_vertical`.
+    H_i = H_ref + z + y_i (phi +- tau/2) - x_i theta - z_seat,i, the seat the
+    track's input plus, with frames on their primary, the frame's
+    z_f + y_i phi_f (:func:`lever_stroke_of`).
     """
-    phi_i = y[IROLL] + twist_weight(i) * y[ITWIST]
-    return (
-        par[P_HREF]
-        + y[IZ]
-        + corner_y(par, i) * phi_i
-        - corner_x(par, i) * y[IPITCH]
-        - seat_vertical(y, par, drive, i)
-    )
+    return par[P_HREF] + lever_stroke_of(y, par, i) - drive[D_SEAT_Z + i]
 
 
 @njit(cache=True)
@@ -467,9 +447,12 @@ def rhs(
         work[k] = 0.0
     rt_over_a0p0 = gas * temp / (area * p0)
     rt_over_vsub = gas * temp / par[P_VSUB]
+    axis_1 = _axis_lateral(par, drive, 0)
+    axis_2 = _axis_lateral(par, drive, 1)
     for i in range(4):
         b = i // 2
         wf = W_FRAME + 4 * b
+        axis_y = axis_1 if b == 0 else axis_2
         xi = corner_x(par, i)
         yi = corner_y(par, i)
         phi_i = phi + twist_weight(i) * tau  # roll of the body end holding spring i
@@ -521,7 +504,7 @@ def rhs(
             m_twist += twist_weight(i) * _roll_moment(yi, -hg, fy, f_vert, phi_i)
         # reactions on the frame: the load where the spring top stands (P-delta)
         work[wf] += f_vert
-        work[wf + 1] += -(yi + top_y - _axis_lateral(par, drive, b)) * f_vert + h_top * fy
+        work[wf + 1] += -(yi + top_y - axis_y) * f_vert + h_top * fy
         work[wf + 2] -= fy
         work[wf + 3] -= fx
     # lateral stoppers at the bogie centres
@@ -1061,14 +1044,14 @@ def _active_positions(active, idx) -> int:
 
 
 @njit(cache=True)
-def _factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv) -> bool:
+def _factor_structured(jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv) -> bool:
     """Factorise the stage matrix through its bogie blocks and the Schur complement.
 
     Only the active position/velocity pairs enter the Schur complement (its
-    leading n_act x n_act block); a switched-off pair is solved apart.
+    leading n_act x n_act block); a switched-off pair is solved apart. ``idx``
+    (N_POS,) is scratch for their indices.
     """
     inv = 1.0 / hg
-    idx = np.empty(N_POS, dtype=np.int64)
     na = _active_positions(active, idx)
     for g in range(2):
         for a in range(N_GROUP):
@@ -1099,11 +1082,10 @@ def _factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv) -> bool:
 
 @njit(cache=True)
 def _solve_structured(
-    jac, hg, active, bmat, bpiv, wmat, smat, spiv, rhs_in, u, zbuf, up, rhs_v
+    jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv, rhs_in, u, zbuf, up, rhs_v
 ) -> None:
     """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_structured`."""
     inv = 1.0 / hg
-    idx = np.empty(N_POS, dtype=np.int64)
     na = _active_positions(active, idx)
     for r in range(N_STATE):
         rhs_v[r] = rhs_in[r]
@@ -1291,6 +1273,7 @@ def integrate(
     upos = np.empty(N_POS)
     rv2 = np.empty(ns)
     active = np.ones(N_POS, dtype=np.bool_)
+    pidx = np.empty(N_POS, dtype=np.int64)
     structured = False
 
     frozen = _frozen_states(par)
@@ -1376,7 +1359,7 @@ def integrate(
             structured = ok and use_structure and _has_structure(jac, active)
         if ok and h != h_lu:
             if structured:
-                ok = _factor_structured(jac, hg, active, bmat, bpiv, wmat, smat, spiv)
+                ok = _factor_structured(jac, hg, active, pidx, bmat, bpiv, wmat, smat, spiv)
             else:
                 for r in range(n):
                     for c in range(n):
@@ -1435,7 +1418,7 @@ def integrate(
                 rv[r] = acc
             if structured:
                 _solve_structured(
-                    jac, hg, active, bmat, bpiv, wmat, smat, spiv, rv, u[st], zbuf, upos, rv2
+                    jac, hg, active, pidx, bmat, bpiv, wmat, smat, spiv, rv, u[st], zbuf, upos, rv2
                 )
             else:
                 _solve_stage(mat, piv, jac, hg, rv, u[st])
