@@ -112,7 +112,7 @@ BAD_RUNS = [
     (["--duration", "0"], "--duration"),
     (["--duration", "-5"], "--duration"),
     (["--end-window", "0"], "--end-window"),
-    (["--end-window", "300"], "end_window"),
+    (["--end-window", "300"], "--end-window 300 s"),
     (["--rtol", "0.5"], "rtol"),
     (["--vehicle", "missing.toml"], "missing.toml"),
     (["--vehicle", "sead"], "'sead'"),

@@ -297,4 +297,4 @@ def test_twist_command(tmp_path):
     assert s["scenario"]["deflated"] is True
     assert len(s["unloading_after_ramp"]) == 2 and len(s["max_unloading"]) == 2
     bad = runner.invoke(app, ["twist", "--car-twist", "80", "--out", str(out)])
-    assert bad.exit_code == 2 and "car_twist" in bad.output
+    assert bad.exit_code == 2 and "--car-twist 80 per mille" in bad.output

@@ -441,7 +441,9 @@ def test_cli_builds_fmu_from_vehicle_toml_or_name(tmp_path):
     assert float(var["leveling_valve.dead_time"].start) == 2.5
     assert float(var["corner2.rod_offset"].start) == pytest.approx(-2e-3)
     # a built-in vehicle by name: the seed's pure orifice
-    res = runner.invoke(app, ["fmu", "--out", str(out), "--vehicle", "seed", "--quiet"])
+    res = runner.invoke(
+        app, ["fmu", "--out", str(out), "--vehicle", "seed", "--quiet", "--overwrite"]
+    )  # the file of the first build is replaced only when asked (issue 15)
     assert res.exit_code == 0, res.output
     var = {v.name: v for v in read_model_description(str(out)).modelVariables}
     assert float(var["sub_tank.laminar_resistance"].start) == 0.0

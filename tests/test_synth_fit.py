@@ -472,9 +472,10 @@ def test_one_bad_record_among_good_ones_and_bad_inputs(tmp_path, base_table):
     )
     mapping = tmp_path / "map.toml"
     mapping.write_text('[columns]\n"Zeit" = { name = "clock", unit = "s" }\n')
-    assert_input_error(invoke("analyze", good, "--map", mapping, "--out", tmp_path / "m"), "clock")
+    # fresh folders: "m" holds the failed analysis above (kept unless --overwrite)
+    assert_input_error(invoke("analyze", good, "--map", mapping, "--out", tmp_path / "m2"), "clock")
     assert_input_error(
-        invoke("analyze", good, "--end-window", 0, "--out", tmp_path / "m"), "--end-window"
+        invoke("analyze", good, "--end-window", 0, "--out", tmp_path / "m3"), "--end-window"
     )
     assert_input_error(
         invoke("fit", bad, "--params", "alpha_in", "--out", tmp_path / "f"), "lever4"

@@ -1,7 +1,8 @@
 """Command line of lvsim.
 
 Exit codes: 0 success, 2 invalid input (one line on stderr naming the field or
-option, no traceback), 1 the simulation failed (with the reason).
+option, no traceback), 1 the simulation failed or the results could not be
+written (with the reason, naming the file).
 
 Every command that takes a vehicle takes ``--vehicle NAME|FILE.toml``: a
 built-in vehicle (``lvsim vehicle --list``: ``default``, the car as built, and
@@ -9,10 +10,17 @@ built-in vehicle (``lvsim vehicle --list``: ``default``, the car as built, and
 Rod offsets ``--rods E1,E2,E3,E4`` are at the lever tip [mm]; e > 0 is a longer
 rod, which holds its corner higher (MODEL.md 4); a lever reading > 0 means
 its corner is high.
+
+Every command that writes follows one output policy (:mod:`lvsim.output_files`):
+an existing output file, or an output folder holding an earlier run's results,
+is refused unless ``--overwrite`` is given; results are written to a temporary
+name and moved into place; a run replaces the previous run's files as a whole.
+Sizes, counts and durations are bounded before any work (:mod:`lvsim.limits`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
@@ -21,12 +29,81 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from typer.core import TyperGroup
 
+try:  # typer >= 0.2x carries its own copy of click
+    from typer._click import exceptions as _click_exc
+except ImportError:  # pragma: no cover - typer on the click package
+    import click.exceptions as _click_exc
+
+from lvsim import limits
+from lvsim.limits import plain
+from lvsim.output_files import (
+    OutputError,
+    OutputFile,
+    OutputFolder,
+    OutputWriteError,
+    output_path,
+    write_error_message,
+)
 from lvsim.params import BUILTIN_VEHICLES, Vehicle, VehicleError
-from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError
+from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError, load_at_end
 from lvsim.simulation import SimulationError, SolverOptions, simulate, validate_rods
 
+
+class _OneLineUsageError(_click_exc.UsageError):
+    """A malformed option value or a missing option: one line on stderr, exit code 2."""
+
+    def show(self, file=None) -> None:  # click's hook
+        hint = f" (see `{self.ctx.command_path} --help`)" if self.ctx is not None else ""
+        typer.echo(f"lvsim: error: {self.format_message()}{hint}", err=True)
+
+
+def _one_line(exc: Exception) -> Exception:
+    """click's usage error as one readable line naming the option and the value."""
+    no_args = getattr(_click_exc, "NoArgsIsHelpError", _OneLineUsageError)  # click >= 8.2
+    if isinstance(exc, _OneLineUsageError | no_args):
+        return exc  # `lvsim` alone still prints the help
+    message = str(getattr(exc, "message", "") or exc).strip()
+    param = getattr(exc, "param", None)
+    if param is not None and getattr(exc, "param_hint", None) is None:
+        opts = getattr(param, "opts", None) or [getattr(param, "name", None) or "value"]
+        given = ""
+        errors = getattr(exc.__cause__, "errors", None)
+        if callable(errors):  # typer's pydantic coercion: the value the user typed
+            with contextlib.suppress(Exception):
+                given = f" {plain(str(errors()[0]['input']))}"
+        if message:
+            message = message[0].lower() + message[1:]
+        if type(exc).__name__ == "MissingParameter":
+            message = f"missing option {opts[0]}"
+        else:
+            message = f"{opts[0]}{given}: {message}"
+    else:
+        message = exc.format_message()
+    out = _OneLineUsageError(message.rstrip("."), getattr(exc, "ctx", None))
+    out.exit_code = EXIT_INVALID
+    return out
+
+
+class _Group(TyperGroup):
+    """The command group: click's usage errors become one line (no usage text)."""
+
+    def make_context(self, *args, **kwargs):
+        try:
+            return super().make_context(*args, **kwargs)
+        except _click_exc.UsageError as exc:
+            raise _one_line(exc) from None
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except _click_exc.UsageError as exc:
+            raise _one_line(exc) from None
+
+
 app = typer.Typer(
+    cls=_Group,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -43,8 +120,13 @@ class InputError(ValueError):
 
 
 def _fail(message: str, code: int) -> None:
-    typer.echo(f"lvsim: error: {message}", err=True)
+    first = " ".join(str(message).split())  # one line, whatever the message held
+    typer.echo(f"lvsim: error: {first}", err=True)
     raise typer.Exit(code)
+
+
+def _warn(message: str) -> None:
+    typer.echo(f"lvsim: warning: {' '.join(str(message).split())}", err=True)
 
 
 _LAZY_INPUT_ERRORS = (("lvsim.measured", "RecordError"), ("lvsim.fit", "FitError"))
@@ -62,17 +144,19 @@ def _lazy_input_errors() -> tuple[type[BaseException], ...]:
 
 
 def handle_errors(func):
-    """Turn user mistakes into exit code 2 and failed simulations into exit code 1."""
+    """Turn user mistakes into exit code 2, failed simulations and writes into exit code 1."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
-        except (VehicleError, ScenarioError, InputError) as exc:
+        except (VehicleError, ScenarioError, InputError, OutputError) as exc:
             _fail(str(exc), EXIT_INVALID)
-        except SimulationError as exc:
+        except (SimulationError, OutputWriteError) as exc:
             _fail(str(exc), EXIT_FAILED)
-        except OSError as exc:
+        except UnicodeDecodeError as exc:  # a reader that did not name its file
+            _fail(f"an input file is not UTF-8 text ({exc.reason})", EXIT_INVALID)
+        except OSError as exc:  # reading an input (writes raise OutputWriteError)
             _fail(f"{exc.strerror or exc}: {exc.filename or ''}".strip(), EXIT_INVALID)
         except Exception as exc:
             if isinstance(exc, _lazy_input_errors()):  # RecordError, FitError
@@ -181,6 +265,84 @@ LoadRateHelp = (
 )
 
 
+OverwriteOpt = Annotated[
+    bool,
+    typer.Option(
+        "--overwrite",
+        help="replace the results of an earlier run in --out (its files that this run does "
+        "not write are removed, other files are kept)",
+    ),
+]
+OverwriteFileOpt = Annotated[
+    bool, typer.Option("--overwrite", help="replace the output file if it exists")
+]
+
+
+def _in_range(
+    option: str,
+    value: float | None,
+    unit: str,
+    lower: float | None = None,
+    upper: float | None = None,
+    *,
+    lower_open: bool = False,
+) -> None:
+    """Check an option's value in the user's unit: ``--cant 1000 mm: at most 300 mm``."""
+    if value is None:
+        return
+    u = f" {unit}" if unit else ""
+    if not math.isfinite(value):
+        raise InputError(f"{option} {plain(value)}{u}: must be a finite number")
+    if lower is not None and (value <= lower if lower_open else value < lower):
+        bound = "more than" if lower_open else "at least"
+        raise InputError(f"{option} {plain(value)}{u}: {bound} {plain(lower)}{u}")
+    if upper is not None and value > upper:
+        raise InputError(f"{option} {plain(value)}{u}: at most {plain(upper)}{u}")
+
+
+def _check_run_size(duration: float, output_step: float, label: str | None = None) -> None:
+    """Bound the simulated time and the number of output rows before the run.
+
+    ``label`` is how the message names the duration (default ``--duration X s``).
+    """
+    label = label or f"--duration {plain(duration)} s"
+    if duration > limits.MAX_DURATION_S:
+        raise InputError(f"{label}: at most {plain(limits.MAX_DURATION_S)} s of simulated time")
+    rows = limits.output_rows(duration, output_step)
+    if rows > limits.MAX_OUTPUT_ROWS:
+        step = duration / (limits.MAX_OUTPUT_ROWS - 2)
+        raise InputError(
+            f"{label} at --output-step {plain(output_step)} s gives {rows} output rows; at "
+            f"most {limits.MAX_OUTPUT_ROWS} (use --output-step >= {step:.3g} s or a shorter run)"
+        )
+
+
+def _load_warnings(scenario, vehicle: Vehicle) -> list[str]:
+    """Warnings about a run that ends while the lateral force is still applied."""
+    applied, t_off = load_at_end(scenario, vehicle)
+    if applied is None:
+        return []
+    window = scenario.end_window
+    need = f"; give --duration >= {t_off + window:g} s" if t_off is not None else ""
+    return [
+        f"the run ends while the lateral force is still applied (up to "
+        f"{abs(applied) / 1e3:.3g} kN in the last {window:g} s end window): dp_end_pa and "
+        f"variation_pa are not after-unloading values{need}"
+    ]
+
+
+def _write_run(result, folder: OutputFolder, csv: bool, warnings: list[str]) -> dict:
+    """Write a run's files through the folder's staging; the summary carries the warnings."""
+    with folder.staging() as stage:
+        summary = result.write(stage, csv=csv)
+        summary["warnings"] = list(warnings)
+        summary["load_applied_at_end"] = any("still applied" in w for w in warnings)
+        (stage / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+    for w in warnings:
+        _warn(w)
+    return summary
+
+
 @app.command()
 @handle_errors
 def run(
@@ -202,7 +364,7 @@ def run(
     end_window: Annotated[
         float, typer.Option("--end-window", help="window of the end mean of dP [s]")
     ] = 10.0,
-    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("lvsim-out"),
+    out: Annotated[str, typer.Option("--out", help="output folder")] = "lvsim-out",
     csv: Annotated[bool, typer.Option("--csv", help="also write timeseries.csv")] = False,
     rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance")] = 1e-6,
     output_step: Annotated[
@@ -211,15 +373,32 @@ def run(
     no_valves: Annotated[
         bool, typer.Option("--no-valves", help="keep every leveling valve closed")
     ] = False,
+    overwrite: OverwriteOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
-    """Simulate the stationary lateral-force test and write time series and summary."""
+    """Simulate the stationary lateral-force test and write time series and summary.
+
+    A run that ends while the force is still applied (a --duration shorter than
+    the pattern's unloading plus the end window) is written with a warning on
+    stderr and in summary.json ("warnings", "load_applied_at_end": true).
+    """
     rods_mm = parse_rods(rods)
     _check_finite("--peak-force", peak_force)
     _check_load_rate("--rate", rate, pattern)
     _positive("--duration", duration)
     _positive("--end-window", end_window)
+    _in_range("--rtol", rtol, "", 1e-12, 1e-1)
+    _in_range("--output-step", output_step, "s", 1e-4, 1e3)
+    if duration is not None:
+        _check_run_size(duration, output_step)
+    planned = duration if duration is not None else (200.0 if rate is None else None)
+    if planned is not None and end_window > planned:
+        raise InputError(
+            f"--end-window {plain(end_window)} s: at most the run's duration "
+            f"({plain(planned)} s, --duration)"
+        )
     veh = load_vehicle(vehicle)
+    folder = OutputFolder(out, "run", overwrite=overwrite)
     if rate is not None:
         scenario = LateralLoadTest(
             peak_force=20e3 if peak_force is None else peak_force,
@@ -242,11 +421,13 @@ def run(
             duration=duration,
             end_window=end_window,
         )
+    _check_run_size(scenario.duration, output_step)
     options = SolverOptions(rtol=rtol, output_step=output_step, valves_enabled=not no_valves)
+    warnings = _load_warnings(scenario, veh)
     result = simulate(veh, scenario, rods_mm, options)
-    summary = result.write(out, csv=csv)
+    summary = _write_run(result, folder, csv, warnings)
     if not quiet:
-        _print_summary(summary, out, veh)
+        _print_summary(summary, folder.path, veh)
 
 
 def _print_summary(summary: dict, out: Path, vehicle: Vehicle | None = None) -> None:
@@ -283,18 +464,20 @@ def _print_summary(summary: dict, out: Path, vehicle: Vehicle | None = None) -> 
 @handle_errors
 def vehicle_cmd(
     write: Annotated[
-        Path | None, typer.Option("--write", help="write the vehicle as TOML to this file")
+        str | None, typer.Option("--write", help="write the vehicle as TOML to this file")
     ] = None,
     vehicle: VehicleOpt = None,
     show: Annotated[bool, typer.Option("--show", help="print the vehicle as TOML")] = False,
     list_: Annotated[
         bool, typer.Option("--list", help="list the built-in vehicles with their descriptions")
     ] = False,
+    overwrite: OverwriteFileOpt = False,
 ) -> None:
     """Write the default (or a given) vehicle as an editable TOML file, or check one.
 
     --list prints the built-in vehicles; --vehicle seed --write f.toml writes
-    the built-in seed vehicle's file.
+    the built-in seed vehicle's file. An existing file is kept unless
+    --overwrite is given.
     """
     if list_:
         width = max(len(n) for n in BUILTIN_VEHICLES)
@@ -303,9 +486,10 @@ def vehicle_cmd(
         if write is None and not show and vehicle is None:
             return
     veh = load_vehicle(vehicle)
-    if write is not None:
-        veh.to_toml(write)
-        typer.echo(f"written: {write}")
+    target = OutputFile(write, overwrite=overwrite, option="--write") if write is not None else None
+    if target is not None:
+        target.write_text(veh.to_toml())
+        typer.echo(f"written: {target.path}")
     if show or write is None:
         typer.echo(veh.to_toml(), nl=False)
 
@@ -367,7 +551,7 @@ def params_cmd(
 @app.command("sweep")
 @handle_errors
 def sweep_cmd(
-    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    out: Annotated[str, typer.Option("--out", help="output folder")],
     table3: Annotated[
         bool, typer.Option("--table3", help="the 11 rod conditions of seed Table 3")
     ] = False,
@@ -408,7 +592,10 @@ def sweep_cmd(
         bool, typer.Option("--resume", help="continue a sweep in --out: compute missing cases")
     ] = False,
     overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="discard an earlier sweep in --out")
+        bool,
+        typer.Option(
+            "--overwrite", help="discard an earlier sweep (or another command's results) in --out"
+        ),
     ] = False,
     duration: Annotated[
         float | None,
@@ -441,11 +628,21 @@ def sweep_cmd(
         raise InputError(f"--workers = {workers}: must be >= 1")
     if chunk_size is not None and chunk_size < 1:
         raise InputError(f"--chunk-size = {chunk_size}: must be >= 1")
+    if random is not None and not 1 <= random <= limits.MAX_CASES:
+        raise InputError(
+            f"--random {random}: the number of random cases must be 1 to {limits.MAX_CASES}"
+        )
+    if seed < 0:
+        raise InputError(f"--seed {seed}: must be >= 0")
     _check_finite("--peak-force", peak_force)
     _check_load_rate("--rate", rate, None)
     _positive("--duration", duration)
     _positive("--end-window", end_window)
+    if duration is not None:
+        _check_run_size(duration, SolverOptions().output_step)
+    # the sweep checks its own earlier results (--resume); another command's are refused
     veh = load_vehicle(vehicle)
+    folder = OutputFolder(out, "sweep", overwrite=overwrite, own_results_ok=True)
     try:
         if table3:
             table = sweep.table3_cases()
@@ -456,9 +653,12 @@ def sweep_cmd(
         settings = sweep.SweepSettings(
             peak_force=peak_force, duration=duration, end_window=end_window, rate=rate
         )
+        if rate is None:
+            for w in _load_warnings(settings.scenario(peak_force), veh):
+                _warn(f"every case: {w}")
         result = sweep.run_sweep(
             table,
-            out,
+            folder.path,
             vehicle=veh,
             settings=settings,
             workers=workers,
@@ -472,6 +672,9 @@ def sweep_cmd(
         raise InputError(str(exc)) from None
     except sweep.SweepRunError as exc:
         _fail(str(exc), EXIT_FAILED)
+    except OSError as exc:  # the sweep writes its parts in place
+        _fail(write_error_message(exc, folder.path), EXIT_FAILED)
+    folder.record(sweep.SWEEP_OUTPUTS)
     if not quiet:
         _print_sweep(result)
 
@@ -514,7 +717,7 @@ def _print_sweep(result) -> None:
 @app.command("paper")
 @handle_errors
 def paper_cmd(
-    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    out: Annotated[str, typer.Option("--out", help="output folder")],
     quick: Annotated[
         bool, typer.Option("--quick", help="reduced study for smoke tests (under a minute)")
     ] = False,
@@ -538,12 +741,17 @@ def paper_cmd(
     ] = None,
     mc_cases: Annotated[
         int | None,
-        typer.Option("--mc-cases", help="Monte Carlo cases (default 1000, quick 40)"),
+        typer.Option(
+            "--mc-cases",
+            help="Monte Carlo cases (default 1000, quick 40; at least 10: a correlation "
+            "from fewer cases gets no verdict)",
+        ),
     ] = None,
     seed: Annotated[int, typer.Option("--seed", help="seed of the Monte Carlo draws")] = 0,
     workers: Annotated[
         int | None, typer.Option("--workers", help="local worker processes (default: all cores)")
     ] = None,
+    overwrite: OverwriteOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars, no summary")] = False,
 ) -> None:
     """Run the seed paper's study: Fig. 4, 5, 8, a Monte Carlo, and DIR/report.html.
@@ -557,8 +765,11 @@ def paper_cmd(
 
     from lvsim import paper, sweep
 
-    if mc_cases is not None and mc_cases < 2:
-        raise InputError(f"--mc-cases = {mc_cases}: must be >= 2")
+    if mc_cases is not None and not limits.MIN_CORRELATION_CASES <= mc_cases <= limits.MAX_CASES:
+        raise InputError(
+            f"--mc-cases {mc_cases}: give {limits.MIN_CORRELATION_CASES} to {limits.MAX_CASES} "
+            f"cases (a correlation verdict needs at least {limits.MIN_CORRELATION_CASES})"
+        )
     if seed < 0:
         raise InputError(f"--seed = {seed}: must be >= 0")
     if workers is not None and workers < 1:
@@ -566,20 +777,23 @@ def paper_cmd(
     # None lets the study choose: seed for the simulation figures, default for the rest
     veh = load_vehicle(vehicle) if vehicle is not None else None
     sim_veh = _load_named_vehicle("--simulation-vehicle", simulation_vehicle)
+    folder = OutputFolder(out, "paper", overwrite=overwrite)
     plan = paper.PaperPlan.quick(seed) if quick else paper.PaperPlan(seed=seed)
     if mc_cases is not None:
         plan = dataclasses.replace(plan, montecarlo_cases=mc_cases)
     try:
-        study = paper.run_paper_study(
-            out,
-            vehicle=veh,
-            simulation_vehicle=sim_veh,
-            plan=plan,
-            workers=workers,
-            progress=not quiet,
-        )
+        with folder.staging() as stage:
+            study = paper.run_paper_study(
+                stage,
+                vehicle=veh,
+                simulation_vehicle=sim_veh,
+                plan=plan,
+                workers=workers,
+                progress=not quiet,
+            )
     except sweep.SweepError as exc:
         raise InputError(str(exc)) from None
+    out = folder.path
     if quiet:
         return
     from rich.console import Console
@@ -596,22 +810,29 @@ def paper_cmd(
 @app.command("fmu")
 @handle_errors
 def fmu_cmd(
-    out: Annotated[Path, typer.Option("--out", help="FMU file to write (.fmu)")] = Path(
-        "lvsim_suspension.fmu"
-    ),
+    out: Annotated[
+        str, typer.Option("--out", help="FMU file to write (.fmu)")
+    ] = "lvsim_suspension.fmu",
     vehicle: VehicleOpt = None,
     rods: RodsOpt = "0,0,0,0",
+    overwrite: OverwriteFileOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
-    """Build an FMI 2.0 co-simulation FMU of the four air-spring corners (docs/fmu.md)."""
+    """Build an FMI 2.0 co-simulation FMU of the four air-spring corners (docs/fmu.md).
+
+    An existing --out file is kept unless --overwrite is given.
+    """
     rods_mm = parse_rods(rods)
-    if out.suffix.lower() != ".fmu":
+    if output_path(out).suffix.lower() != ".fmu":
         raise InputError(f"--out {out}: the FMU file name must end in .fmu")
     veh = load_vehicle(vehicle)
+    target = OutputFile(out, overwrite=overwrite)
     from lvsim.fmu import FmuBuildError, build_fmu
 
     try:
-        path = build_fmu(out, veh, rods_mm)
+        with target.staging() as tmp:
+            build_fmu(tmp, veh, rods_mm)
+        path = target.path
     except FmuBuildError as exc:
         _fail(str(exc), EXIT_FAILED)
     if not quiet:
@@ -653,7 +874,7 @@ def analyze_cmd(
             show_default=False,
         ),
     ],
-    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    out: Annotated[str, typer.Option("--out", help="output folder")],
     map_file: MapOpt = None,
     end_window: Annotated[
         float,
@@ -662,6 +883,7 @@ def analyze_cmd(
     lever_length: Annotated[
         float, typer.Option("--lever-length", help="LV lever length, mm -> angle [m]")
     ] = 0.150,
+    overwrite: OverwriteOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Analyse measured stationary-test records: dP before/after, variation, e_LR, e_diag.
@@ -678,10 +900,14 @@ def analyze_cmd(
 
     _positive("--end-window", end_window)
     _positive("--lever-length", lever_length)
-    table, corr = measured.write_analysis(records, out, map_file, end_window, lever_length)
+    folder = OutputFolder(out, "analyze", overwrite=overwrite)
+    out = folder.path
+    table, analyses = measured.analyze_records(records, map_file, end_window, lever_length)
     failed = table[table["status"] != "ok"]
+    with folder.staging() as stage:
+        measured.write_analysis_files(table, analyses, stage, end_window, lever_length)
     for _, row in failed.iterrows():
-        typer.echo(f"lvsim: error: {row['message']}", err=True)
+        typer.echo(f"lvsim: error: {' '.join(str(row['message']).split())}", err=True)
     if not quiet:
         ok = table[table["status"] == "ok"]
         from rich.console import Console
@@ -720,7 +946,7 @@ def analyze_cmd(
 @handle_errors
 def synth_cmd(
     out: Annotated[
-        Path,
+        str,
         typer.Option(
             "--out", help="record file to write (.csv; .tdms, .mf4, .mat, .h5/.hdf5 set --format)"
         ),
@@ -783,6 +1009,7 @@ def synth_cmd(
             show_default=False,
         ),
     ] = None,
+    overwrite: OverwriteFileOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Write a synthetic measured record: the model seen through noisy sensors.
@@ -801,6 +1028,7 @@ def synth_cmd(
     """
     from lvsim import synth
 
+    out = output_path(out)
     if fmt is None:
         fmt = synth.format_for_path(out)
     elif fmt.strip().lower() not in synth.FORMATS:
@@ -811,12 +1039,22 @@ def synth_cmd(
     _check_finite("--peak-force", peak_force)
     _check_load_rate("--load-rate", load_rate, pattern)
     _positive("--duration", duration)
+    _in_range("--rate", rate, "Hz", 0.0, 1e5, lower_open=True)
+    if duration is not None:
+        _check_run_size(duration, 0.05)
+    length = duration if duration is not None else 200.0
+    if length * rate > limits.MAX_OUTPUT_ROWS:
+        raise InputError(
+            f"--rate {plain(rate)} Hz over {plain(length)} s gives {length * rate:.0f} "
+            f"samples; at most {limits.MAX_OUTPUT_ROWS} (lower --rate or --duration)"
+        )
     if seed < 0:
         raise InputError(f"--seed = {seed}: must be >= 0")
     veh = load_vehicle(vehicle)
     changes = _parse_assignments(set_values)
     if changes:
         veh = veh.with_values(changes)
+    target = OutputFile(out, overwrite=overwrite)
     force_pattern = ForcePattern.from_csv(pattern) if pattern is not None else None
     sensors = synth.SensorModel(
         rate_hz=rate,
@@ -831,7 +1069,8 @@ def synth_cmd(
     record = synth.synthesize_record(
         veh, rods_mm, peak_force, force_pattern, duration, sensors, seed=seed, load_rate=load_rate
     )
-    synth.write_record(record, out, fmt)
+    with target.staging() as tmp:
+        synth.write_record(record, tmp, fmt)
     if not quiet:
         tr = record.truth
         typer.echo(
@@ -859,7 +1098,7 @@ def fit_cmd(
             help="parameters to fit: alpha_in, alpha_ex, alpha_sub or dotted vehicle fields",
         ),
     ],
-    out: Annotated[Path, typer.Option("--out", help="output folder")],
+    out: Annotated[str, typer.Option("--out", help="output folder")],
     vehicle: VehicleOpt = None,
     map_file: MapOpt = None,
     workers: Annotated[
@@ -890,6 +1129,7 @@ def fit_cmd(
     end_window: Annotated[
         float, typer.Option("--end-window", help="end window of the record analysis [s]")
     ] = 10.0,
+    overwrite: OverwriteOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress, no summary")] = False,
 ) -> None:
     """Fit vehicle parameters to measured records by robust least squares.
@@ -907,6 +1147,9 @@ def fit_cmd(
         raise InputError(f"--workers = {workers}: must be >= 1")
     names = fit.resolve_parameters(params)
     veh = load_vehicle(vehicle)
+    fit.check_start_values(names, veh)
+    folder = OutputFolder(out, "fit", overwrite=overwrite)
+    out = folder.path
     options = fit.FitOptions(
         grid_step_s=grid_step,
         pressure_scale_pa=pressure_scale,
@@ -923,7 +1166,10 @@ def fit_cmd(
         result = fit.fit_records(records, names, veh, options, map_file)
     else:
         result = _fit_with_progress(fit, records, names, veh, options, map_file)
-    fit.write_fit(result, out)
+    with folder.staging() as stage:
+        fit.write_fit(result, stage)
+    for w in result.warnings:
+        _warn(w)
     if not quiet:
         _print_fit(result, out)
 
@@ -1021,22 +1267,44 @@ def curve_cmd(
     end_window: Annotated[
         float, typer.Option("--end-window", help="window of the end means [s]")
     ] = 10.0,
-    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("lvsim-out"),
+    out: Annotated[str, typer.Option("--out", help="output folder")] = "lvsim-out",
     csv: Annotated[bool, typer.Option("--csv", help="also write timeseries.csv")] = False,
+    overwrite: OverwriteOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Run the car through a curve (straight, transition, curve, transition, straight)."""
-    from lvsim.track import CurvePassage, Track, stopping_profile
+    from lvsim.track import MAX_SPEED, MIN_RADIUS, CurvePassage, Track, stopping_profile
 
     rods_mm = parse_rods(rods)
     for name, value in (("--radius", radius), ("--cant", cant), ("--speed", speed)):
         _check_finite(name, value)
-    _positive("--end-window", end_window)
-    if speed < 0.0:
-        raise InputError(f"--speed = {speed:g}: must be >= 0 km/h")
+    if abs(radius) < MIN_RADIUS:
+        raise InputError(
+            f"--radius {plain(radius)} m: its magnitude must be at least {plain(MIN_RADIUS)} m"
+        )
+    _in_range("--cant", cant, "mm", 0.0, 300.0)
+    _in_range("--speed", speed, "km/h", 0.0, MAX_SPEED * 3.6)
+    _in_range("--transition", transition, "m", 0.0, 1e4)
+    _in_range("--straight", straight, "m", 0.0, 1e5)
+    _in_range("--curve-length", curve_length, "m", 0.0, 1e5)
+    _in_range("--settle", settle, "s", 0.0, 1e5)
+    _in_range("--end-window", end_window, "s", 0.0, lower_open=True)
     if stop is not None and (not math.isfinite(stop) or stop < 0.0):
-        raise InputError(f"--stop = {stop}: must be a time >= 0 s")
+        raise InputError(f"--stop {plain(stop)} s: must be a time >= 0 s")
+    _in_range("--stop", stop, "s", 0.0, 1e5)
     veh = load_vehicle(vehicle)
+    folder = OutputFolder(out, "curve", overwrite=overwrite)
+    length = straight + transition + curve_length + transition + straight
+    if speed > 0.0:
+        passage = length / (speed / 3.6) + settle + (stop or 0.0)
+        if passage > limits.MAX_DURATION_S:
+            slowest = length / (limits.MAX_DURATION_S - settle - (stop or 0.0)) * 3.6
+            raise InputError(
+                f"--speed {plain(speed)} km/h: the {length:g} m of track take "
+                f"{passage:.3g} s of simulated time; at most {plain(limits.MAX_DURATION_S)} s "
+                f"(at least {slowest:.2g} km/h on this track)"
+            )
+        _check_run_size(passage, SolverOptions().output_step, f"the passage ({passage:.4g} s)")
     track = Track(
         radius=radius,
         cant=cant * 1e-3,
@@ -1053,10 +1321,11 @@ def curve_cmd(
             raise InputError("--speed = 0: the car would never reach the curve")
         profile = speed / 3.6
     scenario = CurvePassage(track, profile, settle=settle, end_window=end_window)
+    warnings = _load_warnings(scenario, veh)
     result = simulate(veh, scenario, rods_mm)
-    summary = result.write(out, csv=csv)
+    summary = _write_run(result, folder, csv, warnings)
     if not quiet:
-        _print_summary(summary, out)
+        _print_summary(summary, folder.path)
         _print_wheel_loads(summary)
 
 
@@ -1081,8 +1350,9 @@ def twist_cmd(
     end_window: Annotated[
         float, typer.Option("--end-window", help="window of the end means [s]")
     ] = 10.0,
-    out: Annotated[Path, typer.Option("--out", help="output folder")] = Path("lvsim-out"),
+    out: Annotated[str, typer.Option("--out", help="output folder")] = "lvsim-out",
     csv: Annotated[bool, typer.Option("--csv", help="also write timeseries.csv")] = False,
+    overwrite: OverwriteOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Stationary twisted-track test (EN 14363 spirit): wheel unloading dQ/Q0."""
@@ -1090,10 +1360,22 @@ def twist_cmd(
 
     rods_mm = parse_rods(rods)
     for name, value in (("--car-twist", car_twist), ("--wheelbase-twist", wheelbase_twist)):
-        _check_finite(name, value)
-    _positive("--ramp", ramp)
-    _positive("--end-window", end_window)
+        _in_range(name, value, "per mille", -50.0, 50.0)
+    _in_range("--ramp", ramp, "s", 1e-3, 1e4)
+    _in_range("--hold", hold, "s", 0.0, 1e5)
+    _in_range("--end-window", end_window, "s", 0.0, lower_open=True)
+    _check_run_size(
+        5.0 + ramp + hold,
+        SolverOptions().output_step,
+        f"the run (5 s + --ramp {plain(ramp)} s + --hold {plain(hold)} s)",
+    )
+    if end_window > 5.0 + ramp + hold:
+        raise InputError(
+            f"--end-window {plain(end_window)} s: at most the run ({plain(5.0 + ramp + hold)} s: "
+            "5 s at rest, --ramp, --hold)"
+        )
     veh = load_vehicle(vehicle)
+    folder = OutputFolder(out, "twist", overwrite=overwrite)
     scenario = TwistTest(
         car_twist=car_twist * 1e-3,
         wheelbase_twist=wheelbase_twist * 1e-3,
@@ -1103,7 +1385,8 @@ def twist_cmd(
         end_window=end_window,
     )
     result = simulate(veh, scenario, rods_mm)
-    summary = result.write(out, csv=csv)
+    summary = _write_run(result, folder, csv, [])
+    out = folder.path
     if not quiet:
         _print_wheel_loads(summary)
         from rich.console import Console

@@ -140,8 +140,10 @@ __all__ = [
     "FitResult",
     "FitTarget",
     "bin_means",
+    "check_start_values",
     "fit_records",
     "force_pattern_from_record",
+    "insensitive_parameters",
     "plot_fit_overlay",
     "prepare_target",
     "resolve_parameters",
@@ -915,6 +917,9 @@ class FitResult:
     simulated_start : list of (pressure_change_pa, lever_mm)
         The start vehicle's channels.
     options : FitOptions
+    warnings : list of str
+        Parameters that do not affect the model (zero sensitivity), and the like;
+        also in ``fit_summary.json`` (``warnings``).
     """
 
     parameters: list[str]
@@ -940,6 +945,7 @@ class FitResult:
     simulated: list[tuple[np.ndarray, np.ndarray]] = field(repr=False)
     simulated_start: list[tuple[np.ndarray, np.ndarray]] = field(repr=False)
     options: FitOptions = field(default_factory=FitOptions)
+    warnings: list[str] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (the content of ``fit_summary.json``)."""
@@ -988,12 +994,49 @@ class FitResult:
                 for t in self.targets
             ],
             "options": asdict(self.options),
+            "warnings": list(self.warnings),
             "lvsim_version": __version__,
         }
 
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+def check_start_values(names: Sequence[str], vehicle: Vehicle) -> None:
+    """Refuse a parameter whose start value is 0: its search bounds and its
+    finite-difference step are relative to the start value, so they would collapse.
+
+    Raises
+    ------
+    FitError
+        Names the parameter and how to give it a start value.
+    """
+    for n in names:
+        x0 = vehicle.value(n)
+        if x0 == 0.0:
+            label = ALIAS_OF.get(n) or n
+            raise FitError(
+                f"--params {label}: its start value {n} = 0 cannot be fitted (the search "
+                "bounds and the step are relative to the start value); give a nonzero start "
+                f"value in a vehicle file (--vehicle FILE.toml, [{n.split('.')[0]}])"
+            )
+
+
+#: A parameter whose Jacobian column is below this share of the largest column's
+#: norm moves the residuals by round-off only: it is reported as not affecting the model.
+ZERO_SENSITIVITY = 1e-12
+
+
+def insensitive_parameters(names: Sequence[str], jacobian: np.ndarray) -> list[str]:
+    """Parameters whose residual sensitivity (Jacobian column) is zero [-]."""
+    norms = np.sqrt(np.sum(np.asarray(jacobian, dtype=float) ** 2, axis=0))
+    scale = float(np.max(norms)) if norms.size and np.all(np.isfinite(norms)) else 0.0
+    return [
+        n
+        for n, c in zip(names, norms, strict=True)
+        if not np.isfinite(c) or c <= ZERO_SENSITIVITY * scale or c == 0.0
+    ]
 
 
 def _search_bounds(name: str, x0: float, factor: float) -> tuple[float, float, bool]:
@@ -1085,6 +1128,7 @@ def fit_records(
     plist = [Path(p) for p in paths]
     if not plist:
         raise FitError("no record to fit; give one or more record files")
+    check_start_values(names, veh)
     targets = [prepare_target(p, veh, o, mapping) for p in plist]
     x0 = np.array([veh.value(n) for n in names])
     lower, upper, log_scaled, unit = {}, {}, {}, np.empty(len(names))
@@ -1204,6 +1248,11 @@ def fit_records(
             )
         r_opt = evaluate([u], "all")[0]
         j_opt = jacobian(u, "all")
+    warnings = [
+        f"parameter {ALIAS_OF.get(n) or n} does not affect the model (zero sensitivity of "
+        "the residuals): it is not identified, its fitted value is its start value"
+        for n in insensitive_parameters(names, j_opt)
+    ]
     n_par = len(names)
     dof = max(r_opt.size - n_par, 1)
     s2 = float(r_opt @ r_opt) / dof
@@ -1257,6 +1306,7 @@ def fit_records(
         simulated=sim,
         simulated_start=sim0,
         options=o,
+        warnings=warnings,
     )
 
 

@@ -162,6 +162,7 @@ __all__ = [
     "read_mapping",
     "read_record",
     "write_analysis",
+    "write_analysis_files",
 ]
 
 P_ATM_STANDARD = 101_325.0
@@ -674,6 +675,8 @@ def read_mapping(path: str | Path) -> ColumnMapping:
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise RecordError(f"mapping file {p} is not UTF-8 text") from None
     except OSError as exc:
         raise RecordError(f"{p}: cannot read the mapping file: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
@@ -1785,13 +1788,28 @@ def write_analysis(
     table : DataFrame
     correlation : dict
     """
+    table, analyses = analyze_records(paths, mapping, end_window, lever_length)
+    return table, write_analysis_files(table, analyses, out_dir, end_window, lever_length)
+
+
+def write_analysis_files(
+    table: pd.DataFrame,
+    analyses: Sequence[Any],
+    out_dir: str | Path,
+    end_window: float = 10.0,
+    lever_length: float = 0.150,
+) -> dict:
+    """Write the files of :func:`write_analysis` from an :func:`analyze_records` result.
+
+    ``end_window`` [s] and ``lever_length`` [m] are the analysis settings the
+    report states. Returns the correlation summary (``correlation.json``).
+    """
     from matplotlib.figure import Figure
 
     from lvsim import plots
     from lvsim.report import RawHtml, figure_png, html_page, img_tag
 
     out = Path(out_dir)
-    table, analyses = analyze_records(paths, mapping, end_window, lever_length)
     corr = correlation_from_table(table)
     out.mkdir(parents=True, exist_ok=True)
     (out / "loops").mkdir(exist_ok=True)
@@ -1858,4 +1876,4 @@ def write_analysis(
     (out / "analysis.html").write_text(
         html_page("lvsim: measured records", sections), encoding="utf-8"
     )
-    return table, corr
+    return corr

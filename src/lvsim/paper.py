@@ -39,6 +39,7 @@ import pandas as pd
 
 from lvsim import plots, report
 from lvsim.analysis import pearson_r
+from lvsim.limits import MIN_CORRELATION_CASES
 from lvsim.params import Vehicle
 from lvsim.scenarios import DEFAULT_RATE, LateralLoadTest
 from lvsim.simulation import simulate
@@ -83,6 +84,9 @@ SATURATION_SLOPE_RATIO = 0.25  # ... and grows at most this times as fast above 
 LINEAR_R = 0.97  # r of |variation| with the force below saturation for "almost linear"
 PLATEAU_SHARE = 0.8  # |variation| at the largest force at least this share of the max: plateau
 SATURATION_BAND_N = (15e3, 25e3)  # saturation forces that agree with the paper's ~20 kN [N]
+# A correlation from fewer cases than lvsim.limits.MIN_CORRELATION_CASES (10) gets this
+# verdict instead of "reproduced" or "not reproduced": r from two points is always +-1.
+NOT_ENOUGH_CASES = "not checked (not enough cases)"
 
 
 @dataclass(frozen=True)
@@ -317,9 +321,35 @@ def compare_with_paper(
     return findings
 
 
+def _n_cases(corr: Mapping) -> int:
+    """The fewest cases behind the two bogies' correlations."""
+    return min(int(corr[f"bogie_{b}"].get("n_cases") or 0) for b in (1, 2))
+
+
+def _too_few(corr: Mapping) -> str | None:
+    """Why a correlation gets no verdict (fewer than MIN_CORRELATION_CASES cases), or None."""
+    n = _n_cases(corr)
+    if n >= MIN_CORRELATION_CASES:
+        return None
+    return (
+        f"Only {n} successful case(s): a correlation verdict needs at least "
+        f"{MIN_CORRELATION_CASES} (r from two points is always +-1)."
+    )
+
+
 def _finding_correlation(key: str, what: str, corr: Mapping) -> Finding:
     rd = [_r(corr, b, "r_e_diag") for b in (1, 2)]
     rl = [_r(corr, b, "r_e_lr") for b in (1, 2)]
+    few = _too_few(corr)
+    if few is not None:
+        return Finding(
+            key=f"correlation_{key}",
+            paper="The variation correlates strongly with the diagonal difference e_diag and "
+            "weakly with the left/right difference e_LR (simulation, Fig. 5).",
+            lvsim=f"Over {what}: {few}",
+            verdict=NOT_ENOUGH_CASES,
+            values={"r_e_diag": rd, "r_e_lr": rl, "n_cases": _n_cases(corr)},
+        )
     strong = all(abs(x) >= STRONG_R for x in rd)
     weak = all(abs(x) < WEAK_R for x in rl)
     larger = all(abs(d) > abs(lr) for d, lr in zip(rd, rl, strict=True))
@@ -450,6 +480,16 @@ _SIGN_PAPER = (
 def _finding_experiment(mc_corr: Mapping) -> Finding:
     r = [_r(mc_corr, b, "r_e_diag") for b in (1, 2)]
     ref = PAPER["experiment_r_e_diag"]
+    few = _too_few(mc_corr)
+    if few is not None:
+        return Finding(
+            "experiment_correlation",
+            "Experiment, 44 cases: the variation correlates with e_diag with r = -0.998 "
+            "(bogie 1) and 0.997 (bogie 2) (Fig. 7).",
+            f"Monte Carlo: {few}",
+            NOT_ENOUGH_CASES,
+            {"r_e_diag": r, "paper": list(ref), "n_cases": _n_cases(mc_corr)},
+        )
     diff = [abs(a - b) for a, b in zip(r, ref, strict=True)]
     same_sign = all(np.sign(a) == np.sign(b) for a, b in zip(r, ref, strict=True))
     flipped = all(np.sign(a) == -np.sign(b) for a, b in zip(r, ref, strict=True))

@@ -18,7 +18,15 @@ from pathlib import Path
 from typing import Any
 
 import tomli_w
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 __all__ = [
     "BUILTIN_VEHICLES",
@@ -54,10 +62,29 @@ BUILTIN_VEHICLES: dict[str, str] = {
 }
 
 
+def _reject_non_numbers(model: type[BaseModel], value: Any, name: str) -> Any:
+    """A number field given a boolean or text (TOML ``mass = true``, ``mass = "1"``) is
+    refused, not read as 1 kg; a switch given anything but true/false likewise."""
+    info = model.model_fields.get(name)
+    if info is None:
+        return value
+    if info.annotation is float and (isinstance(value, bool) or isinstance(value, str)):
+        kind = "a boolean" if isinstance(value, bool) else "text"
+        raise ValueError(f"must be a number, not {kind}")
+    if info.annotation is bool and isinstance(value, str):
+        raise ValueError("must be true or false (a TOML boolean), not text")
+    return value
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(
         extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True
     )
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _numbers_are_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        return _reject_non_numbers(cls, value, info.field_name)
 
 
 class CarBody(_Section):
@@ -389,6 +416,11 @@ class Vehicle(BaseModel):
     proportional_valve: ProportionalValve = ProportionalValve()
     emergency_spring: EmergencySpring = EmergencySpring()
 
+    @field_validator("gravity", mode="before")
+    @classmethod
+    def _gravity_is_a_number(cls, value: Any, info: ValidationInfo) -> Any:
+        return _reject_non_numbers(cls, value, info.field_name)
+
     @model_validator(mode="after")
     def _check_consistency(self) -> Vehicle:
         weight = self.car_body.mass * self.gravity / 4.0
@@ -605,6 +637,18 @@ def _check_name(dotted: str) -> None:
         )
 
 
+def _plain(value: Any) -> str:
+    """A given value as the user wrote it (no numpy reprs; floats as ``repr``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float) or hasattr(value, "dtype"):
+        try:
+            return repr(float(value))
+        except (TypeError, ValueError):
+            return str(value)
+    return repr(value)
+
+
 def _lookup(data: Any, loc: tuple[Any, ...]) -> Any:
     for key in loc:
         if isinstance(data, dict) and key in data:
@@ -627,9 +671,10 @@ def _describe(exc: ValidationError, data: dict[str, Any]) -> str:
             allowed = ", ".join(model.model_fields) if model else ""
             parts.append(f"unknown key {name!r} (allowed: {allowed})")
             continue
+        msg = str(err.get("msg", "invalid")).removeprefix("Value error, ")
         if kind == "value_error" and not loc:
-            parts.append(str(err.get("msg", "")).removeprefix("Value error, "))
+            parts.append(msg)
             continue
         value = err.get("input", _lookup(data, loc))
-        parts.append(f"{name} = {value!r}: {err.get('msg', 'invalid')}")
+        parts.append(f"{name} = {_plain(value)}: {msg}")
     return "; ".join(parts)

@@ -17,6 +17,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from lvsim.limits import MAX_DURATION_S, MAX_PATTERN_POINTS, check_file_size, plain
+
 __all__ = [
     "DEFAULT_RATE",
     "ForcePattern",
@@ -25,6 +27,7 @@ __all__ = [
     "ScenarioError",
     "constant_rate_pattern",
     "default_pattern",
+    "load_at_end",
 ]
 
 #: Loading rate of the default 20 kN pattern (20 kN in 15 s) [N/s].
@@ -76,6 +79,11 @@ class ForcePattern:
     forces: tuple[float, ...]
 
     def __post_init__(self) -> None:
+        if len(self.times) > MAX_PATTERN_POINTS:
+            raise ScenarioError(
+                f"force pattern: {len(self.times)} points; at most {MAX_PATTERN_POINTS} "
+                "(the integrator stops at every breakpoint; resample the series)"
+            )
         t = np.asarray(self.times, dtype=float)
         f = np.asarray(self.forces, dtype=float)
         if t.ndim != 1 or t.size < 1:
@@ -119,11 +127,24 @@ class ForcePattern:
     def from_csv(cls, path: str | Path) -> ForcePattern:
         """Read a measured or designed force series with columns ``time_s,lateral_force_n``."""
         path = Path(path)
+        check_file_size(path, "force pattern file", ScenarioError)
         try:
             text = path.read_text(encoding="utf-8-sig")
         except FileNotFoundError:
             raise ScenarioError(f"force pattern file not found: {path}") from None
-        rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+        except UnicodeDecodeError:
+            raise ScenarioError(f"force pattern file {path} is not UTF-8 text") from None
+        except OSError as exc:
+            raise ScenarioError(
+                f"force pattern file {path}: cannot read it ({exc.strerror or exc})"
+            ) from None
+        lines = [line for line in text.splitlines() if line.strip()]
+        if len(lines) - 1 > MAX_PATTERN_POINTS:
+            raise ScenarioError(
+                f"{path}: {len(lines) - 1} data rows; a force pattern has at most "
+                f"{MAX_PATTERN_POINTS} points (resample the series)"
+            )
+        rows = list(csv.reader(lines))
         if not rows:
             raise ScenarioError(f"{path}: empty file; expected columns time_s,lateral_force_n")
         header = [h.strip() for h in rows[0]]
@@ -223,14 +244,14 @@ def constant_rate_pattern(
             or not isinstance(value, numbers.Real)
             or not math.isfinite(value)
         ):
-            raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+            raise ScenarioError(f"{name} = {plain(value)}: must be a finite number")
     if rate <= 0.0:
-        raise ScenarioError(f"loading rate = {rate!r} N/s: must be > 0")
+        raise ScenarioError(f"loading rate = {plain(rate)} N/s: must be > 0")
     if peak_force == 0.0:
         raise ScenarioError("peak_force = 0 N: a constant-rate pattern needs a nonzero peak")
     for name, value in (("start", start), ("hold", hold), ("rest", rest)):
         if not math.isfinite(value) or value < 0.0:
-            raise ScenarioError(f"{name} = {value!r} s: must be >= 0")
+            raise ScenarioError(f"{name} = {plain(value)} s: must be >= 0")
     ramp = abs(peak_force) / rate
     t = [0.0, start, start + ramp, start + ramp + hold, start + 2 * ramp + hold]
     f = [0.0, 0.0, peak_force, peak_force, 0.0]
@@ -303,13 +324,17 @@ class LateralLoadTest:
         for name in ("peak_force", "duration", "end_window", "force_height"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
-                raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+                raise ScenarioError(f"{name} = {plain(value)}: must be a finite number")
             value = float(value)
             if not math.isfinite(value):
-                raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+                raise ScenarioError(f"{name} = {plain(value)}: must be a finite number")
             object.__setattr__(self, name, value)
         if self.duration <= 0.0:
             raise ScenarioError(f"duration = {self.duration:g} s: must be > 0")
+        if self.duration > MAX_DURATION_S:
+            raise ScenarioError(
+                f"duration = {self.duration:g} s: at most {MAX_DURATION_S:g} s of simulated time"
+            )
         if self.end_window <= 0.0 or self.end_window > self.duration:
             raise ScenarioError(
                 f"end_window = {self.end_window:g} s: must be > 0 and at most the duration "
@@ -348,3 +373,49 @@ class LateralLoadTest:
         table = np.zeros((times.size, N_DRIVE))
         table[:, D_FORCE_Y] = forces
         return times, table
+
+
+def load_at_end(scenario: Any, vehicle: Any = None) -> tuple[float | None, float | None]:
+    """Is the lateral force still applied in the scenario's end window?
+
+    The end values (``dp_end_pa``, ``variation_pa``) of a stationary test mean
+    "after unloading"; a run that ends with the force on reports a different
+    quantity. This reads the scenario's own drive table (lateral force column).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Any scenario with ``drive_table``, ``duration`` and ``end_window``.
+    vehicle : Vehicle, optional
+        Passed to ``drive_table``.
+
+    Returns
+    -------
+    applied : float or None
+        The signed force of largest magnitude in the end window [N], or None
+        when it stays below 0.1 % of the scenario's largest force (and 1 N).
+    released : float or None
+        The time after which the force stays below that threshold [s], if it
+        is released within the table; None if it is never released.
+    """
+    from lvsim.solver import D_FORCE_Y
+
+    times, table = scenario.drive_table(vehicle)
+    times = np.asarray(times, dtype=float)
+    force = np.asarray(table, dtype=float)[:, D_FORCE_Y]
+    if force.size == 0:
+        return None, None
+    threshold = max(1.0, 1e-3 * float(np.max(np.abs(force))))
+    t_end = float(scenario.duration)
+    t_start = t_end - float(scenario.end_window)
+    inside = (times > t_start) & (times < t_end)
+    probe_t = np.concatenate([[t_start, t_end], times[inside]])
+    probe_f = np.interp(probe_t, times, force)
+    k = int(np.argmax(np.abs(probe_f)))
+    if abs(probe_f[k]) < threshold:
+        return None, None
+    on = np.flatnonzero(np.abs(force) >= threshold)
+    released = None
+    if on.size and on[-1] + 1 < times.size:
+        released = float(times[on[-1] + 1])
+    return float(probe_f[k]), released

@@ -64,6 +64,7 @@ import numpy as np
 import pandas as pd
 
 from lvsim.analysis import correlation_summary, rod_angles_deg, rod_indicators
+from lvsim.limits import MAX_CASES, check_file_size, plain
 from lvsim.params import Vehicle, VehicleError
 from lvsim.scenarios import LateralLoadTest, ScenarioError
 from lvsim.simulation import SimulationError, SolverOptions, simulate, validate_rods
@@ -143,6 +144,8 @@ _FLOAT_OUTPUTS = tuple(
 _MAX_CHUNK = 50
 _PARTS = "parts"
 _MANIFEST = "sweep.json"
+#: What a sweep writes into its output folder (the lvsim output manifest lists these).
+SWEEP_OUTPUTS = ("cases.parquet", "correlation.json", _MANIFEST, _PARTS)
 
 
 class SweepError(ValueError):
@@ -195,7 +198,7 @@ class SweepSettings:
                 or not isinstance(value, int | float)
                 or not math.isfinite(value)
             ):
-                raise SweepError(f"{name} = {value!r}: must be a finite number")
+                raise SweepError(f"{name} = {plain(value)}: must be a finite number")
             object.__setattr__(self, name, float(value))
         if self.rate is not None and self.rate <= 0.0:
             raise SweepError(f"rate = {self.rate:g} N/s: the loading rate must be > 0")
@@ -281,11 +284,13 @@ def random_cases(n: int, seed: int = 0, limit_mm: float = ROD_LIMIT_MM) -> pd.Da
         Columns ``case`` (1..n) and ``e1_mm``..``e4_mm`` [mm].
     """
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise SweepError(f"number of random cases = {n!r}: must be an integer >= 1")
+        raise SweepError(f"number of random cases = {plain(n)}: must be an integer >= 1")
+    if n > MAX_CASES:
+        raise SweepError(f"number of random cases = {plain(n)}: at most {MAX_CASES}")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise SweepError(f"seed = {seed!r}: must be an integer >= 0")
+        raise SweepError(f"seed = {plain(seed)}: must be an integer >= 0")
     if not math.isfinite(limit_mm) or not 0.0 < limit_mm <= 100.0:
-        raise SweepError(f"limit_mm = {limit_mm!r}: must be within (0, 100] mm")
+        raise SweepError(f"limit_mm = {plain(limit_mm)}: must be within (0, 100] mm")
     rng = np.random.default_rng(int(seed))
     draws = rng.uniform(-limit_mm, limit_mm, size=(int(n), 4))
     table = pd.DataFrame(draws, columns=list(ROD_COLUMNS))
@@ -304,10 +309,21 @@ def read_cases_csv(path: str | Path) -> pd.DataFrame:
     path = Path(path)
     if not path.is_file():
         raise SweepError(f"case file not found: {path}")
+    check_file_size(path, "case file", SweepError)
     try:
-        table = pd.read_csv(path, skipinitialspace=True, comment="#")
+        with open(path, encoding="utf-8-sig") as fh:
+            n_lines = sum(1 for line in fh if line.strip())
+    except UnicodeDecodeError:
+        raise SweepError(f"case file {path} is not UTF-8 text") from None
+    except OSError as exc:
+        raise SweepError(f"case file {path}: cannot read it ({exc.strerror or exc})") from None
+    if n_lines - 1 > MAX_CASES:
+        raise SweepError(f"{path}: {n_lines - 1} rows; a case list has at most {MAX_CASES} cases")
+    try:
+        table = pd.read_csv(path, skipinitialspace=True, comment="#", encoding="utf-8-sig")
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise SweepError(f"{path}: cannot read the case list: {exc}") from None
+        reason = " ".join(str(exc).split())
+        raise SweepError(f"{path}: cannot read the case list: {reason}") from None
     table.columns = [str(c).strip() for c in table.columns]
     try:
         return validate_cases(table)
@@ -344,6 +360,8 @@ def validate_cases(cases: pd.DataFrame, vehicle: Vehicle | None = None) -> pd.Da
         raise SweepError(f"cases must be a pandas DataFrame, got {type(cases).__name__}")
     if len(cases) == 0:
         raise SweepError("the case table has no rows")
+    if len(cases) > MAX_CASES:
+        raise SweepError(f"the case table has {len(cases)} rows; at most {MAX_CASES} cases")
     columns = [str(c) for c in cases.columns]
     if len(set(columns)) != len(columns):
         dup = sorted({c for c in columns if columns.count(c) > 1})
@@ -370,7 +388,7 @@ def validate_cases(cases: pd.DataFrame, vehicle: Vehicle | None = None) -> pd.Da
     out["case"] = _case_ids(ids)
     if out["case"].duplicated().any():
         dup = out["case"][out["case"].duplicated()].iloc[0]
-        raise SweepError(f"case id {dup!r} appears more than once; case ids must be unique")
+        raise SweepError(f"case id {plain(dup)} appears more than once; case ids must be unique")
     if "label" in columns:
         out["label"] = cases["label"].reset_index(drop=True).fillna("").astype(str).to_numpy()
     for col in ROD_COLUMNS:
@@ -381,7 +399,7 @@ def validate_cases(cases: pd.DataFrame, vehicle: Vehicle | None = None) -> pd.Da
         try:
             validate_rods(rods[bad[0]])
         except ScenarioError as exc:
-            raise SweepError(f"case {out['case'].iloc[bad[0]]!r}: {exc}") from None
+            raise SweepError(f"case {plain(out['case'].iloc[bad[0]])}: {exc}") from None
     if "peak_force_n" in columns:
         out["peak_force_n"] = _numbers(cases["peak_force_n"], "peak_force_n", out["case"])
     for col in overrides:
@@ -398,7 +416,7 @@ def validate_cases(cases: pd.DataFrame, vehicle: Vehicle | None = None) -> pd.Da
             try:
                 vehicle.with_values(values)
             except VehicleError as exc:
-                raise SweepError(f"case {case!r}: {exc}") from None
+                raise SweepError(f"case {plain(case)}: {exc}") from None
     return out
 
 
@@ -422,7 +440,9 @@ def _numbers(
             continue
         if not math.isfinite(v):
             what = raw.iloc[row]
-            raise SweepError(f"case {ids.iloc[row]!r}: {name} = {what!r} is not a finite number")
+            raise SweepError(
+                f"case {plain(ids.iloc[row])}: {name} = {plain(what)} is not a finite number"
+            )
     return values
 
 
@@ -611,11 +631,20 @@ def correlation_of(table: pd.DataFrame) -> dict:
 # ----------------------------------------------------------------------------- files
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:  # disk full, no permission: no stray file, the file's name
+        tmp.unlink(missing_ok=True)
+        if exc.filename is None or Path(os.fsdecode(exc.filename)) == tmp:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
+    except BaseException:  # interrupted: no stray temporary file
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _atomic_write_parquet(path: Path, table: pd.DataFrame) -> None:

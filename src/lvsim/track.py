@@ -64,11 +64,14 @@ from typing import Any
 import numpy as np
 
 from lvsim import solver
+from lvsim.limits import MAX_DURATION_S, plain
 from lvsim.params import Vehicle
 from lvsim.scenarios import ForcePattern, ScenarioError
 from lvsim.wheel_loads import body_cg_height_above_rail
 
 __all__ = [
+    "MAX_SPEED",
+    "MIN_RADIUS",
     "CurvePassage",
     "SpeedProfile",
     "Track",
@@ -78,9 +81,15 @@ __all__ = [
 ]
 
 
+#: Smallest magnitude of a curve radius [m].
+MIN_RADIUS = 10.0
+#: Largest running speed [m/s] (540 km/h).
+MAX_SPEED = 150.0
+
+
 def _finite(name: str, value: float, lo: float | None = None, hi: float | None = None) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ScenarioError(f"{name} = {value!r}: must be a finite number")
+        raise ScenarioError(f"{name} = {plain(value)}: must be a finite number")
     if lo is not None and value < lo:
         raise ScenarioError(f"{name} = {value:g}: must be >= {lo:g}")
     if hi is not None and value > hi:
@@ -117,8 +126,10 @@ class Track:
 
     def __post_init__(self) -> None:
         _finite("radius", self.radius)
-        if abs(self.radius) < 10.0:
-            raise ScenarioError(f"radius = {self.radius:g} m: its magnitude must be >= 10 m")
+        if abs(self.radius) < MIN_RADIUS:
+            raise ScenarioError(
+                f"radius = {self.radius:g} m: its magnitude must be >= {MIN_RADIUS:g} m"
+            )
         _finite("cant", self.cant, 0.0, 0.3)
         _finite("transition", self.transition, 0.0, 1e4)
         _finite("straight", self.straight, 0.0, 1e5)
@@ -209,15 +220,15 @@ class SpeedProfile:
             raise ScenarioError(f"speed profile: the first time is {t[0]:g} s, must be 0")
         if np.any(np.diff(t) <= 0.0):
             raise ScenarioError("speed profile: times must increase strictly")
-        if np.any(v < 0.0) or np.any(v > 150.0):
-            raise ScenarioError("speed profile: speeds must be within 0..150 m/s")
+        if np.any(v < 0.0) or np.any(v > MAX_SPEED):
+            raise ScenarioError(f"speed profile: speeds must be within 0..{MAX_SPEED:g} m/s")
         object.__setattr__(self, "times", tuple(float(x) for x in t))
         object.__setattr__(self, "speeds", tuple(float(x) for x in v))
 
     @classmethod
     def constant(cls, speed: float) -> SpeedProfile:
         """Constant speed [m/s]."""
-        return cls((0.0,), (_finite("speed", speed, 0.0, 150.0),))
+        return cls((0.0,), (_finite("speed", speed, 0.0, MAX_SPEED),))
 
     @classmethod
     def from_points(cls, points: Sequence[tuple[float, float]]) -> SpeedProfile:
@@ -286,7 +297,7 @@ def stopping_profile(
     dwell : float, default 60.0
         Standing time in the curve [s].
     """
-    v = _finite("speed", speed, 1e-3, 150.0)
+    v = _finite("speed", speed, 1e-3, MAX_SPEED)
     a = _finite("deceleration", deceleration, 1e-3, 5.0)
     dwell = _finite("dwell", dwell, 0.0, 1e5)
     s_stop = 0.5 * (track.kinks[1] + track.kinks[2])
@@ -368,6 +379,11 @@ class CurvePassage:
         _finite("settle", self.settle, 0.0, 1e5)
         _finite("table_spacing", self.table_spacing, 0.01, 100.0)
         _finite("end_window", self.end_window, 1e-3)
+        if self.duration > MAX_DURATION_S:
+            raise ScenarioError(
+                f"curve passage: {self.duration:.4g} s of simulated time (the car leaves the "
+                f"track at {self.exit_time:.4g} s); at most {MAX_DURATION_S:g} s"
+            )
         if self.end_window > self.duration:
             raise ScenarioError(
                 f"end_window = {self.end_window:g} s: longer than the run ({self.duration:g} s)"
@@ -580,6 +596,10 @@ class TwistTest:
         _finite("ramp", self.ramp, 1e-3, 1e4)
         _finite("hold", self.hold, 0.0, 1e5)
         _finite("end_window", self.end_window, 1e-3)
+        if self.duration > MAX_DURATION_S:
+            raise ScenarioError(
+                f"twist test: {self.duration:g} s of simulated time; at most {MAX_DURATION_S:g} s"
+            )
         if self.end_window > self.duration:
             raise ScenarioError(
                 f"end_window = {self.end_window:g} s: longer than the run ({self.duration:g} s)"
