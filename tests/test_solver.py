@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim import solver
+from lvsim import integrator, solver
 
 
 def _jacobian(vehicle, valve, y):
@@ -66,7 +66,7 @@ def test_structured_solve_equals_dense_lu(vehicle, hg):
             np.empty(solver.N_POS),
             np.empty(ns),
         )
-        solver._solve_stage(mat, piv, jac, hg, rhs_v, u_d)
+        integrator._solve_stage(mat, piv, jac, hg, rhs_v, u_d, n, ns)
         # both solve the same system; 1e-9: round-off of two factorisations
         assert np.allclose(u_s, u_d, rtol=1e-9, atol=1e-9 * np.max(np.abs(u_d)))
         # and it is the solution: (I/hg - J) u = r on the dynamic block

@@ -99,24 +99,55 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from lvsim.params import Vehicle
-from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
-from lvsim.physics.leveling_valve import lever_angle
-from lvsim.physics.pneumatics import (
-    orifice_mass_flow,
-    orifice_mass_flow_slopes,
-    pipe_orifice_mass_flow,
-    pipe_orifice_mass_flow_slopes,
+from lvsim import integrator
+from lvsim.corner_model import (  # noqa: F401  (the layout is part of this module's API)
+    C_AIRIN,
+    C_AIROUT,
+    C_H01,
+    C_H2,
+    C_PSUB,
+    D_REGION,
+    D_REQUEST,
+    D_VALVE,
+    N_CDYN,
+    N_CPAR,
+    N_CSTATE,
+    N_DYN4,
+    N_STATE4,
+    Q_AEX,
+    Q_AIN,
+    Q_AREA,
+    Q_ASUB,
+    Q_C,
+    Q_DZ,
+    Q_H02,
+    Q_H1REF,
+    Q_HREF,
+    Q_K,
+    Q_KAPPA,
+    Q_LEVER,
+    Q_LINBAND,
+    Q_LOAD,
+    Q_P0,
+    Q_PMT,
+    Q_R,
+    Q_RLAM,
+    Q_ROD,
+    Q_T0,
+    Q_TD,
+    Q_VSUB,
+    _region,
+    air_spring_force,
+    corner_jacobian,
+    corner_rhs,
+    lever_angle,
 )
+from lvsim.params import Vehicle
 from lvsim.solver import (
-    ERROR_E,
-    METHOD_ORDER,
-    N_STAGES,
-    SOLUTION_M,
-    STAGE_A,
-    STAGE_C,
-    STAGE_GSUM,
-    STAGE_TIME,
+    FAIL_COLUMN,
+    FAIL_MAXSTEPS,
+    FAIL_NONFINITE,
+    FAIL_RUBBER,
 )
 
 __all__ = [
@@ -134,49 +165,6 @@ __all__ = [
 #: :func:`corner_parameters`); the rest of a vehicle (car body apart from the static
 #: load m g/4, shear springs, stoppers, bogies, dampers) belongs to the host.
 VEHICLE_SECTIONS = ("air_spring", "sub_tank", "pneumatics", "leveling_valve")
-
-# ---------------------------------------------------------------- state layout
-# per corner (row of the (4, N_CSTATE) state array)
-C_H2 = 0  # laminated rubber height h2 [m]
-C_H01 = 1  # no-load air column height h01 [m] (air mass)
-C_PSUB = 2  # sub tank absolute pressure [Pa]
-C_AIRIN = 3  # air drawn from the main tank [kg]
-C_AIROUT = 4  # air exhausted to atmosphere [kg]
-N_CDYN = 3
-N_CSTATE = 5
-
-# discrete state per corner (row of the (4, 3) int array) and pending openings
-D_REGION = 0  # lever region: -1 below the dead zone, 0 inside, +1 above
-D_REQUEST = 1  # requested valve state
-D_VALVE = 2  # valve state s: +1 inlet, 0 closed, -1 exhaust
-
-# ---------------------------------------------------------------- parameter layout
-# per corner (row of the (4, N_CPAR) parameter array)
-(
-    Q_AREA,  # A0 [m^2]
-    Q_K,  # k [N/m]
-    Q_C,  # c [N s/m]
-    Q_H02,  # h02 [m]
-    Q_VSUB,  # V_sub [m^3]
-    Q_ASUB,  # alpha_sub [m^2]
-    Q_PMT,  # main tank pressure, absolute [Pa]
-    Q_P0,  # P0 [Pa]
-    Q_T0,  # T0 [K]
-    Q_R,  # R [J/(kg K)]
-    Q_KAPPA,  # kappa [-]
-    Q_LINBAND,  # nozzle linearisation band [-]
-    Q_LEVER,  # L_lever [m]
-    Q_DZ,  # dead zone half width [rad]
-    Q_TD,  # dead time [s]
-    Q_AIN,  # alpha_in [m^2]
-    Q_AEX,  # alpha_ex [m^2]
-    Q_HREF,  # reference total height H_ref (lever neutral with nominal rod) [m]
-    Q_ROD,  # rod offset e at the lever tip [m]
-    Q_LOAD,  # static load W carried at the start [N]
-    Q_H1REF,  # air column height at reference h1_ref [m] (tolerance scale)
-    Q_RLAM,  # laminar resistance R_lam of the sub tank connection [Pa s/kg]
-) = range(22)
-N_CPAR = 22
 
 # status codes
 CORNER_OK = 0
@@ -204,441 +192,12 @@ S_CROSSINGS = 3
 S_SWITCHES = 4
 N_STATS = 5
 
-_N_BRACKET = 8  # sub-intervals probed for a dead-zone crossing per search
-
 
 class CornerError(RuntimeError):
     """The corner integration failed (the message gives the reason, corner and time)."""
 
 
-# ------------------------------------------------------------------ height curve
-@njit(cache=True)
-def _height(h0, hd0, h1, hd1, dt, s):
-    """Cubic Hermite height at fraction s of [t0, t0 + dt] [m]."""
-    s2 = s * s
-    s3 = s2 * s
-    return (
-        (2.0 * s3 - 3.0 * s2 + 1.0) * h0
-        + (s3 - 2.0 * s2 + s) * dt * hd0
-        + (-2.0 * s3 + 3.0 * s2) * h1
-        + (s3 - s2) * dt * hd1
-    )
-
-
-@njit(cache=True)
-def _height_rate(h0, hd0, h1, hd1, dt, s):
-    """Time derivative of the cubic Hermite height at fraction s [m/s]."""
-    s2 = s * s
-    return (
-        (6.0 * s2 - 6.0 * s) * h0 / dt
-        + (3.0 * s2 - 4.0 * s + 1.0) * hd0
-        + (-6.0 * s2 + 6.0 * s) * h1 / dt
-        + (3.0 * s2 - 2.0 * s) * hd1
-    )
-
-
-@njit(cache=True)
-def _region(height, prow):
-    """Lever region at total height H [m]: -1 below the dead zone, 0 inside, +1 above.
-
-    The lever angle is (H - H_ref - e)/L [rad] (:func:`lever_angle`).
-    """
-    angle = lever_angle(height - prow[Q_HREF], prow[Q_ROD], prow[Q_LEVER])
-    if angle < -prow[Q_DZ]:
-        return -1
-    if angle > prow[Q_DZ]:
-        return 1
-    return 0
-
-
-# ------------------------------------------------------------------ right-hand side
-@njit(cache=True)
-def corner_rhs(height, y, prow, valve, dydt):
-    """Right-hand side of one corner at total height H [m] (equations in the module doc).
-
-    Parameters
-    ----------
-    height : float
-        Total air spring height H (air spring + laminated rubber) [m].
-    y : ndarray (N_CSTATE,)
-        Corner state (h2 [m], h01 [m], Psub [Pa], air in [kg], air out [kg]).
-    prow : ndarray (N_CPAR,)
-        Corner parameters (layout: the ``Q_*`` constants).
-    valve : int
-        Valve state s: +1 inlet, 0 closed, -1 exhaust.
-    dydt : ndarray (N_CSTATE,)
-        Output.
-
-    Returns
-    -------
-    int
-        0; 1 if the air column height H - h2 is not positive; 2 if the laminated
-        rubber height h2 is not positive (a spring compressed so fast that its
-        air, held by the sub tank connection, pressed the rubber flat).
-    """
-    h1 = height - y[C_H2]
-    if h1 <= 0.0:
-        return 1
-    if y[C_H2] <= 0.0:
-        return 2
-    area = prow[Q_AREA]
-    p0 = prow[Q_P0]
-    temp = prow[Q_T0]
-    gas = prow[Q_R]
-    kappa = prow[Q_KAPPA]
-    band = prow[Q_LINBAND]
-    h01 = y[C_H01]
-    p_spring = p0 * h01 / h1
-    force = air_spring_force(h01, h1, area, p0)
-    dydt[C_H2] = rubber_height_rate(y[C_H2], force, prow[Q_K], prow[Q_C], prow[Q_H02])
-    m_sub = pipe_orifice_mass_flow(
-        y[C_PSUB], p_spring, prow[Q_ASUB], prow[Q_RLAM], temp, gas, kappa, band
-    )
-    m_lv = 0.0
-    dydt[C_AIRIN] = 0.0
-    dydt[C_AIROUT] = 0.0
-    if valve > 0:
-        m_lv = orifice_mass_flow(prow[Q_PMT], p_spring, prow[Q_AIN], temp, gas, kappa, band)
-        if m_lv < 0.0:  # check valve: no back flow into the main tank
-            m_lv = 0.0
-        dydt[C_AIRIN] = m_lv
-    elif valve < 0:
-        m_lv = -orifice_mass_flow(p_spring, p0, prow[Q_AEX], temp, gas, kappa, band)
-        if m_lv > 0.0:
-            m_lv = 0.0
-        dydt[C_AIROUT] = -m_lv
-    dydt[C_H01] = gas * temp / (area * p0) * (m_lv + m_sub)
-    dydt[C_PSUB] = -gas * temp / prow[Q_VSUB] * m_sub
-    return 0
-
-
-@njit(cache=True)
-def corner_jacobian(height, y, prow, valve, jac, dfdh):
-    """Analytic Jacobian d(dy/dt)/dy (N_CSTATE x N_CDYN) and d(dy/dt)/dH of one corner.
-
-    With h1 = H - h2 and p = P0 h01/h1: dp/dh2 = p/h1, dp/dh01 = P0/h1,
-    dp/dH = -p/h1; the valve flows' pressure slopes come from
-    :func:`lvsim.physics.pneumatics.orifice_mass_flow_slopes`, the sub tank
-    flow's (orifice and laminar resistance in series) from
-    :func:`lvsim.physics.pneumatics.pipe_orifice_mass_flow_slopes`.
-    """
-    area = prow[Q_AREA]
-    p0 = prow[Q_P0]
-    temp = prow[Q_T0]
-    gas = prow[Q_R]
-    kappa = prow[Q_KAPPA]
-    band = prow[Q_LINBAND]
-    h1 = height - y[C_H2]
-    p_spring = p0 * y[C_H01] / h1
-    dp_dh2 = p_spring / h1
-    dp_dh01 = p0 / h1
-    dp_dh = -p_spring / h1
-    c = prow[Q_C]
-    # rubber: dh2/dt = (k (h02 - h2) - A0 (p - P0)) / c
-    jac[C_H2, C_H2] = (-prow[Q_K] - area * dp_dh2) / c
-    jac[C_H2, C_H01] = -area * dp_dh01 / c
-    jac[C_H2, C_PSUB] = 0.0
-    dfdh[C_H2] = -area * dp_dh / c
-    # flows and their slopes w.r.t. the spring pressure p and the sub tank pressure
-    m_sub, dsub_dps, dsub_dp = pipe_orifice_mass_flow_slopes(
-        y[C_PSUB], p_spring, prow[Q_ASUB], prow[Q_RLAM], temp, gas, kappa, band
-    )
-    dlv_dp = 0.0
-    for r in range(N_CSTATE):
-        if r >= C_AIRIN:
-            for col in range(N_CDYN):
-                jac[r, col] = 0.0
-            dfdh[r] = 0.0
-    if valve > 0:
-        m_lv, _, dlv_dp = orifice_mass_flow_slopes(
-            prow[Q_PMT], p_spring, prow[Q_AIN], temp, gas, kappa, band
-        )
-        if m_lv < 0.0:
-            dlv_dp = 0.0
-        jac[C_AIRIN, C_H2] = dlv_dp * dp_dh2
-        jac[C_AIRIN, C_H01] = dlv_dp * dp_dh01
-        dfdh[C_AIRIN] = dlv_dp * dp_dh
-    elif valve < 0:
-        m_ex, d_ex_dp, _ = orifice_mass_flow_slopes(
-            p_spring, p0, prow[Q_AEX], temp, gas, kappa, band
-        )
-        dlv_dp = -d_ex_dp if m_ex > 0.0 else 0.0
-        jac[C_AIROUT, C_H2] = -dlv_dp * dp_dh2
-        jac[C_AIROUT, C_H01] = -dlv_dp * dp_dh01
-        dfdh[C_AIROUT] = -dlv_dp * dp_dh
-    g1 = gas * temp / (area * p0)
-    g2 = -gas * temp / prow[Q_VSUB]
-    dflow_dp = dlv_dp + dsub_dp
-    jac[C_H01, C_H2] = g1 * dflow_dp * dp_dh2
-    jac[C_H01, C_H01] = g1 * dflow_dp * dp_dh01
-    jac[C_H01, C_PSUB] = g1 * dsub_dps
-    dfdh[C_H01] = g1 * dflow_dp * dp_dh
-    jac[C_PSUB, C_H2] = g2 * dsub_dp * dp_dh2
-    jac[C_PSUB, C_H01] = g2 * dsub_dp * dp_dh01
-    jac[C_PSUB, C_PSUB] = g2 * dsub_dps
-    dfdh[C_PSUB] = g2 * dsub_dp * dp_dh
-
-
-# ------------------------------------------------------------------ small dense LU
-@njit(cache=True)
-def _lu3(a, piv):
-    """In-place LU with partial pivoting of the 3 x 3 matrix a; False if singular."""
-    n = N_CDYN
-    for k in range(n):
-        p = k
-        big = abs(a[k, k])
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
-                p = i
-        if big == 0.0:
-            return False
-        piv[k] = p
-        if p != k:
-            for j in range(n):
-                tmp = a[k, j]
-                a[k, j] = a[p, j]
-                a[p, j] = tmp
-        for i in range(k + 1, n):
-            a[i, k] /= a[k, k]
-            for j in range(k + 1, n):
-                a[i, j] -= a[i, k] * a[k, j]
-    return True
-
-
-@njit(cache=True)
-def _solve_stage(lu, piv, jac, hg, rv, u):
-    """u = (I/hg - J)^-1 rv: LU for the 3 dynamic rows, substitution for the quadratures."""
-    n = N_CDYN
-    for r in range(N_CSTATE):
-        u[r] = rv[r]
-    for k in range(n):
-        p = piv[k]
-        if p != k:
-            tmp = u[k]
-            u[k] = u[p]
-            u[p] = tmp
-    for i in range(n):
-        for j in range(i):
-            u[i] -= lu[i, j] * u[j]
-    for i in range(n - 1, -1, -1):
-        for j in range(i + 1, n):
-            u[i] -= lu[i, j] * u[j]
-        u[i] /= lu[i, i]
-    for r in range(n, N_CSTATE):
-        acc = rv[r]
-        for c in range(n):
-            acc += jac[r, c] * u[c]
-        u[r] = hg * acc
-
-
-# ------------------------------------------------------------------ discrete valve logic
-@njit(cache=True)
-def _apply_logic(t, height, prow, disc, pending, i, stats):
-    """Update lever region, request and valve of corner i at time t (as lvsim.solver).
-
-    Returns True if the valve state changed.
-    """
-    changed = False
-    new_region = _region(height, prow)
-    if new_region != disc[i, D_REGION]:
-        stats[S_CROSSINGS] += 1
-        disc[i, D_REGION] = new_region
-        new_request = -new_region
-        if new_request != disc[i, D_REQUEST]:
-            disc[i, D_REQUEST] = new_request
-            if disc[i, D_VALVE] != 0:  # closes at once when the request changes
-                disc[i, D_VALVE] = 0
-                changed = True
-            pending[i] = t + prow[Q_TD] if new_request != 0 else np.inf
-    if disc[i, D_REQUEST] != 0 and disc[i, D_VALVE] == 0 and pending[i] <= t + 1e-9:
-        disc[i, D_VALVE] = disc[i, D_REQUEST]
-        pending[i] = np.inf
-        changed = True
-    if changed:
-        stats[S_SWITCHES] += 1
-    return changed
-
-
-@njit(cache=True)
-def _next_crossing(t, t0, dt, hpath, prow, region, event_tol):
-    """First time in (t, t0 + dt] at which the lever leaves ``region``; inf if none.
-
-    The height curve is probed on sub-intervals and a change of region is
-    bisected until the bracket is shorter than ``event_tol`` [s]; the returned
-    time lies just past the boundary.
-    """
-    s_start = (t - t0) / dt
-    if s_start >= 1.0:
-        return np.inf
-    ds = (1.0 - s_start) / _N_BRACKET
-    s_lo = s_start
-    s_hi = -1.0
-    for m in range(1, _N_BRACKET + 1):
-        s = s_start + m * ds if m < _N_BRACKET else 1.0
-        h = _height(hpath[0], hpath[1], hpath[2], hpath[3], dt, s)
-        if _region(h, prow) != region:
-            s_hi = s
-            break
-        s_lo = s
-    if s_hi < 0.0:
-        return np.inf
-    while (s_hi - s_lo) * dt > event_tol:
-        s_mid = 0.5 * (s_lo + s_hi)
-        h = _height(hpath[0], hpath[1], hpath[2], hpath[3], dt, s_mid)
-        if _region(h, prow) == region:
-            s_lo = s_mid
-        else:
-            s_hi = s_mid
-    return t0 + s_hi * dt
-
-
-# ------------------------------------------------------------------ one corner, one advance
-@njit(cache=True)
-def _integrate_corner(
-    i, y, disc, pending, prow, t0, dt, hpath, rtol, h_props, h_max, event_tol, max_steps, stats
-):
-    """Advance corner i over [t0, t0 + dt] along the height curve ``hpath`` (H0, dH0, H1, dH1).
-
-    ``h_props[i]`` is the proposed step [s], kept across advances. Returns
-    (status, t_reached).
-    """
-    ns = N_CSTATE
-    n = N_CDYN
-    yi = y[i]
-    y1 = np.empty(ns)
-    ytmp = np.empty(ns)
-    f0 = np.empty(ns)
-    fst = np.empty(ns)
-    ft = np.empty(ns)
-    dfdh = np.empty(ns)
-    rv = np.empty(ns)
-    u = np.zeros((N_STAGES, ns))
-    jac = np.zeros((ns, n))
-    lu = np.empty((n, n))
-    piv = np.zeros(n, dtype=np.int64)
-    atol = np.empty(n)
-    atol[C_H2] = rtol * 1e-2
-    atol[C_H01] = rtol * prow[Q_H1REF]
-    atol[C_PSUB] = rtol * prow[Q_P0]
-    gamma = STAGE_GSUM[0]
-    expo = 1.0 / METHOD_ORDER
-    t_end = t0 + dt
-    t = t0
-    h0, hd0, h1, hd1 = hpath[0], hpath[1], hpath[2], hpath[3]
-    h_prop = h_props[i]
-    # a height input that jumped since the last advance may have moved the lever
-    _apply_logic(t, h0, prow, disc, pending, i, stats)
-    n_steps = 0
-    stage_code = 0  # why the last rejected step's stages failed (corner_rhs code), 0: none
-    while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-        t_stop = _next_crossing(t, t0, dt, hpath, prow, disc[i, D_REGION], event_tol)
-        if pending[i] > t + 1e-12 and pending[i] < t_stop:
-            t_stop = pending[i]
-        if t_stop > t_end:
-            t_stop = t_end
-        valve = disc[i, D_VALVE]
-        h_min = 1e-13 * max(1.0, abs(t_stop))
-        while t < t_stop - 1e-13 * max(1.0, abs(t_stop)):
-            if n_steps >= max_steps:
-                h_props[i] = h_prop
-                return CORNER_FAIL_MAXSTEPS, t
-            n_steps += 1
-            h = min(h_prop, h_max)
-            if t + h >= t_stop - 1e-13 * max(1.0, abs(t_stop)):
-                h = t_stop - t
-            if h < h_min:
-                if stage_code == 1:  # the steps shrank against a collapsing column
-                    return CORNER_FAIL_COLUMN, t
-                if stage_code == 2:  # or against a rubber pressed flat
-                    return CORNER_FAIL_RUBBER, t
-                return CORNER_FAIL_STEP, t
-            s = (t - t0) / dt
-            height = _height(h0, hd0, h1, hd1, dt, s)
-            rate = _height_rate(h0, hd0, h1, hd1, dt, s)
-            code = corner_rhs(height, yi, prow, valve, f0)
-            if code != 0:
-                return (CORNER_FAIL_COLUMN if code == 1 else CORNER_FAIL_RUBBER), t
-            stats[S_RHS] += 1
-            corner_jacobian(height, yi, prow, valve, jac, dfdh)
-            hg = gamma * h
-            for r in range(n):
-                for c in range(n):
-                    lu[r, c] = -jac[r, c]
-                lu[r, r] += 1.0 / hg
-            if not _lu3(lu, piv):
-                h_prop = 0.25 * h
-                stats[S_REJECTED] += 1
-                continue
-            for r in range(ns):
-                ft[r] = dfdh[r] * rate
-            ok = True
-            for st in range(N_STAGES):
-                if st == 0:
-                    for r in range(ns):
-                        fst[r] = f0[r]
-                else:
-                    for r in range(ns):
-                        acc = yi[r]
-                        for j in range(st):
-                            acc += STAGE_A[st, j] * u[j, r]
-                        ytmp[r] = acc
-                    hs = _height(h0, hd0, h1, hd1, dt, (t + STAGE_TIME[st] * h - t0) / dt)
-                    stats[S_RHS] += 1
-                    stage_code = corner_rhs(hs, ytmp, prow, valve, fst)
-                    if stage_code != 0:
-                        ok = False
-                        break
-                for r in range(ns):
-                    acc = fst[r] + STAGE_GSUM[st] * h * ft[r]
-                    for j in range(st):
-                        acc += STAGE_C[st, j] / h * u[j, r]
-                    rv[r] = acc
-                _solve_stage(lu, piv, jac, hg, rv, u[st])
-            if not ok:
-                h_prop = 0.25 * h
-                stats[S_REJECTED] += 1
-                continue
-            finite = True
-            for r in range(ns):
-                acc = yi[r]
-                for j in range(N_STAGES):
-                    acc += SOLUTION_M[j] * u[j, r]
-                y1[r] = acc
-                if not math.isfinite(acc):
-                    finite = False
-            if not finite:
-                h_prop = 0.25 * h
-                stats[S_REJECTED] += 1
-                if h < 1e-10:
-                    return CORNER_FAIL_NONFINITE, t
-                continue
-            err = 0.0
-            for r in range(n):
-                e = 0.0
-                for j in range(N_STAGES):
-                    e += ERROR_E[j] * u[j, r]
-                e /= atol[r] + rtol * max(abs(yi[r]), abs(y1[r]))
-                err += e * e
-            err = math.sqrt(err / n)
-            if err > 1.0:
-                h_prop = h * max(0.2, 0.9 * err ** (-expo))
-                stats[S_REJECTED] += 1
-                continue
-            stats[S_STEPS] += 1
-            t = t + h if t + h < t_stop else t_stop
-            for r in range(ns):
-                yi[r] = y1[r]
-            fac = 5.0 if err < 1e-12 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
-            # a step shortened by an event or the advance's end does not shrink the next one
-            h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
-        t = t_stop
-        height = _height(h0, hd0, h1, hd1, dt, (t - t0) / dt)
-        _apply_logic(t, height, prow, disc, pending, i, stats)
-    h_props[i] = h_prop
-    return CORNER_OK, t_end
-
-
+# ------------------------------------------------------------------ one advance
 @njit(cache=True)
 def advance_corners(
     y,
@@ -660,6 +219,10 @@ def advance_corners(
 ):
     """Advance all four corners from t0 to t0 + dt along prescribed height curves.
 
+    The four corners are one system of the integrator
+    (:func:`lvsim.integrator.integrate`, model ``CORNERS``), the same step loop,
+    error norm, step control, dense output and valve logic as the car model.
+
     Parameters
     ----------
     y : ndarray (4, N_CSTATE)
@@ -669,7 +232,7 @@ def advance_corners(
     pending : ndarray (4,)
         Time of each pending valve opening [s] (inf if none), updated in place.
     par : ndarray (4, N_CPAR)
-        Corner parameters (:func:`corner_parameters`).
+        Corner parameters (:func:`corner_parameters`), C-contiguous.
     t0, dt : float
         Start time and length of the advance [s].
     heights0, rates0, heights1, rates1 : ndarray (4,)
@@ -679,46 +242,99 @@ def advance_corners(
     rtol : float
         Relative tolerance of the step control.
     h_prop : ndarray (4,)
-        Proposed next step per corner [s], updated in place.
+        Proposed next step [s] (entry 0 is used; all four are set), kept
+        across advances.
     h_max : float
         Largest step [s].
     event_tol : float
         Resolution of the located dead-zone crossings [s].
     max_steps : int
-        Limit of steps per corner in this advance.
+        Limit of steps in this advance.
     stats : ndarray (N_STATS,) of int64
         Counters (steps, rejected, rhs evaluations, lever crossings, valve switches).
 
     Returns
     -------
     (status, corner, time) : (int, int, float)
-        ``status`` 0 on success; otherwise the failing corner (0-based) and time.
+        ``status`` 0 on success; otherwise the failing corner (0-based, -1
+        if it cannot be told) and the time.
     """
-    hpath = np.empty(4)
+    flat = np.empty(N_STATE4)
     for i in range(4):
-        hpath[0] = heights0[i]
-        hpath[1] = rates0[i]
-        hpath[2] = heights1[i]
-        hpath[3] = rates1[i]
-        status, t_reached = _integrate_corner(
-            i,
-            y,
-            disc,
-            pending,
-            par[i],
-            t0,
-            dt,
-            hpath,
-            rtol,
-            h_prop,
-            h_max,
-            event_tol,
-            max_steps,
-            stats,
-        )
-        if status != CORNER_OK:
-            return status, i, t_reached
-    return CORNER_OK, -1, t0 + dt
+        for r in range(N_CSTATE):
+            flat[4 * r + i] = y[i, r]
+    pt = np.empty(2)
+    pt[0] = t0
+    pt[1] = t0 + dt
+    pd = np.empty((2, 8))
+    atol = np.empty(N_DYN4)
+    for i in range(4):
+        pd[0, i] = heights0[i]
+        pd[0, 4 + i] = rates0[i]
+        pd[1, i] = heights1[i]
+        pd[1, 4 + i] = rates1[i]
+        atol[i] = rtol * 1e-2
+        atol[4 + i] = rtol * par[i, Q_H1REF]
+        atol[8 + i] = rtol * par[i, Q_P0]
+    counters = np.zeros(integrator.N_STATS, dtype=np.int64)
+    hp = np.empty(1)
+    hp[0] = h_prop[0]
+    status, t_reached, _, _, _ = integrator.integrate(
+        integrator.CORNERS,
+        flat,
+        par.reshape(-1),
+        pt,
+        pd,
+        t0,
+        t0 + dt,
+        np.empty(0),
+        np.empty((0, N_STATE4)),
+        np.empty((0, 4), dtype=np.int8),
+        rtol,
+        atol,
+        hp,
+        h_max,
+        event_tol,
+        max_steps,
+        True,
+        1,
+        False,
+        disc,
+        pending,
+        np.zeros((0, 3)),
+        counters,
+    )
+    for i in range(4):
+        for r in range(N_CSTATE):
+            y[i, r] = flat[4 * r + i]
+        h_prop[i] = hp[0]
+    stats[S_STEPS] += counters[0]
+    stats[S_REJECTED] += counters[1]
+    stats[S_RHS] += counters[2]
+    stats[S_CROSSINGS] += counters[4]
+    stats[S_SWITCHES] += counters[6]
+    if status == 0:
+        return CORNER_OK, -1, t0 + dt
+    code = CORNER_FAIL_STEP
+    if status == FAIL_COLUMN:
+        code = CORNER_FAIL_COLUMN
+    elif status == FAIL_RUBBER:
+        code = CORNER_FAIL_RUBBER
+    elif status == FAIL_NONFINITE:
+        code = CORNER_FAIL_NONFINITE
+    elif status == FAIL_MAXSTEPS:
+        code = CORNER_FAIL_MAXSTEPS
+    # the corner whose air column or rubber is closest to collapse
+    s = (t_reached - t0) / dt
+    worst = -1
+    worst_h = np.inf
+    for i in range(4):
+        height = (1.0 - s) * heights0[i] + s * heights1[i]
+        room = min(height - y[i, C_H2], y[i, C_H2])
+        if room < worst_h:
+            worst_h = room
+            worst = i
+    return code, worst, t_reached
 
 
 # ------------------------------------------------------------------ Python-side set-up
@@ -1052,9 +668,8 @@ class CornerModel:
             self.stats,
         )
         if status != CORNER_OK:
-            raise CornerError(
-                f"corner {corner + 1} failed at t = {t_fail:.6f} s: {CORNER_STATUS[int(status)]}"
-            )
+            who = f"corner {corner + 1}" if corner >= 0 else "the corners"
+            raise CornerError(f"{who} failed at t = {t_fail:.6f} s: {CORNER_STATUS[int(status)]}")
         self.time = float(t1)
         self._heights = h1
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lvsim import solver
+from lvsim import integrator, solver
 from lvsim.params import Vehicle
 from lvsim.results import Result
 from lvsim.scenarios import LateralLoadTest, ScenarioError
@@ -150,23 +150,36 @@ def simulate(
     if out_times[-1] < duration - 1e-9:
         out_times = np.append(out_times, duration)
     atol = options.rtol * solver.tolerance_scales(vehicle)
-    status, t_stop, y_out, valve_out, n_filled, events, _n_events, stats = solver.integrate(
-        y0,
+    y = y0.copy()
+    y_out = np.full((out_times.shape[0], solver.N_STATE), np.nan)
+    valve_out = np.zeros((out_times.shape[0], 4), dtype=np.int8)
+    stats = np.zeros(integrator.N_STATS, dtype=np.int64)
+    status, t_stop, n_filled, events, n_events = integrator.integrate(
+        integrator.CAR,
+        y,
         par,
         pt,
         pd,
+        0.0,
         float(duration),
         out_times,
+        y_out,
+        valve_out,
         float(options.rtol),
         atol,
-        float(options.first_step),
+        np.array([float(options.first_step)]),
         float(options.max_step),
         float(options.event_tol),
         int(options.max_steps),
         bool(options.valves_enabled) and not deflated,  # deflated springs take no air
         int(options.jacobian_age),
         bool(options.structured_solve),
+        np.zeros((4, 3), dtype=np.int64),
+        np.full(4, np.inf),
+        np.zeros((256, 3)),
+        stats,
     )
+    events = events[:n_events]
     if status != solver.OK:
         raise SimulationError(
             f"simulation failed at t = {t_stop:.3f} s: {solver.STATUS_MESSAGES[int(status)]}"

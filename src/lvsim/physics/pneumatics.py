@@ -258,3 +258,87 @@ def pipe_orifice_mass_flow_slopes(
     du_a = 1.0 / nozzle - dp * n_a / (nozzle * nozzle)
     du_b = -1.0 / nozzle - dp * n_b / (nozzle * nozzle)
     return m, 2.0 / d - c * du_a, -2.0 / d - c * du_b
+
+
+@njit(cache=True)
+def leveling_valve_mass_flow(
+    valve: int,
+    p_spring: float,
+    p_main: float,
+    p_atm: float,
+    area_in: float,
+    area_ex: float,
+    temperature: float,
+    gas_constant: float,
+    kappa: float,
+    linear_band: float,
+) -> float:
+    """Mass flow into an air spring through its leveling valve [kg/s] (MODEL.md section 4).
+
+    s = +1 (inlet): the nozzle flow from the main tank, mdot(P_MT -> p) >= 0 (a
+    check valve stops back flow); s = -1 (exhaust): -mdot(p -> P0) <= 0; s = 0:
+    closed. The nozzle law is :func:`orifice_mass_flow` (seed Eq. 2). One
+    implementation for the car (:func:`lvsim.solver.rhs`) and the corners
+    (:func:`lvsim.corner.corner_rhs`).
+
+    Parameters
+    ----------
+    valve : int
+        Valve state s (+1, 0, -1).
+    p_spring, p_main, p_atm : float
+        Absolute pressures of the air spring, the main tank and the atmosphere [Pa].
+    area_in, area_ex : float
+        Effective areas of the inlet and the exhaust [m^2].
+    temperature, gas_constant, kappa, linear_band : float
+        As :func:`orifice_mass_flow`.
+    """
+    if valve > 0:
+        m = orifice_mass_flow(
+            p_main, p_spring, area_in, temperature, gas_constant, kappa, linear_band
+        )
+        return m if m > 0.0 else 0.0
+    if valve < 0:
+        m = orifice_mass_flow(
+            p_spring, p_atm, area_ex, temperature, gas_constant, kappa, linear_band
+        )
+        return -m if m > 0.0 else 0.0
+    return 0.0
+
+
+@njit(cache=True)
+def leveling_valve_mass_flow_slopes(
+    valve: int,
+    p_spring: float,
+    p_main: float,
+    p_atm: float,
+    area_in: float,
+    area_ex: float,
+    temperature: float,
+    gas_constant: float,
+    kappa: float,
+    linear_band: float,
+):
+    """:func:`leveling_valve_mass_flow` and its slope w.r.t. the spring pressure.
+
+    Returns
+    -------
+    (float, float)
+        mdot [kg/s] into the spring and d mdot / d p_spring [kg/(s Pa)]
+        (analytic, from :func:`orifice_mass_flow_slopes`; zero where the check
+        valve or a closed valve holds the flow at zero).
+    """
+    if valve > 0:
+        m, _, d_spring = orifice_mass_flow_slopes(
+            p_main, p_spring, area_in, temperature, gas_constant, kappa, linear_band
+        )
+        if m > 0.0:
+            return m, d_spring
+        return 0.0, 0.0
+    if valve < 0:
+        m, d_spring, _ = orifice_mass_flow_slopes(
+            p_spring, p_atm, area_ex, temperature, gas_constant, kappa, linear_band
+        )
+        if m > 0.0:
+            return -m, -d_spring
+        return 0.0, 0.0
+    return 0.0, 0.0
