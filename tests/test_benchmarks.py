@@ -18,9 +18,53 @@ def test_benchmark_script_runs_quick(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     results = json.loads((tmp_path / "results.json").read_text())
-    for part in ("machine", "default_case", "table3", "random", "start", "memory"):
-        assert part in results
-    d = results["default_case"]
-    assert d["lvsim_steps"] > 0 and d["lvsim_rhs_evaluations"] > d["lvsim_steps"]
-    assert d["agreement_percent"] < 1.0  # the peer and lvsim agree on the tiny case too
-    assert "| default case" in (tmp_path / "results.md").read_text()
+    for part in (
+        "machine",
+        "cases",
+        "default_case",
+        "sweep_case",
+        "table3",
+        "measured_sweep",
+        "random",
+        "start",
+        "memory",
+    ):
+        assert part in results, part
+    assert results["quick"] is True
+
+    # both built-in vehicles, lvsim and the SciPy peer side by side
+    assert set(results["cases"]) == {"default", "seed"}
+    for name, case in results["cases"].items():
+        assert case["vehicle"] == name
+        assert case["lvsim_steps"] > 0 and case["lvsim_rhs_evaluations"] > case["lvsim_steps"]
+        assert case["scipy_steps"] > 0 and case["scipy_rhs_columns"] > 0
+        assert case["lvsim_median_ms"] > 0 and case["scipy_median_s"] > 0
+        assert case["speedup_vs_scipy"] > 0
+        assert case["target_ms"] > 0
+        # lvsim and the peer agree to a few 0.01 % on the 20 s case; 1 % is the
+        # benchmark's own stated bound, far above both codes' tolerances
+        assert case["agreement_percent"] < 1.0
+    assert results["default_case"] == results["cases"]["default"]
+
+    sweep = results["sweep_case"]
+    assert sweep["cases"] > 0 and sweep["failed"] == 0
+    for key in ("sweep_case_ms", "sweep_case_with_files_ms", "single_case_ms"):
+        assert sweep[key] > 0, key
+    assert sweep["ratio"] > 0 and sweep["ratio_with_files"] > 0
+    assert set(sweep["overhead_ms"]) == {"summary", "rest_in_memory", "files"}
+
+    measured = results["measured_sweep"]
+    assert measured["cases"] > 0 and measured["failed"] == 0
+    assert measured["wall_s"] > 0 and measured["cases_per_s"] > 0
+    assert measured["minutes_100k_at_measured_rate"] > 0
+    assert measured["peak_rss_mb"] > 0  # the watcher saw the process
+    assert results["random"]["all_cores"]["cases"] == measured["cases"]
+    assert results["random"]["scaling"]["speedup_1_to_2"] > 0
+    assert results["memory"]["measured_gb"] == measured["peak_rss_gb"]
+    assert results["memory"]["extrapolated_100k_gb"] >= results["memory"]["measured_gb"]
+
+    table = (tmp_path / "results.md").read_text()
+    assert "| default case" in table
+    assert "vehicle `default`" in table and "vehicle `seed`" in table
+    assert "sweep case / single run" in table
+    assert "peak RSS of that sweep" in table
