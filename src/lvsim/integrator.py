@@ -224,18 +224,43 @@ def _dense(y0, y1, kd, theta, r):
 
 
 @njit(cache=True)
-def _lever_angle_at(kind, i, theta, t, h, y0, y1, kd, par, pt, pd, drv):
+def _lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
+    """Per lever, what its angle along an accepted step needs, into ``lc`` (4, 7).
+
+    Car: the lever stroke is linear in the state, so along the dense output it
+    is the same polynomial in theta of the strokes of y0, y1 and the dense
+    coefficients K_r (the strokes of the stage increments combined with H);
+    the track seat moves linearly within a step (steps end on breakpoints):
+    lc[i] = (q(y0), q(y1), q(K1), q(K2), q(K3), seat(t), seat(t + h)).
+    Corners: the height curve is known, nothing to prepare.
+    """
+    if kind != CAR:
+        return
+    car.drive_at(pt, pd, t, drv)
+    for i in range(4):
+        lc[i, 5] = drv[car.D_SEAT_Z + i]
+    car.drive_at(pt, pd, t + h, drv)
+    for i in range(4):
+        lc[i, 6] = drv[car.D_SEAT_Z + i]
+        lc[i, 0] = car.lever_stroke_of(y0, par, i)
+        lc[i, 1] = car.lever_stroke_of(y1, par, i)
+        for q in range(3):
+            acc = 0.0
+            for j in range(N_STAGES):
+                acc += DENSE_H[q, j] * car.lever_stroke_of(u[j], par, i)
+            lc[i, 2 + q] = acc
+
+
+@njit(cache=True)
+def _lever_angle_at(kind, i, theta, t, h, lc, par, pt, pd, drv):
     """Lever angle of corner i [rad] at t + theta h inside an accepted step."""
     if kind == CAR:
-        q0 = car.lever_stroke_of(y0, par, i)
-        q1 = car.lever_stroke_of(y1, par, i)
-        k1 = car.lever_stroke_of(kd[0], par, i)
-        k2 = car.lever_stroke_of(kd[1], par, i)
-        k3 = car.lever_stroke_of(kd[2], par, i)
         t1 = 1.0 - theta
-        stroke = t1 * q0 + theta * (q1 + t1 * (k1 + theta * (k2 + theta * k3)))
-        car.drive_at(pt, pd, t + theta * h, drv)
-        return car.lever_angle(stroke - drv[car.D_SEAT_Z + i], par[car.P_E1 + i], par[car.P_LEVER])
+        stroke = t1 * lc[i, 0] + theta * (
+            lc[i, 1] + t1 * (lc[i, 2] + theta * (lc[i, 3] + theta * lc[i, 4]))
+        )
+        seat = t1 * lc[i, 5] + theta * lc[i, 6]
+        return car.lever_angle(stroke - seat, par[car.P_E1 + i], par[car.P_LEVER])
     cr.path_at(pt, pd, t + theta * h, drv)
     return cr.corner_lever_angle(drv[i], par, i)
 
@@ -317,7 +342,30 @@ def _model_time_derivative(
         ) / par[car.P_IXX]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=car.LINALG_MATH)
+def _stage_state(y, u, st, out, ns):
+    """Stage point y + sum_j a_ij u_j (j < st) into ``out``."""
+    for r in range(ns):
+        out[r] = y[r]
+    for j in range(st):
+        a = STAGE_A[st, j]
+        for r in range(ns):
+            out[r] += a * u[j, r]
+
+
+@njit(cache=True, fastmath=car.LINALG_MATH)
+def _stage_rhs(fst, ft, u, st, h, out, ns):
+    """Stage right side f(Y_i) + d_i h f_t + sum_j (c_ij/h) u_j into ``out``."""
+    gs = STAGE_GSUM[st] * h
+    for r in range(ns):
+        out[r] = fst[r] + gs * ft[r]
+    for j in range(st):
+        c = STAGE_C[st, j] / h
+        for r in range(ns):
+            out[r] += c * u[j, r]
+
+
+@njit(cache=True, fastmath=car.LINALG_MATH)
 def _solve_stage(mat, piv, jac, hg, rhs_v, u, n, ns):
     """u = (I/hg - J)^-1 rhs for the n dynamic rows (LU), the quadratures by substitution."""
     for r in range(ns):
@@ -486,26 +534,25 @@ def integrate(
     rv = np.empty(ns)
     u = np.zeros((N_STAGES, ns))
     kd = np.zeros((3, ns))
+    lc = np.zeros((4, 7))
     work = np.empty(car.N_WORK)
     ft = np.zeros(ns)
     angles = np.empty(4)
     jac = np.zeros((ns, n))
     mat = np.empty((n, n))
     piv = np.zeros(n, dtype=np.int64)
-    bmat = np.empty((2, car.N_GROUP, car.N_GROUP))
-    bpiv = np.zeros((2, car.N_GROUP), dtype=np.int64)
-    wmat = np.empty((2, car.N_GROUP, car.N_POS))
-    smat = np.empty((car.N_POS, car.N_POS))
-    spiv = np.zeros(car.N_POS, dtype=np.int64)
-    zbuf = np.empty((2, car.N_GROUP))
-    upos = np.empty(car.N_POS)
-    rv2 = np.empty(ns)
-    active = np.ones(car.N_POS, dtype=np.bool_)
-    pidx = np.empty(car.N_POS, dtype=np.int64)
+    red = np.zeros(MAX_DYN, dtype=np.int64)
+    vpos = np.zeros(MAX_DYN, dtype=np.int64)
+    pos = np.zeros(car.N_POS, dtype=np.int64)
+    jrp = np.empty((MAX_DYN, car.N_POS))
+    wred = np.empty(MAX_DYN)
     structured = False
+    m_red = 0
+    n_pos = 0
     if kind == CAR:
         frozen = car._frozen_states(par)
         analytic_jacobian = False
+        m_red, n_pos = car.reduced_layout(frozen, red, vpos, pos)
     else:
         frozen = np.zeros(n, dtype=np.bool_)
         analytic_jacobian = True
@@ -579,10 +626,12 @@ def integrate(
             stats[3] += 1
             jac_age = 0
             h_lu = -1.0
-            structured = ok and kind == CAR and use_structure and car._has_structure(jac, active)
+            structured = (
+                ok and kind == CAR and use_structure and car._has_structure(jac, pos, n_pos)
+            )
         if ok and h != h_lu:
             if structured:
-                ok = car._factor_structured(jac, hg, active, pidx, bmat, bpiv, wmat, smat, spiv)
+                ok = car._factor_reduced(jac, hg, red, vpos, m_red, pos, n_pos, mat, piv, jrp)
             else:
                 for r in range(n):
                     for c in range(n):
@@ -594,7 +643,8 @@ def integrate(
         if not ok:
             h_prop = 0.25 * h
             stats[1] += 1
-            jac_age = -1
+            if jac_age > 0:  # one taken at this very point would come out the same
+                jac_age = -1
             continue
         _model_time_derivative(
             kind, t, h, y, par, valve, pt, pd, f0, ft, drv, drv_slope, drv_probe, work, stats
@@ -606,11 +656,7 @@ def integrate(
                 for r in range(ns):
                     fst[r] = f0[r]
             else:
-                for r in range(ns):
-                    acc = y[r]
-                    for j in range(st):
-                        acc += STAGE_A[st, j] * u[j, r]
-                    ytmp[r] = acc
+                _stage_state(y, u, st, ytmp, ns)
                 ts = t + STAGE_TIME[st] * h
                 _model_drive(kind, pt, pd, ts, drv)
                 flag = _model_rhs(kind, ts, ytmp, par, valve, drv, fst, work)
@@ -619,15 +665,10 @@ def integrate(
                     ok = False
                     last_fail = _fail_code(flag)
                     break
-            gs = STAGE_GSUM[st] * h
-            for r in range(ns):
-                acc = fst[r] + gs * ft[r]
-                for j in range(st):
-                    acc += STAGE_C[st, j] / h * u[j, r]
-                rv[r] = acc
+            _stage_rhs(fst, ft, u, st, h, rv, ns)
             if structured:
-                car._solve_structured(
-                    jac, hg, active, pidx, bmat, bpiv, wmat, smat, spiv, rv, u[st], zbuf, upos, rv2
+                car._solve_reduced(
+                    jac, hg, red, vpos, m_red, pos, n_pos, mat, piv, jrp, rv, u[st], wred, n, ns
                 )
             else:
                 _solve_stage(mat, piv, jac, hg, rv, u[st], n, ns)
@@ -648,7 +689,8 @@ def integrate(
             last_fail = car.FAIL_NONFINITE
             h_prop = 0.25 * h
             stats[1] += 1
-            jac_age = -1
+            if jac_age > 0:  # one taken at this very point would come out the same
+                jac_age = -1
             continue
         err = 0.0
         for r in range(n):
@@ -661,7 +703,8 @@ def integrate(
         if err > 1.0:
             h_prop = h * max(0.2, 0.9 * err ** (-expo))
             stats[1] += 1
-            jac_age = -1
+            if jac_age > 0:  # one taken at this very point would come out the same
+                jac_age = -1
             continue
         _model_drive(kind, pt, pd, t + h, drv)
         flag = _model_rhs(kind, t + h, y1, par, valve, drv, f1, work)
@@ -674,17 +717,10 @@ def integrate(
         last_fail = car.OK
         stats[0] += 1
         jac_age += 1
-        # dense output coefficients K_r = sum_j H_rj u_j
-        for q in range(3):
-            for r in range(ns):
-                acc = 0.0
-                for j in range(N_STAGES):
-                    acc += DENSE_H[q, j] * u[j, r]
-                kd[q, r] = acc
-
         # ---- lever crossings inside the accepted step
         s_cut = 2.0
         if valves_enabled:
+            _lever_coefficients(kind, t, h, y, y1, u, par, pt, pd, drv_probe, lc)
             for i in range(4):
                 region = logic[i, 0]
                 dz = _dead_zone(kind, par, i)
@@ -692,7 +728,7 @@ def integrate(
                 s_hi = -1.0
                 for m in range(1, N_PROBE + 1):
                     s = m / N_PROBE
-                    a = _lever_angle_at(kind, i, s, t, h, y, y1, kd, par, pt, pd, drv_probe)
+                    a = _lever_angle_at(kind, i, s, t, h, lc, par, pt, pd, drv_probe)
                     if _region(a, dz) != region:
                         s_hi = s
                         break
@@ -702,7 +738,7 @@ def integrate(
                 # bisection: s_lo keeps the old region, s_hi is past the boundary
                 while (s_hi - s_lo) * h > event_tol:
                     s_mid = 0.5 * (s_lo + s_hi)
-                    a = _lever_angle_at(kind, i, s_mid, t, h, y, y1, kd, par, pt, pd, drv_probe)
+                    a = _lever_angle_at(kind, i, s_mid, t, h, lc, par, pt, pd, drv_probe)
                     if _region(a, dz) == region:
                         s_lo = s_mid
                     else:
@@ -710,6 +746,15 @@ def integrate(
                 if s_hi < s_cut:
                     s_cut = s_hi
         cut = s_cut < 1.0
+        t_new = t + s_cut * h if cut else t + h
+        if cut or (i_out < n_out_total and out_times[i_out] <= t_new + 1e-12):
+            # dense output coefficients K_r = sum_j H_rj u_j
+            for q in range(3):
+                for r in range(ns):
+                    acc = 0.0
+                    for j in range(N_STAGES):
+                        acc += DENSE_H[q, j] * u[j, r]
+                    kd[q, r] = acc
         if cut:
             for r in range(ns):
                 ycut[r] = _dense(y, y1, kd, s_cut, r)

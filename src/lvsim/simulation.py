@@ -33,10 +33,12 @@ class SolverOptions:
 
     Parameters
     ----------
-    rtol : float, default 1e-6
+    rtol : float, default 3e-6
         Relative tolerance of the step control; absolute tolerances are
         ``rtol`` times each state's typical magnitude (10 mm for body motion,
-        h1_ref for the air mass, P0 for the sub tank pressure).
+        h1_ref for the air mass, P0 for the sub tank pressure). At 3e-6 every
+        Table 3 variation lies within 0.03 % of the largest one of a run at
+        rtol 1e-8, on both built-in vehicles (``benchmarks/run.py``).
     output_step : float, default 0.05
         Sampling interval of the time series [s].
     max_step : float, default 2.0
@@ -58,7 +60,7 @@ class SolverOptions:
         False forces the dense LU (a cross-check).
     """
 
-    rtol: float = 1e-6
+    rtol: float = 3e-6
     output_step: float = 0.05
     max_step: float = 2.0
     event_tol: float = 1e-6

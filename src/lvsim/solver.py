@@ -673,10 +673,15 @@ def frame_loads(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarr
        -4 b_p^2 (k_p phi_f + c_p phi_f') on the primary, -M (quasi-static)
        with the frames fixed [N m]
     """
-    dydt = np.empty(N_STATE)
-    work = np.empty(N_WORK)
-    valve = np.zeros(4, dtype=np.int64)  # the forces do not depend on the valves
-    rhs(0.0, y, par, valve, drive, dydt, work)
+    _frame_loads_into(
+        y, par, drive, out, np.empty(N_STATE), np.empty(N_WORK), np.zeros(4, dtype=np.int64)
+    )
+
+
+@njit(cache=True)
+def _frame_loads_into(y, par, drive, out, dydt, work, valve) -> None:
+    """:func:`frame_loads` with caller-supplied scratch (no allocation per sample)."""
+    rhs(0.0, y, par, valve, drive, dydt, work)  # the forces do not depend on the valves
     frame_weight = par[P_FRAME_MASS] * par[P_G]
     for b in range(2):
         wf = W_FRAME + 4 * b
@@ -731,8 +736,11 @@ def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) 
     n = states.shape[0]
     out = np.empty((n, 2, 6))
     row = np.empty((2, 6))
+    dydt = np.empty(N_STATE)
+    work = np.empty(N_WORK)
+    valve = np.zeros(4, dtype=np.int64)
     for k in range(n):
-        frame_loads(states[k], par, drives[k], row)
+        _frame_loads_into(states[k], par, drives[k], row, dydt, work, valve)
         for b in range(2):
             for c in range(6):
                 out[k, b, c] = row[b, c]
@@ -740,7 +748,13 @@ def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) 
 
 
 # ------------------------------------------------------------------ linear algebra
-@njit(cache=True)
+# The linear algebra may reorder sums (vectorised reductions): LINALG_MATH
+# allows reassociation and fused multiply-adds only, never assumptions about
+# NaN or infinity, so a non-finite stage still reaches the integrator's check.
+LINALG_MATH = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=LINALG_MATH)
 def _lu_factor(a: np.ndarray, piv: np.ndarray, n: int) -> bool:
     """In-place LU with partial pivoting of a[:n, :n]; False if singular."""
     for k in range(n):
@@ -769,7 +783,7 @@ def _lu_factor(a: np.ndarray, piv: np.ndarray, n: int) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=LINALG_MATH)
 def _lu_solve(a: np.ndarray, piv: np.ndarray, b: np.ndarray, n: int) -> None:
     """Solve in place with the factors of :func:`_lu_factor`."""
     for k in range(n):
@@ -854,18 +868,18 @@ def _next_breakpoint(pt: np.ndarray, t: float, tol: float) -> float:
 
 
 # ------------------------------------------------------------ structured stage matrix
-# M = I/(h gamma) - J has, for this model, the structure
-#   positions  p: dp/dt = v exactly           (J_pp = 0, J_pv = I, J_pc = 0)
-#   velocities v: any dependence              (A = J_vp, D = J_vv, G = J_vc)
-#   other      c: no velocity dependence, and (E = J_cp, J_cv = 0,
-#                 no coupling between bogies   J_cc block diagonal per bogie)
-# where the positions are the six body coordinates, the body twist and the
-# frames' bounce and roll, and the "other" states of a bogie are its springs'
-# pneumatic states and its lateral damper. Eliminating the bogie blocks and the
-# velocities leaves a Schur complement on the positions,
-#   S = (I/hg - D)/hg - A - G B^-1 E,  B = I/hg - J_cc,
-# far cheaper than the dense LU. The structure is checked on every new
-# Jacobian; where it does not hold the dense LU is used.
+# M = I/(h gamma) - J has, for this model, position rows that are exact
+# kinematics: dp/dt = v for the six body coordinates, the body twist and the
+# frames' bounce and roll (J_pp = 0, J_pv = I, nothing else). The stage
+# equation of a position, u_p/hg - u_v = r_p, gives u_p = hg (r_p + u_v), and
+# putting that into the other rows leaves a system on the velocities and the
+# remaining states R (pneumatics, dampers) alone:
+#   (I/hg - J_RR - hg J_RP E_PR) u_R = r_R + hg J_RP r_P,
+# E_PR picking each position's velocity: the reduced matrix has m = 24 rows
+# for the car as built (34 active states) and 18 for the seed's (24). It is
+# factorised densely; a frozen state (solver._frozen_states) has a zero row
+# and column, u = hg r. The structure is checked on every new Jacobian; where
+# it does not hold the full dense LU is used.
 POS_STATES = np.array(
     [IX, IY, IZ, IROLL, IPITCH, IYAW, ITWIST, IFRAME, IFRAME + 1, IFRAME + 2, IFRAME + 3]
 )
@@ -885,158 +899,100 @@ VEL_STATES = np.array(
     ]
 )
 N_POS = 11
-GROUP_STATES = np.array(
-    [
-        [IH2 + 0, IH2 + 1, IH01 + 0, IH01 + 1, IPSUB + 0, IPSUB + 1, IDAMP + 0],
-        [IH2 + 2, IH2 + 3, IH01 + 2, IH01 + 3, IPSUB + 2, IPSUB + 3, IDAMP + 1],
-    ]
-)
-N_GROUP = 7
-_STATE_KIND = np.zeros(N_DYN, dtype=np.int64)  # 0 position, 1 velocity, 2 + g bogie group
-_STATE_PARTNER = np.full(N_DYN, -1)  # velocity of each position
-for _k in range(N_POS):
-    _STATE_KIND[VEL_STATES[_k]] = 1
-    _STATE_PARTNER[POS_STATES[_k]] = VEL_STATES[_k]
-for _g in range(2):
-    for _j in range(N_GROUP):
-        _STATE_KIND[GROUP_STATES[_g, _j]] = 2 + _g
 
 
 @njit(cache=True)
-def _has_structure(jac: np.ndarray, active: np.ndarray) -> bool:
-    """True if the Jacobian has the structure the Schur solver assumes (see above).
+def reduced_layout(frozen: np.ndarray, red: np.ndarray, vpos: np.ndarray, pos: np.ndarray):
+    """Index lists of the reduced stage system for the states not ``frozen``.
 
-    ``active[k]`` is set False for a position/velocity pair that is switched
-    off (both its rows of J zero, e.g. the body twist of a rigid body); such a
-    pair is solved first as u = hg r, and its columns go to the right-hand side.
+    Parameters
+    ----------
+    frozen : ndarray (N_DYN,) of bool
+    red : ndarray (N_DYN,) of int
+        Out: the reduced states R (velocities and the others), first m entries.
+    vpos : ndarray (N_DYN,) of int
+        Out: for reduced entry a, the position whose rate it is (-1 if none).
+    pos : ndarray (N_POS,) of int
+        Out: the eliminated positions, first n_p entries.
+
+    Returns
+    -------
+    (m, n_p) : (int, int)
     """
+    is_pos = np.zeros(N_DYN, dtype=np.bool_)
+    n_p = 0
     for k in range(N_POS):
-        p = POS_STATES[k]
-        v = VEL_STATES[k]
-        if jac[p, v] == 0.0:
-            for c in range(N_DYN):
-                if jac[p, c] != 0.0 or jac[v, c] != 0.0:
-                    return False
-            active[k] = False
-        else:
-            active[k] = True
+        if not frozen[POS_STATES[k]]:
+            is_pos[POS_STATES[k]] = True
+            pos[n_p] = POS_STATES[k]
+            n_p += 1
+    m = 0
     for r in range(N_DYN):
-        kind = _STATE_KIND[r]
-        if kind == 0:
-            partner = _STATE_PARTNER[r]
-            for c in range(N_DYN):
-                v = jac[r, c]
-                if c == partner:
-                    if v != 0.0 and abs(v - 1.0) > 1e-6:
-                        return False
-                elif v != 0.0:
+        if frozen[r] or is_pos[r]:
+            continue
+        red[m] = r
+        vpos[m] = -1
+        for k in range(N_POS):
+            if VEL_STATES[k] == r and is_pos[POS_STATES[k]]:
+                vpos[m] = POS_STATES[k]
+        m += 1
+    return m, n_p
+
+
+@njit(cache=True)
+def _has_structure(jac: np.ndarray, pos: np.ndarray, n_p: int) -> bool:
+    """True if every eliminated position row of J is dp/dt = v (the reduced solve's premise)."""
+    for q in range(n_p):
+        p = pos[q]
+        for k in range(N_POS):
+            if POS_STATES[k] == p:
+                v = VEL_STATES[k]
+        for c in range(N_DYN):
+            val = jac[p, c]
+            if c == v:
+                if abs(val - 1.0) > 1e-6:
                     return False
-        elif kind >= 2:
-            for c in range(N_DYN):
-                kc = _STATE_KIND[c]
-                if (kc == 1 or (kc >= 2 and kc != kind)) and jac[r, c] != 0.0:
-                    return False
+            elif val != 0.0:
+                return False
     return True
 
 
-@njit(cache=True)
-def _active_positions(active, idx) -> int:
-    """Indices k of the active position/velocity pairs into ``idx``; returns their number."""
-    n = 0
-    for k in range(N_POS):
-        if active[k]:
-            idx[n] = k
-            n += 1
-    return n
-
-
-@njit(cache=True)
-def _factor_structured(jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv) -> bool:
-    """Factorise the stage matrix through its bogie blocks and the Schur complement.
-
-    Only the active position/velocity pairs enter the Schur complement (its
-    leading n_act x n_act block); a switched-off pair is solved apart. ``idx``
-    (N_POS,) is scratch for their indices.
-    """
+@njit(cache=True, fastmath=LINALG_MATH)
+def _factor_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp) -> bool:
+    """Factorise the reduced stage matrix (see above) into ``mat``/``piv``; J_RP hg into ``jrp``."""
     inv = 1.0 / hg
-    na = _active_positions(active, idx)
-    for g in range(2):
-        for a in range(N_GROUP):
-            ra = GROUP_STATES[g, a]
-            for b in range(N_GROUP):
-                bmat[g, a, b] = -jac[ra, GROUP_STATES[g, b]]
-            bmat[g, a, a] += inv
-        if not _lu_factor(bmat[g], bpiv[g], N_GROUP):
-            return False
-        # W_g = B_g^-1 E_g, E = J_cp (active columns, stored in order)
-        for q in range(na):
-            col = wmat[g, :, q]
-            for a in range(N_GROUP):
-                col[a] = jac[GROUP_STATES[g, a], POS_STATES[idx[q]]]
-            _lu_solve(bmat[g], bpiv[g], col, N_GROUP)
-    for qr in range(na):
-        vr = VEL_STATES[idx[qr]]
-        for qc in range(na):
-            c = idx[qc]
-            acc = -jac[vr, POS_STATES[c]] - inv * jac[vr, VEL_STATES[c]]
-            for g in range(2):
-                for a in range(N_GROUP):
-                    acc -= jac[vr, GROUP_STATES[g, a]] * wmat[g, a, qc]
-            smat[qr, qc] = acc
-        smat[qr, qr] += inv * inv
-    return _lu_factor(smat, spiv, na)
+    for a in range(m):
+        ra = red[a]
+        for q in range(n_p):
+            jrp[a, q] = hg * jac[ra, pos[q]]
+        for b in range(m):
+            val = -jac[ra, red[b]]
+            pb = vpos[b]
+            if pb >= 0:
+                val -= hg * jac[ra, pb]
+            mat[a, b] = val
+        mat[a, a] += inv
+    return _lu_factor(mat, piv, m)
 
 
-@njit(cache=True)
-def _solve_structured(
-    jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv, rhs_in, u, zbuf, up, rhs_v
-) -> None:
-    """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_structured`."""
-    inv = 1.0 / hg
-    na = _active_positions(active, idx)
-    for r in range(N_STATE):
-        rhs_v[r] = rhs_in[r]
-    for k in range(N_POS):
-        if not active[k]:  # switched-off pair: known at once, moved to the right side
-            p = POS_STATES[k]
-            v = VEL_STATES[k]
-            u_p = hg * rhs_in[p]
-            u_v = hg * rhs_in[v]
-            u[p] = u_p
-            u[v] = u_v
-            if u_p != 0.0 or u_v != 0.0:
-                for r in range(N_STATE):
-                    rhs_v[r] += jac[r, p] * u_p + jac[r, v] * u_v
-            rhs_v[p] = 0.0
-            rhs_v[v] = 0.0
-    for g in range(2):
-        for a in range(N_GROUP):
-            zbuf[g, a] = rhs_v[GROUP_STATES[g, a]]
-        _lu_solve(bmat[g], bpiv[g], zbuf[g], N_GROUP)
-    for qr in range(na):
-        vr = VEL_STATES[idx[qr]]
-        acc = rhs_v[vr] + inv * rhs_v[POS_STATES[idx[qr]]]
-        for qc in range(na):
-            c = idx[qc]
-            acc -= jac[vr, VEL_STATES[c]] * rhs_v[POS_STATES[c]]
-        for g in range(2):
-            for a in range(N_GROUP):
-                acc += jac[vr, GROUP_STATES[g, a]] * zbuf[g, a]
-        up[qr] = acc
-    _lu_solve(smat, spiv, up, na)
-    for qr in range(na):
-        k = idx[qr]
-        u[POS_STATES[k]] = up[qr]
-        u[VEL_STATES[k]] = inv * up[qr] - rhs_v[POS_STATES[k]]
-    for g in range(2):
-        for a in range(N_GROUP):
-            acc = zbuf[g, a]
-            for q in range(na):
-                acc += wmat[g, a, q] * up[q]
-            u[GROUP_STATES[g, a]] = acc
-    for r in range(N_DYN, N_STATE):
+@njit(cache=True, fastmath=LINALG_MATH)
+def _solve_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, rhs_in, u, w, n, ns) -> None:
+    """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_reduced`."""
+    for r in range(n):
+        u[r] = hg * rhs_in[r]  # frozen states (zero rows and columns); the rest is overwritten
+    for a in range(m):
+        acc = rhs_in[red[a]]
+        for q in range(n_p):
+            acc += jrp[a, q] * rhs_in[pos[q]]
+        w[a] = acc
+    _lu_solve(mat, piv, w, m)
+    for a in range(m):
+        u[red[a]] = w[a]
+        if vpos[a] >= 0:
+            u[vpos[a]] = hg * (rhs_in[vpos[a]] + w[a])
+    for r in range(n, ns):
         acc = rhs_in[r]
-        for c in range(N_DYN):
+        for c in range(n):
             acc += jac[r, c] * u[c]
         u[r] = hg * acc
 
