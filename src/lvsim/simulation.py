@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lvsim import solver
+from lvsim import integrator, solver
 from lvsim.params import Vehicle
 from lvsim.results import Result
 from lvsim.scenarios import LateralLoadTest, ScenarioError
@@ -33,10 +33,12 @@ class SolverOptions:
 
     Parameters
     ----------
-    rtol : float, default 1e-6
+    rtol : float, default 3e-6
         Relative tolerance of the step control; absolute tolerances are
         ``rtol`` times each state's typical magnitude (10 mm for body motion,
-        h1_ref for the air mass, P0 for the sub tank pressure).
+        h1_ref for the air mass, P0 for the sub tank pressure). At 3e-6 every
+        Table 3 variation lies within 0.03 % of the largest one of a run at
+        rtol 1e-8, on both built-in vehicles (``benchmarks/run.py``).
     output_step : float, default 0.05
         Sampling interval of the time series [s].
     max_step : float, default 2.0
@@ -58,7 +60,7 @@ class SolverOptions:
         False forces the dense LU (a cross-check).
     """
 
-    rtol: float = 1e-6
+    rtol: float = 3e-6
     output_step: float = 0.05
     max_step: float = 2.0
     event_tol: float = 1e-6
@@ -150,23 +152,36 @@ def simulate(
     if out_times[-1] < duration - 1e-9:
         out_times = np.append(out_times, duration)
     atol = options.rtol * solver.tolerance_scales(vehicle)
-    status, t_stop, y_out, valve_out, n_filled, events, _n_events, stats = solver.integrate(
-        y0,
+    y = y0.copy()
+    y_out = np.full((out_times.shape[0], solver.N_STATE), np.nan)
+    valve_out = np.zeros((out_times.shape[0], 4), dtype=np.int8)
+    stats = np.zeros(integrator.N_STATS, dtype=np.int64)
+    status, t_stop, n_filled, events, n_events = integrator.integrate(
+        integrator.CAR,
+        y,
         par,
         pt,
         pd,
+        0.0,
         float(duration),
         out_times,
+        y_out,
+        valve_out,
         float(options.rtol),
         atol,
-        float(options.first_step),
+        np.array([float(options.first_step)]),
         float(options.max_step),
         float(options.event_tol),
         int(options.max_steps),
         bool(options.valves_enabled) and not deflated,  # deflated springs take no air
         int(options.jacobian_age),
         bool(options.structured_solve),
+        np.zeros((4, 3), dtype=np.int64),
+        np.full(4, np.inf),
+        np.zeros((256, 3)),
+        stats,
     )
+    events = events[:n_events]
     if status != solver.OK:
         raise SimulationError(
             f"simulation failed at t = {t_stop:.3f} s: {solver.STATUS_MESSAGES[int(status)]}"

@@ -1,4 +1,4 @@
-"""State layout, right-hand side and the compiled integrator (one source of truth).
+"""The car model: state layout, right-hand side, inputs and set-up (one source of truth).
 
 State vector ``y`` (SI units), 44 entries:
 
@@ -26,26 +26,13 @@ back). The twist and damper states belong to optional parts (MODEL.md section
 states (lever region, request, valve state, pending opening time) live beside
 ``y`` in the integrator.
 
-Integration method
-------------------
-ROS34PW2, the Rosenbrock-W method of Rang and Angermann (2005): 4 stages,
-order 3 with an embedded order-2 solution for step control, L-stable, and of
-order 3 with any Jacobian approximation. It is linearly implicit, so the stiff
-parts (the laminated rubber, time constant about c/k = 10 ms, and the sub tank
-orifice, whose linearised band makes time constants near 1.5 ms) never limit
-the step size. The Jacobian of the dynamic states is formed by forward
-differences and reused for several steps; the stage equations are solved
-through the bogie blocks and a Schur complement on the body positions (see
-``_has_structure``), or by a dense LU where that structure does not hold.
-
-Valve timing: the leveling valve logic is event-exact. After each accepted
-step the lever angles are checked at the step end and at interior points of the
-cubic Hermite dense output; a crossing of a dead-zone boundary is located on the
-dense output by bisection to ``event_tol`` seconds, the step is cut there and
-the request changes at that instant. Steps end exactly on pending valve
-openings (request time + dead time) and on the breakpoints of the force
-pattern. Linear invariants (corner air mass minus the integrated valve flows)
-are kept to round-off by the method and by the dense output.
+Integration is :func:`lvsim.integrator.integrate` (model ``CAR``), the one
+integrator of lvsim (Rodas5P with event-exact valve logic). This module gives
+it the car's right-hand side :func:`rhs`, the inputs (:func:`drive_at`), the
+frozen states, and the car's structured linear algebra: the stage equations
+are solved through the bogie blocks and a Schur complement on the body
+positions (see ``_has_structure``), or by a dense LU where that structure
+does not hold.
 """
 
 from __future__ import annotations
@@ -64,7 +51,11 @@ from lvsim.physics.bogie_frame import (
     primary_roll_moment,
 )
 from lvsim.physics.leveling_valve import lever_angle
-from lvsim.physics.pneumatics import orifice_mass_flow, pipe_orifice_mass_flow
+from lvsim.physics.pneumatics import (
+    leveling_valve_mass_flow,
+    orifice_mass_flow,
+    pipe_orifice_mass_flow,
+)
 
 # ---------------------------------------------------------------- state layout
 N_DYN = 36
@@ -476,15 +467,9 @@ def rhs(
             m_sub = pipe_orifice_mass_flow(
                 y[IPSUB + i], p_spring, par[P_ASUB], par[P_RLAM], temp, gas, kappa, band
             )
-            m_lv = 0.0
-            if valve[i] > 0:
-                m_lv = orifice_mass_flow(par[P_PMT], p_spring, par[P_AIN], temp, gas, kappa, band)
-                if m_lv < 0.0:  # check valve: no back flow into the main tank
-                    m_lv = 0.0
-            elif valve[i] < 0:
-                m_lv = -orifice_mass_flow(p_spring, p0, par[P_AEX], temp, gas, kappa, band)
-                if m_lv > 0.0:
-                    m_lv = 0.0
+            m_lv = leveling_valve_mass_flow(
+                valve[i], p_spring, par[P_PMT], p0, par[P_AIN], par[P_AEX], temp, gas, kappa, band
+            )
             if proportional and valve[i] != 0:
                 angle = lever_angle(height - par[P_HREF], par[P_E1 + i], par[P_LEVER])
                 m_lv *= _proportional_opening(angle, valve[i], par[P_DZ], par[P_PROP_SPAN])
@@ -688,10 +673,15 @@ def frame_loads(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarr
        -4 b_p^2 (k_p phi_f + c_p phi_f') on the primary, -M (quasi-static)
        with the frames fixed [N m]
     """
-    dydt = np.empty(N_STATE)
-    work = np.empty(N_WORK)
-    valve = np.zeros(4, dtype=np.int64)  # the forces do not depend on the valves
-    rhs(0.0, y, par, valve, drive, dydt, work)
+    _frame_loads_into(
+        y, par, drive, out, np.empty(N_STATE), np.empty(N_WORK), np.zeros(4, dtype=np.int64)
+    )
+
+
+@njit(cache=True)
+def _frame_loads_into(y, par, drive, out, dydt, work, valve) -> None:
+    """:func:`frame_loads` with caller-supplied scratch (no allocation per sample)."""
+    rhs(0.0, y, par, valve, drive, dydt, work)  # the forces do not depend on the valves
     frame_weight = par[P_FRAME_MASS] * par[P_G]
     for b in range(2):
         wf = W_FRAME + 4 * b
@@ -746,8 +736,11 @@ def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) 
     n = states.shape[0]
     out = np.empty((n, 2, 6))
     row = np.empty((2, 6))
+    dydt = np.empty(N_STATE)
+    work = np.empty(N_WORK)
+    valve = np.zeros(4, dtype=np.int64)
     for k in range(n):
-        frame_loads(states[k], par, drives[k], row)
+        _frame_loads_into(states[k], par, drives[k], row, dydt, work, valve)
         for b in range(2):
             for c in range(6):
                 out[k, b, c] = row[b, c]
@@ -755,7 +748,13 @@ def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) 
 
 
 # ------------------------------------------------------------------ linear algebra
-@njit(cache=True)
+# The linear algebra may reorder sums (vectorised reductions): LINALG_MATH
+# allows reassociation and fused multiply-adds only, never assumptions about
+# NaN or infinity, so a non-finite stage still reaches the integrator's check.
+LINALG_MATH = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=LINALG_MATH)
 def _lu_factor(a: np.ndarray, piv: np.ndarray, n: int) -> bool:
     """In-place LU with partial pivoting of a[:n, :n]; False if singular."""
     for k in range(n):
@@ -784,7 +783,7 @@ def _lu_factor(a: np.ndarray, piv: np.ndarray, n: int) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=LINALG_MATH)
 def _lu_solve(a: np.ndarray, piv: np.ndarray, b: np.ndarray, n: int) -> None:
     """Solve in place with the factors of :func:`_lu_factor`."""
     for k in range(n):
@@ -868,97 +867,19 @@ def _next_breakpoint(pt: np.ndarray, t: float, tol: float) -> float:
     return np.inf
 
 
-# ------------------------------------------------------------------ dense output
-@njit(cache=True)
-def _hermite(y0, f0, y1, f1, h, s, j):
-    """Cubic Hermite value of component j at fraction s of a step of size h."""
-    s2 = s * s
-    s3 = s2 * s
-    h00 = 2.0 * s3 - 3.0 * s2 + 1.0
-    h10 = s3 - 2.0 * s2 + s
-    h01 = -2.0 * s3 + 3.0 * s2
-    h11 = s3 - s2
-    return h00 * y0[j] + h10 * h * f0[j] + h01 * y1[j] + h11 * h * f1[j]
-
-
-@njit(cache=True)
-def _region(angle: float, dead_zone: float) -> int:
-    """-1 below the dead zone (corner low), 0 inside, +1 above (corner high)."""
-    if angle < -dead_zone:
-        return -1
-    if angle > dead_zone:
-        return 1
-    return 0
-
-
-# ------------------------------------------------------------------ method tableau
-# ROS34PW2, the Rosenbrock-W method of Rang and Angermann (2005, BIT 45, 761-787):
-# 4 stages, order 3 with an embedded order-2 solution, L-stable, and of order 3
-# for *any* approximation of the Jacobian (a W-method). Coefficients in the
-# (alpha_ij, gamma_ij) form of Hairer and Wanner (1996), IV.7.
-_GAMMA = 4.3586652150845900e-01
-_ALPHA_IJ = np.array(
-    [
-        [0.0, 0.0, 0.0, 0.0],
-        [8.7173304301691801e-01, 0.0, 0.0, 0.0],
-        [8.4457060015369423e-01, -1.1299064236484185e-01, 0.0, 0.0],
-        [0.0, 0.0, 1.0, 0.0],
-    ]
-)
-_GAMMA_IJ = np.array(
-    [
-        [_GAMMA, 0.0, 0.0, 0.0],
-        [-8.7173304301691801e-01, _GAMMA, 0.0, 0.0],
-        [-9.0338057013044082e-01, 5.4180672388095326e-02, _GAMMA, 0.0],
-        [2.4212380706095346e-01, -1.2232505839045147e00, 5.4526025533510214e-01, _GAMMA],
-    ]
-)
-_B = np.array(
-    [2.4212380706095346e-01, -1.2232505839045147e00, 1.5452602553351020e00, 4.3586652150845900e-01]
-)
-_B_EMBEDDED = np.array(
-    [3.7810903145819369e-01, -9.6042292212423178e-02, 0.5, 2.1793326075422950e-01]
-)
-# Transformed form (u_i = sum_j gamma_ij k_j): no Jacobian-vector products needed.
-#   (I/(h gamma) - J) u_i = f(t + c_i h, y + sum_j a_ij u_j) + sum_j (c_ij / h) u_j + g_i h f_t
-_GINV = np.linalg.inv(_GAMMA_IJ)
-STAGE_A = _ALPHA_IJ @ _GINV
-STAGE_C = -(_GINV - np.diag(np.diag(_GINV)))
-STAGE_TIME = _ALPHA_IJ.sum(axis=1)
-STAGE_GSUM = _GAMMA_IJ.sum(axis=1)
-SOLUTION_M = _B @ _GINV
-ERROR_E = (_B - _B_EMBEDDED) @ _GINV
-N_STAGES = 4
-METHOD_ORDER = 3
-
-
-@njit(cache=True)
-def _solve_stage(mat, piv, jac, hg, rhs_v, u):
-    """u = (I/hg - J)^-1 rhs; the quadrature rows (J columns zero) by substitution."""
-    n = N_DYN
-    for r in range(N_STATE):
-        u[r] = rhs_v[r]
-    _lu_solve(mat, piv, u, n)
-    for r in range(n, N_STATE):
-        acc = rhs_v[r]
-        for c in range(n):
-            acc += jac[r, c] * u[c]
-        u[r] = hg * acc
-
-
 # ------------------------------------------------------------ structured stage matrix
-# M = I/(h gamma) - J has, for this model, the structure
-#   positions  p: dp/dt = v exactly           (J_pp = 0, J_pv = I, J_pc = 0)
-#   velocities v: any dependence              (A = J_vp, D = J_vv, G = J_vc)
-#   other      c: no velocity dependence, and (E = J_cp, J_cv = 0,
-#                 no coupling between bogies   J_cc block diagonal per bogie)
-# where the positions are the six body coordinates, the body twist and the
-# frames' bounce and roll, and the "other" states of a bogie are its springs'
-# pneumatic states and its lateral damper. Eliminating the bogie blocks and the
-# velocities leaves a Schur complement on the positions,
-#   S = (I/hg - D)/hg - A - G B^-1 E,  B = I/hg - J_cc,
-# far cheaper than the dense LU. The structure is checked on every new
-# Jacobian; where it does not hold the dense LU is used.
+# M = I/(h gamma) - J has, for this model, position rows that are exact
+# kinematics: dp/dt = v for the six body coordinates, the body twist and the
+# frames' bounce and roll (J_pp = 0, J_pv = I, nothing else). The stage
+# equation of a position, u_p/hg - u_v = r_p, gives u_p = hg (r_p + u_v), and
+# putting that into the other rows leaves a system on the velocities and the
+# remaining states R (pneumatics, dampers) alone:
+#   (I/hg - J_RR - hg J_RP E_PR) u_R = r_R + hg J_RP r_P,
+# E_PR picking each position's velocity: the reduced matrix has m = 24 rows
+# for the car as built (34 active states) and 18 for the seed's (24). It is
+# factorised densely; a frozen state (solver._frozen_states) has a zero row
+# and column, u = hg r. The structure is checked on every new Jacobian; where
+# it does not hold the full dense LU is used.
 POS_STATES = np.array(
     [IX, IY, IZ, IROLL, IPITCH, IYAW, ITWIST, IFRAME, IFRAME + 1, IFRAME + 2, IFRAME + 3]
 )
@@ -978,158 +899,100 @@ VEL_STATES = np.array(
     ]
 )
 N_POS = 11
-GROUP_STATES = np.array(
-    [
-        [IH2 + 0, IH2 + 1, IH01 + 0, IH01 + 1, IPSUB + 0, IPSUB + 1, IDAMP + 0],
-        [IH2 + 2, IH2 + 3, IH01 + 2, IH01 + 3, IPSUB + 2, IPSUB + 3, IDAMP + 1],
-    ]
-)
-N_GROUP = 7
-_STATE_KIND = np.zeros(N_DYN, dtype=np.int64)  # 0 position, 1 velocity, 2 + g bogie group
-_STATE_PARTNER = np.full(N_DYN, -1)  # velocity of each position
-for _k in range(N_POS):
-    _STATE_KIND[VEL_STATES[_k]] = 1
-    _STATE_PARTNER[POS_STATES[_k]] = VEL_STATES[_k]
-for _g in range(2):
-    for _j in range(N_GROUP):
-        _STATE_KIND[GROUP_STATES[_g, _j]] = 2 + _g
 
 
 @njit(cache=True)
-def _has_structure(jac: np.ndarray, active: np.ndarray) -> bool:
-    """True if the Jacobian has the structure the Schur solver assumes (see above).
+def reduced_layout(frozen: np.ndarray, red: np.ndarray, vpos: np.ndarray, pos: np.ndarray):
+    """Index lists of the reduced stage system for the states not ``frozen``.
 
-    ``active[k]`` is set False for a position/velocity pair that is switched
-    off (both its rows of J zero, e.g. the body twist of a rigid body); such a
-    pair is solved first as u = hg r, and its columns go to the right-hand side.
+    Parameters
+    ----------
+    frozen : ndarray (N_DYN,) of bool
+    red : ndarray (N_DYN,) of int
+        Out: the reduced states R (velocities and the others), first m entries.
+    vpos : ndarray (N_DYN,) of int
+        Out: for reduced entry a, the position whose rate it is (-1 if none).
+    pos : ndarray (N_POS,) of int
+        Out: the eliminated positions, first n_p entries.
+
+    Returns
+    -------
+    (m, n_p) : (int, int)
     """
+    is_pos = np.zeros(N_DYN, dtype=np.bool_)
+    n_p = 0
     for k in range(N_POS):
-        p = POS_STATES[k]
-        v = VEL_STATES[k]
-        if jac[p, v] == 0.0:
-            for c in range(N_DYN):
-                if jac[p, c] != 0.0 or jac[v, c] != 0.0:
-                    return False
-            active[k] = False
-        else:
-            active[k] = True
+        if not frozen[POS_STATES[k]]:
+            is_pos[POS_STATES[k]] = True
+            pos[n_p] = POS_STATES[k]
+            n_p += 1
+    m = 0
     for r in range(N_DYN):
-        kind = _STATE_KIND[r]
-        if kind == 0:
-            partner = _STATE_PARTNER[r]
-            for c in range(N_DYN):
-                v = jac[r, c]
-                if c == partner:
-                    if v != 0.0 and abs(v - 1.0) > 1e-6:
-                        return False
-                elif v != 0.0:
+        if frozen[r] or is_pos[r]:
+            continue
+        red[m] = r
+        vpos[m] = -1
+        for k in range(N_POS):
+            if VEL_STATES[k] == r and is_pos[POS_STATES[k]]:
+                vpos[m] = POS_STATES[k]
+        m += 1
+    return m, n_p
+
+
+@njit(cache=True)
+def _has_structure(jac: np.ndarray, pos: np.ndarray, n_p: int) -> bool:
+    """True if every eliminated position row of J is dp/dt = v (the reduced solve's premise)."""
+    for q in range(n_p):
+        p = pos[q]
+        for k in range(N_POS):
+            if POS_STATES[k] == p:
+                v = VEL_STATES[k]
+        for c in range(N_DYN):
+            val = jac[p, c]
+            if c == v:
+                if abs(val - 1.0) > 1e-6:
                     return False
-        elif kind >= 2:
-            for c in range(N_DYN):
-                kc = _STATE_KIND[c]
-                if (kc == 1 or (kc >= 2 and kc != kind)) and jac[r, c] != 0.0:
-                    return False
+            elif val != 0.0:
+                return False
     return True
 
 
-@njit(cache=True)
-def _active_positions(active, idx) -> int:
-    """Indices k of the active position/velocity pairs into ``idx``; returns their number."""
-    n = 0
-    for k in range(N_POS):
-        if active[k]:
-            idx[n] = k
-            n += 1
-    return n
-
-
-@njit(cache=True)
-def _factor_structured(jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv) -> bool:
-    """Factorise the stage matrix through its bogie blocks and the Schur complement.
-
-    Only the active position/velocity pairs enter the Schur complement (its
-    leading n_act x n_act block); a switched-off pair is solved apart. ``idx``
-    (N_POS,) is scratch for their indices.
-    """
+@njit(cache=True, fastmath=LINALG_MATH)
+def _factor_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp) -> bool:
+    """Factorise the reduced stage matrix (see above) into ``mat``/``piv``; J_RP hg into ``jrp``."""
     inv = 1.0 / hg
-    na = _active_positions(active, idx)
-    for g in range(2):
-        for a in range(N_GROUP):
-            ra = GROUP_STATES[g, a]
-            for b in range(N_GROUP):
-                bmat[g, a, b] = -jac[ra, GROUP_STATES[g, b]]
-            bmat[g, a, a] += inv
-        if not _lu_factor(bmat[g], bpiv[g], N_GROUP):
-            return False
-        # W_g = B_g^-1 E_g, E = J_cp (active columns, stored in order)
-        for q in range(na):
-            col = wmat[g, :, q]
-            for a in range(N_GROUP):
-                col[a] = jac[GROUP_STATES[g, a], POS_STATES[idx[q]]]
-            _lu_solve(bmat[g], bpiv[g], col, N_GROUP)
-    for qr in range(na):
-        vr = VEL_STATES[idx[qr]]
-        for qc in range(na):
-            c = idx[qc]
-            acc = -jac[vr, POS_STATES[c]] - inv * jac[vr, VEL_STATES[c]]
-            for g in range(2):
-                for a in range(N_GROUP):
-                    acc -= jac[vr, GROUP_STATES[g, a]] * wmat[g, a, qc]
-            smat[qr, qc] = acc
-        smat[qr, qr] += inv * inv
-    return _lu_factor(smat, spiv, na)
+    for a in range(m):
+        ra = red[a]
+        for q in range(n_p):
+            jrp[a, q] = hg * jac[ra, pos[q]]
+        for b in range(m):
+            val = -jac[ra, red[b]]
+            pb = vpos[b]
+            if pb >= 0:
+                val -= hg * jac[ra, pb]
+            mat[a, b] = val
+        mat[a, a] += inv
+    return _lu_factor(mat, piv, m)
 
 
-@njit(cache=True)
-def _solve_structured(
-    jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv, rhs_in, u, zbuf, up, rhs_v
-) -> None:
-    """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_structured`."""
-    inv = 1.0 / hg
-    na = _active_positions(active, idx)
-    for r in range(N_STATE):
-        rhs_v[r] = rhs_in[r]
-    for k in range(N_POS):
-        if not active[k]:  # switched-off pair: known at once, moved to the right side
-            p = POS_STATES[k]
-            v = VEL_STATES[k]
-            u_p = hg * rhs_in[p]
-            u_v = hg * rhs_in[v]
-            u[p] = u_p
-            u[v] = u_v
-            if u_p != 0.0 or u_v != 0.0:
-                for r in range(N_STATE):
-                    rhs_v[r] += jac[r, p] * u_p + jac[r, v] * u_v
-            rhs_v[p] = 0.0
-            rhs_v[v] = 0.0
-    for g in range(2):
-        for a in range(N_GROUP):
-            zbuf[g, a] = rhs_v[GROUP_STATES[g, a]]
-        _lu_solve(bmat[g], bpiv[g], zbuf[g], N_GROUP)
-    for qr in range(na):
-        vr = VEL_STATES[idx[qr]]
-        acc = rhs_v[vr] + inv * rhs_v[POS_STATES[idx[qr]]]
-        for qc in range(na):
-            c = idx[qc]
-            acc -= jac[vr, VEL_STATES[c]] * rhs_v[POS_STATES[c]]
-        for g in range(2):
-            for a in range(N_GROUP):
-                acc += jac[vr, GROUP_STATES[g, a]] * zbuf[g, a]
-        up[qr] = acc
-    _lu_solve(smat, spiv, up, na)
-    for qr in range(na):
-        k = idx[qr]
-        u[POS_STATES[k]] = up[qr]
-        u[VEL_STATES[k]] = inv * up[qr] - rhs_v[POS_STATES[k]]
-    for g in range(2):
-        for a in range(N_GROUP):
-            acc = zbuf[g, a]
-            for q in range(na):
-                acc += wmat[g, a, q] * up[q]
-            u[GROUP_STATES[g, a]] = acc
-    for r in range(N_DYN, N_STATE):
+@njit(cache=True, fastmath=LINALG_MATH)
+def _solve_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, rhs_in, u, w, n, ns) -> None:
+    """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_reduced`."""
+    for r in range(n):
+        u[r] = hg * rhs_in[r]  # frozen states (zero rows and columns); the rest is overwritten
+    for a in range(m):
+        acc = rhs_in[red[a]]
+        for q in range(n_p):
+            acc += jrp[a, q] * rhs_in[pos[q]]
+        w[a] = acc
+    _lu_solve(mat, piv, w, m)
+    for a in range(m):
+        u[red[a]] = w[a]
+        if vpos[a] >= 0:
+            u[vpos[a]] = hg * (rhs_in[vpos[a]] + w[a])
+    for r in range(n, ns):
         acc = rhs_in[r]
-        for c in range(N_DYN):
+        for c in range(n):
             acc += jac[r, c] * u[c]
         u[r] = hg * acc
 
@@ -1161,427 +1024,6 @@ def _frozen_states(par: np.ndarray) -> np.ndarray:
             frozen[IH01 + i] = True
             frozen[IPSUB + i] = True
     return frozen
-
-
-@njit(cache=True)
-def _fail_code(flag):
-    if flag == _RHS_STOPPER:
-        return FAIL_STOPPER
-    return FAIL_RUBBER if flag == _RHS_RUBBER else FAIL_COLUMN
-
-
-@njit(cache=True)
-def _log_event(events, n_events, t, i, state):
-    if n_events < events.shape[0]:
-        events[n_events, 0] = t
-        events[n_events, 1] = i
-        events[n_events, 2] = state
-        return n_events + 1
-    return n_events
-
-
-# ------------------------------------------------------------------ integrator
-@njit(cache=True)
-def integrate(
-    y_init: np.ndarray,
-    par: np.ndarray,
-    pt: np.ndarray,
-    pd: np.ndarray,
-    t_end: float,
-    out_times: np.ndarray,
-    rtol: float,
-    atol: np.ndarray,
-    h_init: float,
-    h_max: float,
-    event_tol: float,
-    max_steps: int,
-    valves_enabled: bool,
-    jac_every: int,
-    use_structure: bool,
-):
-    """Integrate the model from t = 0 to ``t_end`` with event-exact valve logic.
-
-    Parameters
-    ----------
-    y_init : ndarray (32,)
-        Initial state.
-    par : ndarray (N_PAR,)
-        Flat parameters (:func:`pack_parameters`).
-    pt, pd : ndarray
-        Breakpoints [s] (m,) and inputs (m, N_DRIVE) of the piecewise-linear
-        drive (layout: the ``D_*`` constants).
-    t_end : float
-        End time [s].
-    out_times : ndarray
-        Sorted output times [s] (dense output).
-    rtol : float
-        Relative tolerance; ``atol`` (N_DYN,) absolute tolerances of the dynamic states.
-    h_init, h_max : float
-        First and largest step [s].
-    event_tol : float
-        Resolution of the located lever crossings [s].
-    max_steps : int
-        Limit on accepted plus rejected steps.
-    valves_enabled : bool
-        False keeps every valve closed.
-    jac_every : int
-        The forward-difference Jacobian of the N_DYN dynamic states is kept for up
-        to this many accepted steps (1: new at every step); it is renewed at once
-        after a rejected step or a valve switch. The W-method keeps its order
-        with an aged Jacobian.
-    use_structure : bool
-        Solve the stage equations through the corner blocks and the 6 x 6 Schur
-        complement of the body positions when the Jacobian has that structure
-        (checked at every new Jacobian); False always uses the dense LU.
-
-    Returns
-    -------
-    status, t_stop, y_out, valve_out, n_out, events, n_events, stats
-        ``stats``: accepted steps, rejected steps, rhs evaluations, Jacobians,
-        lever crossings, LU factorisations.
-    """
-    n = N_DYN
-    ns = N_STATE
-    n_out_total = out_times.shape[0]
-    y_out = np.full((n_out_total, ns), np.nan)
-    valve_out = np.zeros((n_out_total, 4), dtype=np.int8)
-    events = np.zeros((8192, 3))
-    n_events = 0
-    stats = np.zeros(6, dtype=np.int64)
-
-    y = y_init.copy()
-    y1 = np.empty(ns)
-    ytmp = np.empty(ns)
-    ycut = np.empty(ns)
-    f0 = np.empty(ns)
-    f1 = np.empty(ns)
-    fst = np.empty(ns)
-    rv = np.empty(ns)
-    u = np.zeros((N_STAGES, ns))
-    work = np.empty(N_WORK)
-    ft = np.zeros(ns)
-    lever = np.empty(4)
-    jac = np.zeros((ns, n))
-    mat = np.empty((n, n))
-    piv = np.zeros(n, dtype=np.int64)
-    bmat = np.empty((2, N_GROUP, N_GROUP))
-    bpiv = np.zeros((2, N_GROUP), dtype=np.int64)
-    wmat = np.empty((2, N_GROUP, N_POS))
-    smat = np.empty((N_POS, N_POS))
-    spiv = np.zeros(N_POS, dtype=np.int64)
-    zbuf = np.empty((2, N_GROUP))
-    upos = np.empty(N_POS)
-    rv2 = np.empty(ns)
-    active = np.ones(N_POS, dtype=np.bool_)
-    pidx = np.empty(N_POS, dtype=np.int64)
-    structured = False
-
-    frozen = _frozen_states(par)
-    valve = np.zeros(4, dtype=np.int64)
-    request = np.zeros(4, dtype=np.int64)
-    region = np.zeros(4, dtype=np.int64)
-    pending = np.full(4, np.inf)
-    dead_zone = par[P_DZ]
-    dead_time = par[P_TD]
-    expo = 1.0 / (METHOD_ORDER)
-    jac_age = -1
-    h_lu = -1.0
-
-    t = 0.0
-    drv = np.empty(N_DRIVE)
-    drv_slope = np.empty(N_DRIVE)
-    drv_probe = np.empty(N_DRIVE)
-    drive_at(pt, pd, t, drv)
-    lever_angles(y, par, drv, lever)
-    for i in range(4):
-        region[i] = _region(lever[i], dead_zone)
-        if valves_enabled:
-            request[i] = -region[i]
-            if request[i] != 0:
-                pending[i] = dead_time
-    i_out = 0
-    while i_out < n_out_total and out_times[i_out] <= 0.0:
-        for j in range(ns):
-            y_out[i_out, j] = y[j]
-        i_out += 1
-
-    flag = rhs(t, y, par, valve, drv, f0, work)
-    stats[2] += 1
-    if flag != _RHS_OK:
-        return _fail_code(flag), t, y_out, valve_out, i_out, events[:n_events], n_events, stats
-    h_prop = h_init
-    h_min = 1e-12 * max(1.0, t_end)
-    last_fail = OK
-    while t < t_end - 1e-12:
-        if stats[0] + stats[1] >= max_steps:
-            return FAIL_MAXSTEPS, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
-        # the step ends on the next pattern breakpoint, pending opening or t_end
-        t_target = t_end
-        tb = _next_breakpoint(pt, t, 1e-12)
-        if tb < t_target:
-            t_target = tb
-        for i in range(4):
-            if t + 1e-12 < pending[i] < t_target:
-                t_target = pending[i]
-        h_prop = min(h_prop, h_max)
-        h = h_prop
-        if t + h >= t_target - 1e-12:
-            h = t_target - t
-        if h < h_min:
-            if last_fail != OK:
-                return last_fail, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
-            return FAIL_STEP, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
-        hg = _GAMMA * h
-
-        # ---- Jacobian approximation and the stage matrix
-        ok = True
-        if jac_age >= jac_every or jac_age < 0:
-            drive_at(pt, pd, t, drv)
-            for j in range(n):
-                if frozen[j]:  # never moves: its column stays zero (see _frozen_states)
-                    continue
-                yj = y[j]
-                delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
-                y[j] = yj + delta
-                flag = rhs(t, y, par, valve, drv, fst, work)
-                stats[2] += 1
-                y[j] = yj
-                if flag != _RHS_OK:
-                    ok = False
-                    last_fail = _fail_code(flag)
-                    break
-                inv = 1.0 / delta
-                for r in range(ns):
-                    jac[r, j] = (fst[r] - f0[r]) * inv
-            stats[3] += 1
-            jac_age = 0
-            h_lu = -1.0
-            structured = ok and use_structure and _has_structure(jac, active)
-        if ok and h != h_lu:
-            if structured:
-                ok = _factor_structured(jac, hg, active, pidx, bmat, bpiv, wmat, smat, spiv)
-            else:
-                for r in range(n):
-                    for c in range(n):
-                        mat[r, c] = -jac[r, c]
-                    mat[r, r] += 1.0 / hg
-                ok = _lu_factor(mat, piv, n)
-            stats[5] += 1
-            h_lu = h
-        if not ok:
-            h_prop = 0.25 * h
-            stats[1] += 1
-            jac_age = -1
-            continue
-        # time derivative of f: only the external force depends on t
-        seats_move = _drive_slope(pt, pd, t + 0.5 * h, drv_slope)
-        if seats_move:
-            delta_t = 1e-6
-            drive_at(pt, pd, t, drv)
-            for j in range(N_DRIVE):
-                drv_probe[j] = drv[j] + delta_t * drv_slope[j]
-            rhs(t, y, par, valve, drv_probe, ft, work)
-            stats[2] += 1
-            for r in range(ns):
-                ft[r] = (ft[r] - f0[r]) / delta_t
-        else:
-            for r in range(ns):
-                ft[r] = 0.0
-            ft[IVEL + 1] = drv_slope[D_FORCE_Y] / par[P_MASS]
-            ft[IVEL + 3] = (
-                drv_slope[D_MOMENT_X] - par[P_FORCE_HEIGHT] * drv_slope[D_FORCE_Y]
-            ) / par[P_IXX]
-
-        # ---- stages
-        for st in range(N_STAGES):
-            if st == 0:
-                for r in range(ns):
-                    fst[r] = f0[r]
-            else:
-                for r in range(ns):
-                    acc = y[r]
-                    for j in range(st):
-                        acc += STAGE_A[st, j] * u[j, r]
-                    ytmp[r] = acc
-                ts = t + STAGE_TIME[st] * h
-                drive_at(pt, pd, ts, drv)
-                flag = rhs(ts, ytmp, par, valve, drv, fst, work)
-                stats[2] += 1
-                if flag != _RHS_OK:
-                    ok = False
-                    last_fail = _fail_code(flag)
-                    break
-            for r in range(ns):
-                acc = fst[r] + STAGE_GSUM[st] * h * ft[r]
-                for j in range(st):
-                    acc += STAGE_C[st, j] / h * u[j, r]
-                rv[r] = acc
-            if structured:
-                _solve_structured(
-                    jac, hg, active, pidx, bmat, bpiv, wmat, smat, spiv, rv, u[st], zbuf, upos, rv2
-                )
-            else:
-                _solve_stage(mat, piv, jac, hg, rv, u[st])
-        if not ok:
-            h_prop = 0.25 * h
-            stats[1] += 1
-            continue
-        # ---- solution and error estimate
-        err = 0.0
-        finite = True
-        for r in range(ns):
-            acc = y[r]
-            for j in range(N_STAGES):
-                acc += SOLUTION_M[j] * u[j, r]
-            y1[r] = acc
-            if not math.isfinite(acc):
-                finite = False
-        if not finite:
-            last_fail = FAIL_NONFINITE
-            h_prop = 0.25 * h
-            stats[1] += 1
-            continue
-        for r in range(n):
-            e = 0.0
-            for j in range(N_STAGES):
-                e += ERROR_E[j] * u[j, r]
-            sc = atol[r] + rtol * max(abs(y[r]), abs(y1[r]))
-            e /= sc
-            err += e * e
-        err = math.sqrt(err / n)
-        if err > 1.0:
-            h_prop = h * max(0.2, 0.9 * err ** (-expo))
-            stats[1] += 1
-            jac_age = -1
-            continue
-        drive_at(pt, pd, t + h, drv)
-        flag = rhs(t + h, y1, par, valve, drv, f1, work)
-        stats[2] += 1
-        if flag != _RHS_OK:
-            last_fail = _fail_code(flag)
-            h_prop = 0.25 * h
-            stats[1] += 1
-            continue
-        last_fail = OK
-        stats[0] += 1
-        jac_age += 1
-
-        # ---- lever crossings inside the accepted step (on the dense output)
-        s_cut = 2.0
-        i_cut = -1
-        if valves_enabled:
-            drive_at(pt, pd, t, drv_probe)
-            for i in range(4):
-                # lever angle on the step as a cubic in s (Hermite dense output; the
-                # seat's track input moves linearly within a step, which ends on the
-                # breakpoints); the stroke is linear in the states (frames included)
-                q0 = lever_stroke_of(y, par, i) - drv_probe[D_SEAT_Z + i]
-                q1 = lever_stroke_of(y1, par, i) - drv[D_SEAT_Z + i]
-                seat_rate = (drv[D_SEAT_Z + i] - drv_probe[D_SEAT_Z + i]) / h
-                d0 = h * (lever_stroke_of(f0, par, i) - seat_rate)
-                d1 = h * (lever_stroke_of(f1, par, i) - seat_rate)
-                inv_l = 1.0 / par[P_LEVER]
-                c0 = (q0 - par[P_E1 + i]) * inv_l
-                c1 = d0 * inv_l
-                c2 = (-3.0 * q0 - 2.0 * d0 + 3.0 * q1 - d1) * inv_l
-                c3 = (2.0 * q0 + d0 - 2.0 * q1 + d1) * inv_l
-                crossed = False
-                s_lo = 0.0
-                s_hi = 1.0
-                n_probe = 8
-                for m in range(1, n_probe + 1):
-                    s = m / n_probe
-                    angle = c0 + s * (c1 + s * (c2 + s * c3))
-                    if _region(angle, dead_zone) != region[i]:
-                        crossed = True
-                        s_hi = s
-                        s_lo = (m - 1) / n_probe
-                        break
-                if not crossed:
-                    continue
-                # bisection: s_lo keeps the old region, s_hi is past the boundary
-                while (s_hi - s_lo) * h > event_tol:
-                    s_mid = 0.5 * (s_lo + s_hi)
-                    angle = c0 + s_mid * (c1 + s_mid * (c2 + s_mid * c3))
-                    if _region(angle, dead_zone) == region[i]:
-                        s_lo = s_mid
-                    else:
-                        s_hi = s_mid
-                if s_hi < s_cut:
-                    s_cut = s_hi
-                    i_cut = i
-        cut = i_cut >= 0 and s_cut < 1.0
-        if cut:
-            for r in range(ns):
-                ycut[r] = _hermite(y, f0, y1, f1, h, s_cut, r)
-            t_new = t + s_cut * h
-        else:
-            for r in range(ns):
-                ycut[r] = y1[r]
-            t_new = t + h
-        while i_out < n_out_total and out_times[i_out] <= t_new + 1e-12:
-            s = (out_times[i_out] - t) / h
-            if s > 1.0:
-                s = 1.0
-            for r in range(ns):
-                y_out[i_out, r] = _hermite(y, f0, y1, f1, h, s, r)
-            for i in range(4):
-                valve_out[i_out, i] = valve[i]
-            i_out += 1
-        t = t_new
-        for r in range(ns):
-            y[r] = ycut[r]
-        changed = False
-        if valves_enabled:
-            drive_at(pt, pd, t, drv)
-            lever_angles(y, par, drv, lever)
-            for i in range(4):
-                new_region = _region(lever[i], dead_zone)
-                if new_region == region[i]:
-                    continue
-                stats[4] += 1
-                region[i] = new_region
-                new_request = -new_region
-                if new_request == request[i]:
-                    continue
-                request[i] = new_request
-                if valve[i] != 0:  # closes at once when the request changes
-                    valve[i] = 0
-                    changed = True
-                    n_events = _log_event(events, n_events, t, i, 0)
-                pending[i] = t + dead_time if new_request != 0 else np.inf
-            for i in range(4):  # openings due now
-                if request[i] != 0 and valve[i] == 0 and pending[i] <= t + 1e-9:
-                    valve[i] = request[i]
-                    pending[i] = np.inf
-                    changed = True
-                    n_events = _log_event(events, n_events, t, i, valve[i])
-        if changed:
-            jac_age = -1
-        if changed or cut:
-            drive_at(pt, pd, t, drv)
-            flag = rhs(t, y, par, valve, drv, f0, work)
-            stats[2] += 1
-            if flag != _RHS_OK:
-                return (
-                    _fail_code(flag),
-                    t,
-                    y_out,
-                    valve_out,
-                    i_out,
-                    events[:n_events],
-                    n_events,
-                    stats,
-                )
-        else:
-            for r in range(ns):
-                f0[r] = f1[r]
-        fac = 5.0 if err < 1e-12 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
-        if 1.0 <= fac < 1.2:
-            fac = 1.0  # keep the step (and the factorised stage matrix)
-        # a step shortened by a breakpoint or an event does not shrink the next one
-        h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
-    return last_fail, t, y_out, valve_out, i_out, events[:n_events], n_events, stats
 
 
 # ------------------------------------------------------------ Python-side set-up
