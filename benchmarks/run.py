@@ -305,7 +305,7 @@ def _lvsim_command() -> list[str]:
 def bench_start(tmp: Path) -> dict:
     cache = tmp / "numba-cache"
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    cmd = _lvsim_command() + ["run", "--quiet", "--out", str(tmp / "start-out")]
+    cmd = _lvsim_command() + ["run", "--quiet", "--overwrite", "--out", str(tmp / "start-out")]
     out = {}
     for label in ("cold_s", "warm_s"):
         t0 = time.perf_counter()

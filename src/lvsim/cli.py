@@ -366,7 +366,9 @@ def run(
     ] = 10.0,
     out: Annotated[str, typer.Option("--out", help="output folder")] = "lvsim-out",
     csv: Annotated[bool, typer.Option("--csv", help="also write timeseries.csv")] = False,
-    rtol: Annotated[float, typer.Option("--rtol", help="relative tolerance")] = 1e-6,
+    rtol: Annotated[
+        float, typer.Option("--rtol", help="relative tolerance")
+    ] = SolverOptions().rtol,
     output_step: Annotated[
         float, typer.Option("--output-step", help="time series sampling [s]")
     ] = 0.05,

@@ -68,15 +68,16 @@ roots of H(t) = H_ref + e +- L lambda_dz on the known height curve: they are
 bracketed on 8 sub-intervals and bisected to ``event_tol`` (1e-9 s by
 default), the step ends there and the request changes at that instant. Steps
 also end exactly on pending openings (request time + T_d). The discrete logic
-is the one of :func:`lvsim.solver.integrate` (immediate closing, a reversal
+is the one of :func:`lvsim.integrator.integrate` (immediate closing, a reversal
 needs a new dead time, a request standing at the start opens after T_d).
 
 Integration
 -----------
-Each corner is integrated on its own (the corners do not interact once the
-heights are prescribed) by the four-stage Rosenbrock-W method ROS34PW2 that
-:mod:`lvsim.solver` uses (order 3, embedded order 2, L-stable; tableau
-imported from there), with the analytic 3 x 3 Jacobian, the analytic time
+The four corners are one system of lvsim's one integrator
+(:func:`lvsim.integrator.integrate`, model ``CORNERS``; layout and
+right-hand side in :mod:`lvsim.corner_model`): the Rodas5P step loop, error
+norm, step control, dense output and valve logic of the car model, with the
+analytic Jacobian (block diagonal, 3 x 3 per corner), the analytic time
 derivative dF/dH dH/dt, and step-size control on the relative tolerance
 ``rtol`` (absolute tolerances rtol times 10 mm for h2, h1_ref for h01 and P0
 for Psub). The rubber (time constant c/(k + A0 p/h1), about 9 ms) and, with
@@ -87,7 +88,7 @@ R_lam V1 V2/((V1 + V2) R T0), about 0.16 s at the default 6.7e5 Pa s/kg.
 The Jacobian's sub tank slopes are analytic
 (:func:`lvsim.physics.pneumatics.pipe_orifice_mass_flow_slopes`). The step size is kept
 from one advance to the next, so a co-simulation with small communication
-steps costs about one step per corner and communication step.
+steps costs about one step per communication step.
 """
 
 from __future__ import annotations
