@@ -97,20 +97,37 @@ def pressure_differences(p_gauge: np.ndarray) -> np.ndarray:
 
 
 def window_mean(t: np.ndarray, values: np.ndarray, t_start: float, t_stop: float) -> np.ndarray:
-    """Time average of ``values`` over [t_start, t_stop] (trapezoid on the samples).
+    """Time average of ``values`` over [t_start, t_stop], the window clipped to the samples.
 
-    Works along axis 0; a window holding a single sample returns that sample.
+    The exact mean of the piecewise-linear interpolant of the samples (the
+    trapezoid rule with the window's edges interpolated), so it does not
+    depend on where the samples fall. Works along axis 0; a window of zero
+    length returns the value there.
     """
     t = np.asarray(t, dtype=float)
     v = np.asarray(values, dtype=float)
-    mask = (t >= t_start - 1e-9) & (t <= t_stop + 1e-9)
-    if not mask.any():
+    a = max(float(t_start), float(t[0]))
+    b = min(float(t_stop), float(t[-1]))
+    if b < a - 1e-9:
         raise ValueError(f"no samples in the window [{t_start:g}, {t_stop:g}] s")
-    tw = t[mask]
-    vw = v[mask]
-    if tw.size == 1 or tw[-1] - tw[0] <= 0.0:
-        return vw.mean(axis=0)
-    return np.trapezoid(vw, tw, axis=0) / (tw[-1] - tw[0])
+    if b - a <= 1e-12:
+        return _interp_rows(a, t, v)
+    inside = (t > a) & (t < b)
+    tw = np.concatenate([[a], t[inside], [b]])
+    vw = np.concatenate([_interp_rows(a, t, v)[None], v[inside], _interp_rows(b, t, v)[None]])
+    return np.trapezoid(vw, tw, axis=0) / (b - a)
+
+
+def _interp_rows(tq: float, t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Linear interpolation of the rows of ``v`` (samples at ``t``) at time tq."""
+    k = int(np.searchsorted(t, tq, side="right"))
+    if k <= 0:
+        return v[0].copy()
+    if k >= t.size:
+        return v[-1].copy()
+    t0, t1 = t[k - 1], t[k]
+    w = 0.0 if t1 <= t0 else (tq - t0) / (t1 - t0)
+    return (1.0 - w) * v[k - 1] + w * v[k]
 
 
 def pearson_r(x: Sequence[float], y: Sequence[float]) -> float:

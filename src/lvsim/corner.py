@@ -280,7 +280,7 @@ def advance_corners(
     counters = np.zeros(integrator.N_STATS, dtype=np.int64)
     hp = np.empty(1)
     hp[0] = h_prop[0]
-    status, t_reached, _, _, _ = integrator.integrate(
+    status, t_reached, _, _, _, _, _ = integrator.integrate(
         integrator.CORNERS,
         flat,
         par.reshape(-1),
@@ -304,6 +304,8 @@ def advance_corners(
         pending,
         np.zeros((0, 3)),
         counters,
+        False,
+        np.empty((0, 1 + N_STATE4 + 4)),
     )
     for i in range(4):
         for r in range(N_CSTATE):

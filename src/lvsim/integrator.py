@@ -402,6 +402,21 @@ def _log_event(events, n_events, t, i, state):
 
 
 @njit(cache=True)
+def _record(sol, n_sol, t, y, valve, ns):
+    """Append (t, y, valve states) to the solution record; the buffer doubles when full."""
+    if n_sol >= sol.shape[0]:
+        grown = np.empty((2 * sol.shape[0] + 64, sol.shape[1]))
+        grown[: sol.shape[0]] = sol
+        sol = grown
+    sol[n_sol, 0] = t
+    for r in range(ns):
+        sol[n_sol, 1 + r] = y[r]
+    for i in range(4):
+        sol[n_sol, 1 + ns + i] = valve[i]
+    return sol, n_sol + 1
+
+
+@njit(cache=True)
 def _update_valves(kind, t, angles, par, logic, pending, stats, events, n_events, log):
     """Lever regions, requests and valves at time t (MODEL.md section 4); True if a valve moved.
 
@@ -473,6 +488,8 @@ def integrate(
     pending: np.ndarray,
     events: np.ndarray,
     stats: np.ndarray,
+    record: bool,
+    sol: np.ndarray,
 ):
     """Integrate model ``kind`` from t0 to ``t_end`` with event-exact valve logic.
 
@@ -517,10 +534,17 @@ def integrate(
         Buffer for the valve events (t, spring, new state); grown when full.
     stats : ndarray (N_STATS,) of int64
         Counters, incremented.
+    record : bool
+        Record the solution on the solver's own steps into ``sol``: the start
+        and, for every accepted step, the dense output at a quarter, half,
+        three quarters and the end of it (a summary taken from these points
+        does not depend on the sampling ``out_times``).
+    sol : ndarray (m, 1 + ns + 4)
+        Buffer for the recorded points (time, state, valve states); grown when full.
 
     Returns
     -------
-    status, t_reached, n_out, events, n_events
+    status, t_reached, n_out, events, n_events, sol, n_sol
     """
     n, ns = model_sizes(kind)
     n_out_total = out_times.shape[0]
@@ -581,10 +605,13 @@ def integrate(
         for i in range(4):
             valve[i] = logic[i, 2]
 
+    n_sol = 0
+    if record:
+        sol, n_sol = _record(sol, n_sol, t, y, valve, ns)
     flag = _model_rhs(kind, t, y, par, valve, drv, f0, work)
     stats[2] += 1
     if flag != 0:
-        return _fail_code(flag), t, i_out, events, n_events
+        return _fail_code(flag), t, i_out, events, n_events, sol, n_sol
     h_prop = h_prop_io[0]
     h_min = 1e-12 * max(1.0, abs(t_end))
     last_fail = car.OK
@@ -592,7 +619,7 @@ def integrate(
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if n_attempts >= max_steps:
             h_prop_io[0] = h_prop
-            return car.FAIL_MAXSTEPS, t, i_out, events, n_events
+            return car.FAIL_MAXSTEPS, t, i_out, events, n_events, sol, n_sol
         # the step ends on the next input breakpoint, pending opening or t_end
         t_target = t_end
         tb = car._next_breakpoint(pt, t, 1e-12)
@@ -608,8 +635,8 @@ def integrate(
         if h < h_min:
             h_prop_io[0] = h_prop
             if last_fail != car.OK:
-                return last_fail, t, i_out, events, n_events
-            return car.FAIL_STEP, t, i_out, events, n_events
+                return last_fail, t, i_out, events, n_events, sol, n_sol
+            return car.FAIL_STEP, t, i_out, events, n_events, sol, n_sol
         n_attempts += 1
         hg = GAMMA * h
 
@@ -747,7 +774,7 @@ def integrate(
                     s_cut = s_hi
         cut = s_cut < 1.0
         t_new = t + s_cut * h if cut else t + h
-        if cut or (i_out < n_out_total and out_times[i_out] <= t_new + 1e-12):
+        if record or cut or (i_out < n_out_total and out_times[i_out] <= t_new + 1e-12):
             # dense output coefficients K_r = sum_j H_rj u_j
             for q in range(3):
                 for r in range(ns):
@@ -772,6 +799,13 @@ def integrate(
             for i in range(4):
                 valve_out[i_out, i] = valve[i]
             i_out += 1
+        if record:
+            s_end = s_cut if cut else 1.0
+            for q in range(1, 4):
+                for r in range(ns):
+                    ytmp[r] = _dense(y, y1, kd, 0.25 * q * s_end, r)
+                sol, n_sol = _record(sol, n_sol, t + 0.25 * q * s_end * h, ytmp, valve, ns)
+            sol, n_sol = _record(sol, n_sol, t_new, ycut, valve, ns)
         t = t_new
         for r in range(ns):
             y[r] = ycut[r]
@@ -792,7 +826,7 @@ def integrate(
             stats[2] += 1
             if flag != 0:
                 h_prop_io[0] = h_prop
-                return _fail_code(flag), t, i_out, events, n_events
+                return _fail_code(flag), t, i_out, events, n_events, sol, n_sol
         else:
             for r in range(ns):
                 f0[r] = f1[r]
@@ -802,4 +836,4 @@ def integrate(
         # a step shortened by a breakpoint or an event does not shrink the next one
         h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
     h_prop_io[0] = h_prop
-    return last_fail, t, i_out, events, n_events
+    return last_fail, t, i_out, events, n_events, sol, n_sol

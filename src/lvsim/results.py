@@ -7,6 +7,7 @@ from them on request by plain numpy functions.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -60,6 +61,13 @@ class Result:
     stats : dict
         Integrator counters (steps, rejected_steps, rhs_evaluations, jacobians,
         lever_crossings).
+    solution_time, solution_states, solution_valves, solution_drive : ndarray, optional
+        The solution on the solver's own steps (the start, and a quarter, half,
+        three quarters and the end of every accepted step, from the dense
+        output), with the valve states and inputs there. The summary values
+        (:meth:`summary`, :meth:`variation`, :meth:`dp_end`, ...) are computed
+        from these points, so they do not depend on ``SolverOptions.output_step``;
+        without them, from the samples.
     """
 
     vehicle: Any
@@ -73,6 +81,31 @@ class Result:
     stats: dict
     drive: np.ndarray = field(repr=False)
     parameters: np.ndarray = field(repr=False)
+    solution_time: np.ndarray | None = field(default=None, repr=False)
+    solution_states: np.ndarray | None = field(default=None, repr=False)
+    solution_valves: np.ndarray | None = field(default=None, repr=False)
+    solution_drive: np.ndarray | None = field(default=None, repr=False)
+
+    @cached_property
+    def on_solution(self) -> Result:
+        """This run on the solver's own points (see ``solution_time``); itself without them.
+
+        Every summary value is taken from it, so a summary is the same for any
+        output step.
+        """
+        if self.solution_time is None:
+            return self
+        return dataclasses.replace(
+            self,
+            time=self.solution_time,
+            states=self.solution_states,
+            valve_states=self.solution_valves,
+            drive=self.solution_drive,
+            solution_time=None,
+            solution_states=None,
+            solution_valves=None,
+            solution_drive=None,
+        )
 
     # ------------------------------------------------------------------ channels
     @cached_property
@@ -214,6 +247,8 @@ class Result:
 
     def wheel_loads_end(self, end_window: float | None = None) -> np.ndarray:
         """Mean wheel loads over the last ``end_window`` seconds of the run [N] (8,)."""
+        if self.on_solution is not self:
+            return self.on_solution.wheel_loads_end(end_window)
         window = self.scenario.end_window if end_window is None else end_window
         t_end = float(self.time[-1])
         return window_mean(self.time, self.wheel_loads, t_end - window, t_end)
@@ -289,10 +324,14 @@ class Result:
 
     def dp_start(self) -> np.ndarray:
         """dP per bogie before the force is applied (t = 0) [Pa]."""
+        if self.on_solution is not self:
+            return self.on_solution.dp_start()
         return self.pressure_differences[0].copy()
 
     def dp_end(self, end_window: float | None = None) -> np.ndarray:
         """Mean dP per bogie over the last ``end_window`` seconds of the run [Pa]."""
+        if self.on_solution is not self:
+            return self.on_solution.dp_end(end_window)
         window = self.scenario.end_window if end_window is None else end_window
         t_end = float(self.time[-1])
         return window_mean(self.time, self.pressure_differences, t_end - window, t_end)
@@ -303,6 +342,8 @@ class Result:
         A hold shorter than the window is averaged over its whole length; a
         pattern with a single peak point gives the value at that instant.
         """
+        if self.on_solution is not self:
+            return self.on_solution.dp_peak(end_window)
         window = self.scenario.end_window if end_window is None else end_window
         interval = getattr(self.scenario, "peak_interval", None)
         if interval is not None:
@@ -319,10 +360,14 @@ class Result:
 
     def variation(self, end_window: float | None = None) -> np.ndarray:
         """Amount of pressure difference variation per bogie, dP(end) - dP(start) [Pa]."""
+        if self.on_solution is not self:
+            return self.on_solution.variation(end_window)
         return self.dp_end(end_window) - self.dp_start()
 
     def summary(self, end_window: float | None = None) -> dict:
         """Summary with the keys of ``summary.json`` (SI; pressures Pa, angles deg)."""
+        if self.on_solution is not self:
+            return self.on_solution.summary(end_window)
         lever = self.vehicle.leveling_valve.lever_length
         e_lr, e_diag = rod_indicators(rod_angles_deg(self.rods_mm, lever))
         window = self.scenario.end_window if end_window is None else end_window
@@ -350,7 +395,32 @@ class Result:
             "end_window_s": float(window),
             "solver": dict(self.stats),
             **self._wheel_summary(window),
+            **self._load_check(),
             "lvsim_version": _version(),
+        }
+
+    def _load_check(self) -> dict:
+        """``load_applied_at_end`` and ``warnings``: is the force still on in the end window?"""
+        from lvsim.scenarios import load_at_end
+
+        try:
+            applied, released = load_at_end(self.scenario, self.vehicle)
+        except (AttributeError, TypeError):  # a scenario without a drive table
+            return {"load_applied_at_end": False, "warnings": []}
+        if applied is None:
+            return {"load_applied_at_end": False, "warnings": []}
+        need = (
+            f"; a duration of at least {released + self.scenario.end_window:g} s is needed"
+            if released is not None
+            else ""
+        )
+        return {
+            "load_applied_at_end": True,
+            "warnings": [
+                f"the run ends while the lateral force is still applied (up to "
+                f"{abs(applied) / 1e3:.3g} kN in the last {self.scenario.end_window:g} s): "
+                f"dp_end_pa and variation_pa are not after-unloading values{need}"
+            ],
         }
 
     def _wheel_summary(self, window: float) -> dict:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lvsim import integrator, solver
+from lvsim import integrator, limits, solver
 from lvsim.params import Vehicle
 from lvsim.results import Result
 from lvsim.scenarios import LateralLoadTest, ScenarioError
@@ -147,6 +147,17 @@ def simulate(
     y0 = solver.static_state(vehicle)
     pt, pd = scenario.drive_table(vehicle)
     duration = scenario.duration
+    if not 0.0 < duration <= limits.MAX_DURATION_S:
+        raise ScenarioError(
+            f"duration {limits.plain(duration)} s: must be > 0 and at most "
+            f"{limits.MAX_DURATION_S:g} s"
+        )
+    rows = limits.output_rows(duration, options.output_step)
+    if rows > limits.MAX_OUTPUT_ROWS:
+        raise ScenarioError(
+            f"duration {duration:g} s at output step {options.output_step:g} s gives {rows} "
+            f"time-series rows: at most {limits.MAX_OUTPUT_ROWS} (raise the output step)"
+        )
     n_out = int(math.floor(duration / options.output_step + 1e-9)) + 1
     out_times = np.arange(n_out) * options.output_step
     if out_times[-1] < duration - 1e-9:
@@ -156,7 +167,7 @@ def simulate(
     y_out = np.full((out_times.shape[0], solver.N_STATE), np.nan)
     valve_out = np.zeros((out_times.shape[0], 4), dtype=np.int8)
     stats = np.zeros(integrator.N_STATS, dtype=np.int64)
-    status, t_stop, n_filled, events, n_events = integrator.integrate(
+    status, t_stop, n_filled, events, n_events, sol, n_sol = integrator.integrate(
         integrator.CAR,
         y,
         par,
@@ -180,8 +191,12 @@ def simulate(
         np.full(4, np.inf),
         np.zeros((256, 3)),
         stats,
+        True,
+        np.empty((4096, 1 + solver.N_STATE + 4)),
     )
     events = events[:n_events]
+    sol = sol[:n_sol]
+    sol_time = sol[:, 0].copy()
     if status != solver.OK:
         raise SimulationError(
             f"simulation failed at t = {t_stop:.3f} s: {solver.STATUS_MESSAGES[int(status)]}"
@@ -207,4 +222,10 @@ def simulate(
             "lu_factorisations": int(stats[5]),
         },
         parameters=par,
+        solution_time=sol_time,
+        solution_states=sol[:, 1 : 1 + solver.N_STATE].copy(),
+        solution_valves=sol[:, 1 + solver.N_STATE :].astype(np.int64),
+        solution_drive=np.column_stack(
+            [np.interp(sol_time, pt, pd[:, j]) for j in range(pd.shape[1])]
+        ),
     )
