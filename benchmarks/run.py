@@ -280,6 +280,44 @@ def bench_table3(reps: int) -> dict:
     }
 
 
+def bench_accuracy(names: list[str], quick: bool) -> dict:
+    """Table 3 at the default options against rtol 1e-8, per vehicle (issue 11's bound: 0.5 %).
+
+    Deviation of each case: the largest change of its two variations, in % of
+    the largest variation of the reference table.
+    """
+    import lvsim
+    from lvsim.sweep import table3_cases
+
+    rods = table3_cases()[["e1_mm", "e2_mm", "e3_mm", "e4_mm"]].to_numpy()
+    if quick:
+        rods = rods[:2]
+    duration = 40.0 if quick else 200.0
+    scenario = lvsim.LateralLoadTest(duration=duration, end_window=10.0)
+    out = {}
+    for name in names:
+        vehicle = lvsim.Vehicle.builtin(name)
+
+        def table(options, vehicle=vehicle):
+            return np.array(
+                [lvsim.simulate(vehicle, scenario, tuple(r), options).variation() for r in rods]
+            )
+
+        ours = table(lvsim.SolverOptions())
+        ref = table(lvsim.SolverOptions(rtol=1e-8))
+        largest = float(np.max(np.abs(ref)))
+        dev = np.max(np.abs(ours - ref), axis=1) / largest * 100.0
+        out[name] = {
+            "rtol": lvsim.SolverOptions().rtol,
+            "reference_rtol": 1e-8,
+            "cases": int(len(rods)),
+            "max_deviation_percent": float(dev.max()),
+            "deviation_percent_per_case": [float(d) for d in dev],
+            "bound_percent": 0.5,
+        }
+    return out
+
+
 def bench_scaling(n_cases: int) -> dict:
     """Wall time of one random sweep on 1 and on 2 worker processes."""
     from lvsim.sweep import random_cases, run_sweep
@@ -582,6 +620,12 @@ def markdown(results: dict) -> str:
         lines.append(
             f"| Table 3 sweep ({t['cases']} cases, 1 worker), median | {t['median_s']:.2f} s | |"
         )
+    for name, acc in (results.get("table3_accuracy") or {}).items():
+        lines.append(
+            f"| Table 3 ({acc['cases']} cases) at rtol {acc['rtol']:g} vs rtol 1e-8, `{name}`: "
+            f"largest deviation | {acc['max_deviation_percent']:.3f} % of the largest variation | "
+            f"<= {acc['bound_percent']:g} % |"
+        )
     if "measured_sweep" in results:
         s = results["measured_sweep"]
         lines += [
@@ -674,6 +718,8 @@ def main(argv: list[str] | None = None) -> None:
         if "table3" not in skip:
             step("table 3 sweep")
             results["table3"] = bench_table3(reps=1 if quick else 5)
+            step("table 3 against rtol 1e-8")
+            results["table3_accuracy"] = bench_accuracy(names, quick)
         if not {"random", "memory"} <= skip:
             step(f"measured random sweep of {n_sweep} cases")
             measured = bench_measured_sweep(n_sweep, tmp)

@@ -46,6 +46,12 @@ def test_benchmark_script_runs_quick(tmp_path):
         assert case["agreement_percent"] < 1.0
     assert results["default_case"] == results["cases"]["default"]
 
+    # Table 3 against rtol 1e-8 (two cases in quick mode), both vehicles
+    for name in ("default", "seed"):
+        acc = results["table3_accuracy"][name]
+        assert acc["cases"] == len(acc["deviation_percent_per_case"]) > 0
+        assert 0.0 <= acc["max_deviation_percent"] < acc["bound_percent"]
+
     sweep = results["sweep_case"]
     assert sweep["cases"] > 0 and sweep["failed"] == 0
     for key in ("sweep_case_ms", "sweep_case_with_files_ms", "single_case_ms"):

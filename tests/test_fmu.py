@@ -75,9 +75,12 @@ def diagonal_fmu(tmp_path_factory) -> Path:
 
 
 def _diagonal_run(vehicle):
-    """lvsim run of the diagonal case, sampled every 10 ms."""
+    """lvsim run of the diagonal case, sampled every 10 ms, at rtol 1e-6 (the corners')."""
     return lvsim.simulate(
-        vehicle, lvsim.LateralLoadTest(), DIAGONAL, lvsim.SolverOptions(output_step=0.01)
+        vehicle,
+        lvsim.LateralLoadTest(),
+        DIAGONAL,
+        lvsim.SolverOptions(output_step=0.01, rtol=1e-6),
     )
 
 

@@ -25,61 +25,63 @@ def _jacobian(vehicle, valve, y):
     return jac
 
 
+@pytest.mark.parametrize("name", ["default", "seed"])
 @pytest.mark.parametrize("hg", [1e-4, 1e-2, 0.9])
-def test_structured_solve_equals_dense_lu(vehicle, hg):
+def test_reduced_solve_equals_dense_lu(name, hg):
+    vehicle = lvsim.Vehicle.builtin(name)
     y = solver.static_state(vehicle)
     y[solver.IY], y[solver.IROLL], y[solver.IZ] = 0.02, -0.01, 0.002  # a displaced body
     y[solver.IPSUB] += 300.0  # sub tank 1 out of balance
     valve = np.array([1, 0, -1, 0])
     jac = _jacobian(vehicle, valve, y)
-    active = np.ones(solver.N_POS, dtype=np.bool_)
-    assert solver._has_structure(jac, active)
+    par = solver.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
+    frozen = solver._frozen_states(par)
+    jac[:, frozen] = 0.0  # the integrator never fills a frozen state's column
     n, ns = solver.N_DYN, solver.N_STATE
-    bmat = np.empty((2, solver.N_GROUP, solver.N_GROUP))
-    bpiv = np.zeros((2, solver.N_GROUP), dtype=np.int64)
-    wmat = np.empty((2, solver.N_GROUP, solver.N_POS))
-    smat = np.empty((solver.N_POS, solver.N_POS))
-    spiv = np.zeros(solver.N_POS, dtype=np.int64)
-    idx = np.empty(solver.N_POS, dtype=np.int64)
-    assert solver._factor_structured(jac, hg, active, idx, bmat, bpiv, wmat, smat, spiv)
-    mat = np.eye(n) / hg - jac[:n, :n]
+    red = np.zeros(n, dtype=np.int64)
+    vpos = np.zeros(n, dtype=np.int64)
+    pos = np.zeros(solver.N_POS, dtype=np.int64)
+    m, n_p = solver.reduced_layout(frozen, red, vpos, pos)
+    # positions eliminated: 24 unknowns for the car as built, 18 for the seed's
+    assert (m, n_p) == ((24, 10) if name == "default" else (18, 6))
+    assert solver._has_structure(jac, pos, n_p)
+    mat = np.empty((n, n))
     piv = np.zeros(n, dtype=np.int64)
-    assert solver._lu_factor(mat, piv, n)
+    jrp = np.empty((n, solver.N_POS))
+    assert solver._factor_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp)
+    dense = np.eye(n) / hg - jac[:n, :n]
+    dpiv = np.zeros(n, dtype=np.int64)
+    assert solver._lu_factor(dense, dpiv, n)
     rng = np.random.default_rng(1)
     for _ in range(3):
         rhs_v = rng.normal(size=ns)
-        u_s = np.empty(ns)
+        rhs_v[:n][frozen] = 0.0  # a frozen state's rate is zero
+        u_r = np.empty(ns)
         u_d = np.empty(ns)
-        solver._solve_structured(
-            jac,
-            hg,
-            active,
-            idx,
-            bmat,
-            bpiv,
-            wmat,
-            smat,
-            spiv,
-            rhs_v,
-            u_s,
-            np.empty((2, solver.N_GROUP)),
-            np.empty(solver.N_POS),
-            np.empty(ns),
+        solver._solve_reduced(
+            jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, rhs_v, u_r, np.empty(n), n, ns
         )
-        integrator._solve_stage(mat, piv, jac, hg, rhs_v, u_d, n, ns)
+        integrator._solve_stage(dense, dpiv, jac, hg, rhs_v, u_d, n, ns)
         # both solve the same system; 1e-9: round-off of two factorisations
-        assert np.allclose(u_s, u_d, rtol=1e-9, atol=1e-9 * np.max(np.abs(u_d)))
+        assert np.allclose(u_r, u_d, rtol=1e-9, atol=1e-9 * np.max(np.abs(u_d)))
         # and it is the solution: (I/hg - J) u = r on the dynamic block
-        residual = u_d[:n] / hg - jac[:n, :n] @ u_d[:n] - rhs_v[:n]
+        residual = u_r[:n] / hg - jac[:n, :n] @ u_r[:n] - rhs_v[:n]
         # 1e-8: round-off of the LU times the stage matrix's condition (entries up to 1e6)
         assert np.max(np.abs(residual)) < 1e-8 * np.max(np.abs(rhs_v))
 
 
-def test_structure_check_rejects_a_velocity_coupling(vehicle):
+def test_structure_check_rejects_a_position_row_that_is_not_kinematics(vehicle):
     y = solver.static_state(vehicle)
     jac = _jacobian(vehicle, np.zeros(4, dtype=np.int64), y)
-    jac[solver.IH2, solver.IVEL + 2] = 1.0  # a corner rate depending on a body velocity
-    assert not solver._has_structure(jac, np.ones(solver.N_POS, dtype=np.bool_))
+    par = solver.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
+    frozen = solver._frozen_states(par)
+    pos = np.zeros(solver.N_POS, dtype=np.int64)
+    _, n_p = solver.reduced_layout(
+        frozen, np.zeros(solver.N_DYN, dtype=np.int64), np.zeros(solver.N_DYN, dtype=np.int64), pos
+    )
+    assert solver._has_structure(jac, pos, n_p)
+    jac[solver.IZ, solver.IH2] = 1.0  # a body position rate depending on a rubber height
+    assert not solver._has_structure(jac, pos, n_p)
 
 
 def test_dense_and_structured_runs_agree(vehicle):
