@@ -196,3 +196,25 @@ def test_independent_reference_model_agrees(name):
     assert np.max(np.abs(ours - theirs)) < 0.01 * largest
     # 1e4 Pa: the valves acted on both bogies in the diagonal case
     assert np.min(np.abs(theirs[1])) > 1e4
+
+
+def test_dense_output_between_steps_is_accurate():
+    """Samples come from the dense output (order 4) between steps of ~0.1 s: against an
+    rtol 1e-10 run they agree to a small fraction of the motion, valves included."""
+    vehicle = lvsim.Vehicle.builtin("default")
+    scenario = LateralLoadTest(duration=24.0, end_window=2.0)  # the first valve events
+    ours = lvsim.simulate(vehicle, scenario, (4.9, 0, 0, 4.9), SolverOptions(output_step=0.01))
+    ref = lvsim.simulate(
+        vehicle, scenario, (4.9, 0, 0, 4.9), SolverOptions(rtol=1e-10, output_step=0.01)
+    )
+    assert ours.stats["steps"] * 5 < ref.stats["steps"]  # far fewer steps than samples
+    for k in (solver.IY, solver.IZ, solver.IROLL, solver.IVEL + 3):
+        motion = np.ptp(ref.states[:, k])
+        # 1e-4 of the motion: 50 x the 2e-6 observed, far below what a wrong
+        # interpolant (error of order h, ~10 % here) would give
+        assert np.max(np.abs(ours.states[:, k] - ref.states[:, k])) < 1e-4 * motion
+    # the same valve events (observed within 5 us) and pressures (observed 0.06 Pa)
+    assert ours.events.shape == ref.events.shape and ours.events.shape[0] >= 5
+    assert np.allclose(ours.events[:, 1:], ref.events[:, 1:])
+    assert np.max(np.abs(ours.events[:, 0] - ref.events[:, 0])) < 1e-4
+    assert np.max(np.abs(ours.spring_pressures - ref.spring_pressures)) < 1.0

@@ -45,6 +45,7 @@ Compile cost
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import json
@@ -489,7 +490,13 @@ def simulate_case(
     row = _failed_row(rods, vehicle.leveling_valve.lever_length, "")
     try:
         scenario = settings.scenario(peak_force)
-        result = simulate(vehicle, scenario, rods, settings.options)
+        # a case keeps only its summary, which comes from the solver's own steps
+        # (Result.on_solution): no time series is sampled
+        options = dataclasses.replace(
+            settings.options,
+            output_step=min(1e3, max(settings.options.output_step, scenario.duration)),
+        )
+        result = simulate(vehicle, scenario, rods, options)
         row.update(_outputs(result.summary()))
         row["status"], row["message"] = "ok", ""
     except SimulationError as exc:
