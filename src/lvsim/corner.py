@@ -280,8 +280,7 @@ def advance_corners(
     counters = np.zeros(integrator.N_STATS, dtype=np.int64)
     hp = np.empty(1)
     hp[0] = h_prop[0]
-    status, t_reached, _, _, _, _, _ = integrator.integrate(
-        integrator.CORNERS,
+    status, t_reached, _, _, _, _, _ = integrator.integrate_corners(
         flat,
         par.reshape(-1),
         pt,

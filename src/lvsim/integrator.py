@@ -63,7 +63,15 @@ from numba import njit
 from lvsim import corner_model as cr
 from lvsim import solver as car
 
-__all__ = ["CAR", "CORNERS", "METHOD_ORDER", "N_STAGES", "integrate"]
+__all__ = [
+    "CAR",
+    "CORNERS",
+    "METHOD_ORDER",
+    "N_STAGES",
+    "integrate",
+    "integrate_car",
+    "integrate_corners",
+]
 
 CAR = 0
 CORNERS = 1
@@ -193,7 +201,7 @@ N_STATS = 7  # accepted, rejected, rhs evaluations, Jacobians, lever crossings, 
 
 
 # ------------------------------------------------------------------ model dispatch
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def model_sizes(kind: int):
     """(dynamic states, all states) of model ``kind``."""
     if kind == CAR:
@@ -201,14 +209,14 @@ def model_sizes(kind: int):
     return cr.N_DYN4, cr.N_STATE4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _model_rhs(kind, t, y, par, valve, drv, f, work):
     if kind == CAR:
         return car.rhs(t, y, par, valve, drv, f, work)
     return cr.corners_rhs(y, par, valve, drv, f, work)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _model_drive(kind, pt, pd, t, drv):
     if kind == CAR:
         car.drive_at(pt, pd, t, drv)
@@ -223,7 +231,7 @@ def _dense(y0, y1, kd, theta, r):
     return t1 * y0[r] + theta * (y1[r] + t1 * (kd[0, r] + theta * (kd[1, r] + theta * kd[2, r])))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
     """Per lever, what its angle along an accepted step needs, into ``lc`` (4, 7).
 
@@ -251,7 +259,7 @@ def _lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
             lc[i, 2 + q] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lever_angle_at(kind, i, theta, t, h, lc, par, pt, pd, drv):
     """Lever angle of corner i [rad] at t + theta h inside an accepted step."""
     if kind == CAR:
@@ -265,7 +273,7 @@ def _lever_angle_at(kind, i, theta, t, h, lc, par, pt, pd, drv):
     return cr.corner_lever_angle(drv[i], par, i)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lever_angles_now(kind, y, par, drv, out):
     if kind == CAR:
         car.lever_angles(y, par, drv, out)
@@ -274,21 +282,21 @@ def _lever_angles_now(kind, y, par, drv, out):
             out[i] = cr.corner_lever_angle(drv[i], par, i)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dead_zone(kind, par, i):
     if kind == CAR:
         return par[car.P_DZ]
     return par[i * cr.N_CPAR + cr.Q_DZ]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dead_time(kind, par, i):
     if kind == CAR:
         return par[car.P_TD]
     return par[i * cr.N_CPAR + cr.Q_TD]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _model_jacobian(kind, t, y, par, valve, drv, f0, fst, work, jac, atol, rtol, frozen, stats):
     """Jacobian of the dynamic columns into ``jac`` (all rows); returns the rhs code."""
     if kind == CORNERS:
@@ -313,7 +321,7 @@ def _model_jacobian(kind, t, y, par, valve, drv, f0, fst, work, jac, atol, rtol,
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _model_time_derivative(
     kind, t, h, y, par, valve, pt, pd, f0, ft, drv, drv_slope, drv_probe, work, stats
 ):
@@ -416,7 +424,7 @@ def _record(sol, n_sol, t, y, valve, ns):
     return sol, n_sol + 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _update_valves(kind, t, angles, par, logic, pending, stats, events, n_events, log):
     """Lever regions, requests and valves at time t (MODEL.md section 4); True if a valve moved.
 
@@ -463,8 +471,8 @@ def _fail_code(flag):
 
 
 # ------------------------------------------------------------------ the kernel
-@njit(cache=True)
-def integrate(
+@njit(cache=True, inline="always")
+def _integrate(
     kind: int,
     y: np.ndarray,
     par: np.ndarray,
@@ -837,3 +845,134 @@ def integrate(
         h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
     h_prop_io[0] = h_prop
     return last_fail, t, i_out, events, n_events, sol, n_sol
+
+
+# ------------------------------------------------------------------ entry points
+# The kernel above is one source, inlined into one compiled entry point per
+# model with the model kind a constant: numba prunes the other model's branches
+# before compiling, so `lvsim run` never compiles the corners' code and the FMU
+# never the car's.
+@njit(cache=True)
+def integrate_car(
+    y,
+    par,
+    pt,
+    pd,
+    t0,
+    t_end,
+    out_times,
+    y_out,
+    valve_out,
+    rtol,
+    atol,
+    h_prop_io,
+    h_max,
+    event_tol,
+    max_steps,
+    valves_enabled,
+    jac_every,
+    use_structure,
+    logic,
+    pending,
+    events,
+    stats,
+    record,
+    sol,
+):
+    """:func:`integrate` for the car model (``CAR``); same arguments after ``kind``."""
+    return _integrate(
+        CAR,
+        y,
+        par,
+        pt,
+        pd,
+        t0,
+        t_end,
+        out_times,
+        y_out,
+        valve_out,
+        rtol,
+        atol,
+        h_prop_io,
+        h_max,
+        event_tol,
+        max_steps,
+        valves_enabled,
+        jac_every,
+        use_structure,
+        logic,
+        pending,
+        events,
+        stats,
+        record,
+        sol,
+    )
+
+
+@njit(cache=True)
+def integrate_corners(
+    y,
+    par,
+    pt,
+    pd,
+    t0,
+    t_end,
+    out_times,
+    y_out,
+    valve_out,
+    rtol,
+    atol,
+    h_prop_io,
+    h_max,
+    event_tol,
+    max_steps,
+    valves_enabled,
+    jac_every,
+    use_structure,
+    logic,
+    pending,
+    events,
+    stats,
+    record,
+    sol,
+):
+    """:func:`integrate` for the four corners (``CORNERS``); same arguments after ``kind``."""
+    return _integrate(
+        CORNERS,
+        y,
+        par,
+        pt,
+        pd,
+        t0,
+        t_end,
+        out_times,
+        y_out,
+        valve_out,
+        rtol,
+        atol,
+        h_prop_io,
+        h_max,
+        event_tol,
+        max_steps,
+        valves_enabled,
+        jac_every,
+        use_structure,
+        logic,
+        pending,
+        events,
+        stats,
+        record,
+        sol,
+    )
+
+
+def integrate(kind: int, *args):
+    """Integrate model ``kind`` (``CAR`` or ``CORNERS``): the kernel :func:`_integrate`.
+
+    Parameters and returns as documented there.
+    """
+    if kind == CAR:
+        return integrate_car(*args)
+    if kind == CORNERS:
+        return integrate_corners(*args)
+    raise ValueError(f"model kind {kind!r}: CAR (0) or CORNERS (1)")

@@ -167,8 +167,7 @@ def simulate(
     y_out = np.full((out_times.shape[0], solver.N_STATE), np.nan)
     valve_out = np.zeros((out_times.shape[0], 4), dtype=np.int8)
     stats = np.zeros(integrator.N_STATS, dtype=np.int64)
-    status, t_stop, n_filled, events, n_events, sol, n_sol = integrator.integrate(
-        integrator.CAR,
+    status, t_stop, n_filled, events, n_events, sol, n_sol = integrator.integrate_car(
         y,
         par,
         pt,
