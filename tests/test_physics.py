@@ -177,3 +177,42 @@ def test_pipe_orifice_flow_limits():
     expected = 2.0 / (r_lam + math.sqrt(r_lam**2 + 4.0 / g**2))
     assert m / 1e-3 == pytest.approx(expected, rel=1e-9)  # round-off of the closed form
     assert m / 1e-3 == pytest.approx(1.0 / r_lam, rel=2.0 / (g * r_lam) ** 2)
+
+
+def test_air_column_rates_conserve_the_corners_air():
+    """Spring plus sub tank gain exactly the valve's flow; the sub tank flow only moves air."""
+    from lvsim.physics.air_spring import air_column_rates
+
+    area, p0, temp, gas, vsub = 0.25, 101325.0, 293.15, 287.05, 0.04
+    for m_lv, m_sub in ((0.0, 1e-3), (2e-3, -5e-4), (-1e-3, 0.0)):
+        dh01, dpsub = air_column_rates(m_lv, m_sub, area, p0, temp, gas, vsub)
+        # air mass m = P0 A0 h01/(R T) + Psub V/(R T)
+        dm = (p0 * area * dh01 + dpsub * vsub) / (gas * temp)
+        assert abs(dm - m_lv) <= 1e-12 * max(abs(m_lv), abs(m_sub))
+        assert dpsub * m_sub <= 0.0  # the tank loses what it gives
+
+
+def test_leveling_valve_flow_is_its_slope_functions_value_with_a_check_valve():
+    from lvsim.physics.pneumatics import (
+        leveling_valve_mass_flow,
+        leveling_valve_mass_flow_slopes,
+        orifice_mass_flow,
+    )
+
+    args = (8e5, 1.0e5, 1e-5, 2e-5, 293.15, 287.05, 1.4, 1e-5)
+    p = 4e5
+    assert leveling_valve_mass_flow(0, p, *args) == 0.0
+    inlet = leveling_valve_mass_flow(1, p, *args)
+    assert inlet == orifice_mass_flow(8e5, p, 1e-5, 293.15, 287.05, 1.4, 1e-5) > 0.0
+    exhaust = leveling_valve_mass_flow(-1, p, *args)
+    assert exhaust == -orifice_mass_flow(p, 1.0e5, 2e-5, 293.15, 287.05, 1.4, 1e-5) < 0.0
+    # a spring above the main tank: the check valve holds the inlet flow at zero
+    assert leveling_valve_mass_flow(1, 9e5, *args) == 0.0
+    for s in (-1, 0, 1):
+        m, slope = leveling_valve_mass_flow_slopes(s, p, *args)
+        assert m == leveling_valve_mass_flow(s, p, *args)
+        dp = 1.0
+        fd = (
+            leveling_valve_mass_flow(s, p + dp, *args) - leveling_valve_mass_flow(s, p - dp, *args)
+        ) / (2 * dp)
+        assert abs(slope - fd) <= 1e-6 * max(abs(fd), 1e-12)

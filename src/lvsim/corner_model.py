@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from lvsim import solver as car
-from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
+from lvsim.physics.air_spring import air_column_rates, air_spring_force, rubber_height_rate
 from lvsim.physics.leveling_valve import lever_angle
 from lvsim.physics.pneumatics import (
     leveling_valve_mass_flow,
@@ -166,8 +166,7 @@ def corner_rhs(height, y, prow, valve, dydt):
     )
     dydt[C_AIRIN] = m_lv if m_lv > 0.0 else 0.0
     dydt[C_AIROUT] = -m_lv if m_lv < 0.0 else 0.0
-    dydt[C_H01] = gas * temp / (area * p0) * (m_lv + m_sub)
-    dydt[C_PSUB] = -gas * temp / prow[Q_VSUB] * m_sub
+    dydt[C_H01], dydt[C_PSUB] = air_column_rates(m_lv, m_sub, area, p0, temp, gas, prow[Q_VSUB])
     return 0
 
 

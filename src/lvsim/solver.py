@@ -42,7 +42,7 @@ import math
 import numpy as np
 from numba import njit
 
-from lvsim.physics.air_spring import air_spring_force, rubber_height_rate
+from lvsim.physics.air_spring import air_column_rates, air_spring_force, rubber_height_rate
 from lvsim.physics.body import shear_spring_force, stopper_force_checked
 from lvsim.physics.bogie_frame import (
     frame_point_lateral,
@@ -436,8 +436,6 @@ def rhs(
     m_twist = 0.0
     for k in range(N_WORK):
         work[k] = 0.0
-    rt_over_a0p0 = gas * temp / (area * p0)
-    rt_over_vsub = gas * temp / par[P_VSUB]
     axis_1 = _axis_lateral(par, drive, 0)
     axis_2 = _axis_lateral(par, drive, 1)
     for i in range(4):
@@ -477,8 +475,9 @@ def rhs(
                 dydt[IAIRIN + i] = m_lv
             elif m_lv < 0.0:
                 dydt[IAIROUT + i] = -m_lv
-            dydt[IH01 + i] = rt_over_a0p0 * (m_lv + m_sub)
-            dydt[IPSUB + i] = -rt_over_vsub * m_sub
+            dydt[IH01 + i], dydt[IPSUB + i] = air_column_rates(
+                m_lv, m_sub, area, p0, temp, gas, par[P_VSUB]
+            )
         # shear deformation of the spring top relative to its bogie seat
         top_y = y[IY] + psi * xi + phi_i * hg  # lateral displacement of the spring top
         qx = y[IX] - theta * hg - psi * yi - drive[D_SEAT_X + i]

@@ -55,3 +55,25 @@ def air_mass(
 ) -> float:
     """Air mass in the air spring m = P0 A0 h01 / (R T0) [kg]."""
     return p_atm * area * no_load_height / (gas_constant * temperature)
+
+
+@njit(cache=True)
+def air_column_rates(
+    valve_flow: float,
+    sub_tank_flow: float,
+    area: float,
+    p_atm: float,
+    temperature: float,
+    gas_constant: float,
+    sub_tank_volume: float,
+):
+    """Rates of the air states of one corner (seed Eq. 3), (dh01/dt [m/s], dPsub/dt [Pa/s]).
+
+    The air spring gains the valve's and the sub tank's flows,
+    dh01/dt = R T0/(A0 P0) (mdot_LV + mdot_sub) (h01 measures the air mass,
+    m = P0 A0 h01/(R T0)); the sub tank (isothermal, volume V_sub) loses its
+    flow, dPsub/dt = -R T0/V_sub mdot_sub. One implementation for the car
+    (:func:`lvsim.solver.rhs`) and the corners (:func:`lvsim.corner_model.corner_rhs`).
+    """
+    rt = gas_constant * temperature
+    return rt / (area * p_atm) * (valve_flow + sub_tank_flow), -rt / sub_tank_volume * sub_tank_flow

@@ -292,17 +292,18 @@ def leveling_valve_mass_flow(
     temperature, gas_constant, kappa, linear_band : float
         As :func:`orifice_mass_flow`.
     """
-    if valve > 0:
-        m = orifice_mass_flow(
-            p_main, p_spring, area_in, temperature, gas_constant, kappa, linear_band
-        )
-        return m if m > 0.0 else 0.0
-    if valve < 0:
-        m = orifice_mass_flow(
-            p_spring, p_atm, area_ex, temperature, gas_constant, kappa, linear_band
-        )
-        return -m if m > 0.0 else 0.0
-    return 0.0
+    return leveling_valve_mass_flow_slopes(
+        valve,
+        p_spring,
+        p_main,
+        p_atm,
+        area_in,
+        area_ex,
+        temperature,
+        gas_constant,
+        kappa,
+        linear_band,
+    )[0]
 
 
 @njit(cache=True)
