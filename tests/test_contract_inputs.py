@@ -18,9 +18,9 @@ from typer.testing import CliRunner
 
 from lvsim import limits
 from lvsim.cli import app
-from lvsim.fit import FitError, check_start_values, insensitive_parameters
+from lvsim.fit import FitError, FitOptions, check_start_values, insensitive_parameters
 from lvsim.params import Vehicle, VehicleError
-from lvsim.scenarios import ForcePattern, ScenarioError
+from lvsim.scenarios import ForcePattern, ScenarioError, constant_rate_pattern
 
 runner = CliRunner()
 NOT_UTF8 = b"\xff\xfe\xfa not utf-8 \xe9\n"
@@ -252,3 +252,97 @@ def test_a_boolean_or_text_where_a_number_is_expected(toml, field, tmp_path):
     one_line_error(invoke("params", "--vehicle", path), 2, field, "must be a number")
     with pytest.raises(VehicleError, match="must be a number"):
         Vehicle.from_toml(path)
+
+
+# ----------------------------------------------------------------------------- found by fuzzing
+# Each test below is an input the fuzz tests (tests/test_fuzz_*.py) found breaking the
+# contract or naming an internal field instead of the option the user typed.
+def test_fit_f_scale_beyond_its_range_is_refused_not_an_overflow(tmp_path):
+    # was: OverflowError traceback from the robust cost (f_scale ** 2) after the first model run
+    res = invoke(
+        "fit", tmp_path / "none.csv", "--params", "alpha_in", "--f-scale", "6.7e161",
+        "--out", tmp_path / "f",
+    )  # fmt: skip
+    one_line_error(res, 2, "--f-scale", "6.7e+161", "at most 1e+06")
+    assert not (tmp_path / "f").exists()
+    with pytest.raises(FitError, match=r"pressure_scale_pa \(--pressure-scale\) = 1e\+300"):
+        FitOptions(pressure_scale_pa=1e300)
+
+
+def test_fit_option_errors_name_the_cli_option():
+    with pytest.raises(FitError, match=r"diff_step \(--diff-step\) = nan"):
+        FitOptions(diff_step=float("nan"))
+    with pytest.raises(FitError, match=r"loss \(--loss\) = 'l2'"):
+        FitOptions(loss="l2")
+
+
+def test_fit_grid_step_bounds_the_model_output_rows_before_any_run(tmp_path):
+    # was: a model failure "output step 0.0001 s gives 1299797 rows" after reading, or
+    # 12 s of CPU at --grid-step 0.002, with no word of --grid-step
+    rec = tmp_path / "rec.csv"
+    assert invoke("synth", "--out", rec, "--duration", 130, "--rate", 2, "--quiet").exit_code == 0
+    t0 = time.perf_counter()
+    res = invoke(
+        "fit", rec, "--params", "alpha_in", "--grid-step", "0.0015", "--workers", 1,
+        "--out", tmp_path / "f",
+    )  # fmt: skip
+    one_line_error(res, 2, "--grid-step", "0.0015 s", str(limits.MAX_OUTPUT_ROWS), "rec.csv")
+    assert time.perf_counter() - t0 < 5.0  # refused after reading the record, no model run
+
+
+def test_synth_duration_shorter_than_the_truth_window_names_duration(tmp_path):
+    # was: "end_window = 10 s: must be > 0 and at most the duration" (synth has no --end-window)
+    res = invoke("synth", "--out", tmp_path / "r.csv", "--duration", 5)
+    one_line_error(res, 2, "--duration 5 s: at least 10 s")
+
+
+@pytest.mark.parametrize("command", ["curve", "twist"])
+def test_a_tiny_end_window_names_the_option(command, tmp_path):
+    # was: "end_window = 0.0001: ..." from the scenario (the CLI let 1e-4 s through)
+    args = ["--radius", 400, "--cant", 100, "--speed", 60] if command == "curve" else []
+    res = invoke(command, *args, "--end-window", "1e-4", "--out", tmp_path / "o")
+    one_line_error(res, 2, "--end-window 0.0001 s: at least 0.001 s")
+
+
+def test_curve_end_window_longer_than_the_run_names_the_option(tmp_path):
+    # was: "end_window = 1 s: longer than the run (0 s)"
+    res = invoke(
+        "curve", "--radius", 400, "--cant", 100, "--speed", 60, "--straight", 0,
+        "--transition", 0, "--curve-length", 0, "--settle", 0, "--end-window", 1,
+        "--out", tmp_path / "c",
+    )  # fmt: skip
+    one_line_error(res, 2, "--end-window 1 s: at most the run (0 s")
+
+
+def test_curve_stop_too_fast_speaks_km_per_h(tmp_path):
+    # was: "speed = 16.6667 m/s: the car cannot stop ..." for --speed 60 (km/h)
+    res = invoke(
+        "curve", "--radius", 400, "--cant", 100, "--speed", 60, "--stop", 1,
+        "--straight", 5, "--transition", 5, "--curve-length", 5, "--out", tmp_path / "c",
+    )  # fmt: skip
+    one_line_error(res, 2, "(60 km/h)", "at most 12.7 km/h")
+
+
+def test_a_constant_rate_ramp_of_no_time_is_refused_in_words(tmp_path):
+    # was: "force pattern: times must increase strictly; row 3 has 10 s after 10 s"
+    res = invoke(
+        "run", "--peak-force", "1e-300", "--rate", 5000, "--duration", 3, "--end-window", 1,
+        "--out", tmp_path / "o",
+    )  # fmt: skip
+    one_line_error(res, 2, "peak force 1e-300 N", "5000 N/s", "at least 0.001 s")
+    with pytest.raises(ScenarioError, match="ramp"):
+        constant_rate_pattern(1e-12, 1e4)
+
+
+def test_a_utf16_record_is_read(tmp_path):
+    # was: "not a readable table (delimiter '\\s+'): Expected 10 fields ..." (read as Latin-1)
+    rec = tmp_path / "rec.csv"
+    assert invoke("synth", "--out", rec, "--duration", 130, "--rate", 2, "--quiet").exit_code == 0
+    utf16 = tmp_path / "rec16.csv"
+    utf16.write_bytes(rec.read_text("utf-8").encode("utf-16"))
+    res = invoke("analyze", utf16, "--out", tmp_path / "a", "--quiet")
+    assert res.exit_code == 0, res.output
+    broken = tmp_path / "broken16.csv"
+    broken.write_bytes(b"\xff\xfe" + b"\x00\xd8" * 3)  # a lone surrogate: not UTF-16
+    res = invoke("analyze", broken, "--out", tmp_path / "b", "--quiet")
+    assert res.exit_code == 2 and "UTF-16" in res.stderr, res.output

@@ -276,6 +276,33 @@ OverwriteOpt = Annotated[
 OverwriteFileOpt = Annotated[
     bool, typer.Option("--overwrite", help="replace the output file if it exists")
 ]
+PdfOpt = Annotated[
+    bool,
+    typer.Option(
+        "--pdf",
+        help="also print the report to PDF beside it (A4, page numbers; needs Chromium)",
+    ),
+]
+SvgOpt = Annotated[bool, typer.Option("--svg", help="also write each figure as SVG")]
+
+
+def _check_pdf(pdf: bool) -> None:
+    """Refuse --pdf before any work when no Chromium is installed (exit code 2)."""
+    if pdf:
+        from lvsim.report import CHROMIUM_MISSING, find_chromium
+
+        if find_chromium() is None:
+            raise InputError(CHROMIUM_MISSING)
+
+
+def _write_pdf(stage: Path, page: str) -> None:
+    """Print ``stage/page`` (a report page) to the PDF beside it."""
+    from lvsim.report import CHROMIUM_MISSING, PdfUnavailableError, write_pdf
+
+    try:
+        write_pdf(stage / page)
+    except PdfUnavailableError:
+        raise InputError(CHROMIUM_MISSING) from None
 
 
 def _in_range(
@@ -448,8 +475,16 @@ def _print_summary(summary: dict, out: Path, vehicle: Vehicle | None = None) -> 
     ):
         v = summary[key]
         table.add_row(label, f"{v[0] / 1e3:.3f}", f"{v[1] / 1e3:.3f}")
+    worst = _worst_imbalance_per_bogie(summary)
+    unl = summary["max_unloading"]
+    table.add_row(
+        "worst axle imbalance end (%)", f"{worst[0] * 100:+.2f}", f"{worst[1] * 100:+.2f}"
+    )
+    table.add_row("max dQ/Q0", f"{unl[0]:.3f}", f"{unl[1]:.3f}")
     console = Console()
     console.print(table)
+    for line in _wheel_verdict_lines(summary):
+        console.print(line, highlight=False)
     if vehicle is not None:
         console.print(f"vehicle: {vehicle.name}", highlight=False)
     console.print(
@@ -460,6 +495,34 @@ def _print_summary(summary: dict, out: Path, vehicle: Vehicle | None = None) -> 
         f"{summary['air_from_main_tank_kg'] * 1e3:.1f} g"
     )
     console.print(f"written: {out / 'timeseries.parquet'}, {out / 'summary.json'}")
+
+
+def _worst_imbalance_per_bogie(summary: dict) -> list[float]:
+    """The larger-magnitude end imbalance of each bogie's two axles (sign kept) [-]."""
+    imb = summary["wheel_imbalance_end"]
+    return [max(imb[2 * b : 2 * b + 2], key=abs) for b in (0, 1)]
+
+
+def _wheel_verdict_lines(summary: dict) -> list[str]:
+    """Two lines: the worst axle imbalance at the end and the largest dQ/Q0, against the
+    vehicle's limits (``wheel_load_checks``): ``OK (limit ...)`` or ``EXCEEDS limit ...``."""
+    checks = summary["wheel_load_checks"]
+    imb = summary["wheel_imbalance_end"]
+    axle = max(range(len(imb)), key=lambda a: abs(imb[a]))
+    unl = summary["max_unloading"]
+    bogie = max(range(len(unl)), key=lambda b: unl[b])
+    imb_limit = f"{checks['imbalance_limit'] * 100:g} %"
+    unl_limit = f"{checks['unloading_limit']:g}"
+    return [
+        f"worst axle imbalance at the end {imb[axle] * 100:+.2f} % (axle {axle + 1}): "
+        + (
+            f"OK (limit {imb_limit})"
+            if checks["imbalance_end_ok"]
+            else f"EXCEEDS limit {imb_limit}"
+        ),
+        f"max dQ/Q0 {unl[bogie]:.3f} (bogie {bogie + 1}): "
+        + (f"OK (limit {unl_limit})" if checks["unloading_ok"] else f"EXCEEDS limit {unl_limit}"),
+    ]
 
 
 @app.command("vehicle")
@@ -754,9 +817,14 @@ def paper_cmd(
         int | None, typer.Option("--workers", help="local worker processes (default: all cores)")
     ] = None,
     overwrite: OverwriteOpt = False,
+    pdf: PdfOpt = False,
+    svg: SvgOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress bars, no summary")] = False,
 ) -> None:
     """Run the seed paper's study: Fig. 4, 5, 8, a Monte Carlo, and DIR/report.html.
+
+    --pdf also writes DIR/report.pdf (the same page printed by headless
+    Chromium: A4, page numbers); --svg each figure as SVG beside its PNG.
 
     Without --vehicle the simulation figures (Table 3, Fig. 4, 5) run on the
     paper's model (seed) and the experiment-like parts on the car as built
@@ -776,6 +844,7 @@ def paper_cmd(
         raise InputError(f"--seed = {seed}: must be >= 0")
     if workers is not None and workers < 1:
         raise InputError(f"--workers = {workers}: must be >= 1")
+    _check_pdf(pdf)
     # None lets the study choose: seed for the simulation figures, default for the rest
     veh = load_vehicle(vehicle) if vehicle is not None else None
     sim_veh = _load_named_vehicle("--simulation-vehicle", simulation_vehicle)
@@ -792,7 +861,10 @@ def paper_cmd(
                 plan=plan,
                 workers=workers,
                 progress=not quiet,
+                svg=svg,
             )
+            if pdf:
+                _write_pdf(stage, "report.html")
     except sweep.SweepError as exc:
         raise InputError(str(exc)) from None
     out = folder.path
@@ -807,6 +879,8 @@ def paper_cmd(
         f"written: {out / 'report.html'} and {len(study.files) - 1} more files; "
         f"{study.timings_s.get('total', 0.0):.1f} s"
     )
+    if pdf:
+        console.print(f"written: {out / 'report.pdf'}", highlight=False)
 
 
 @app.command("fmu")
@@ -886,6 +960,8 @@ def analyze_cmd(
         float, typer.Option("--lever-length", help="LV lever length, mm -> angle [m]")
     ] = 0.150,
     overwrite: OverwriteOpt = False,
+    pdf: PdfOpt = False,
+    svg: SvgOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Analyse measured stationary-test records: dP before/after, variation, e_LR, e_diag.
@@ -893,7 +969,8 @@ def analyze_cmd(
     The rod offsets are read from the levers at rest, e_i = -L * lambda_i (a
     lever reading > 0: corner high; e > 0: longer rod, holds its corner
     higher), and e_LR, e_diag come from them. Writes DIR/records.parquet,
-    DIR/correlation.json, figures and DIR/analysis.html. A record that cannot
+    DIR/correlation.json, figures and DIR/analysis.html (--pdf: also
+    DIR/analysis.pdf; --svg: the figures as SVG too). A record that cannot
     be analysed is kept in the table (status failed, with its message) and
     named on stderr; the exit code is then 2, after the good records are
     written.
@@ -902,12 +979,15 @@ def analyze_cmd(
 
     _positive("--end-window", end_window)
     _positive("--lever-length", lever_length)
+    _check_pdf(pdf)
     folder = OutputFolder(out, "analyze", overwrite=overwrite)
     out = folder.path
     table, analyses = measured.analyze_records(records, map_file, end_window, lever_length)
     failed = table[table["status"] != "ok"]
     with folder.staging() as stage:
-        measured.write_analysis_files(table, analyses, stage, end_window, lever_length)
+        measured.write_analysis_files(table, analyses, stage, end_window, lever_length, svg=svg)
+        if pdf:
+            _write_pdf(stage, "analysis.html")
     for _, row in failed.iterrows():
         typer.echo(f"lvsim: error: {' '.join(str(row['message']).split())}", err=True)
     if not quiet:
@@ -940,8 +1020,14 @@ def analyze_cmd(
             f"{len(table)} record(s), {len(ok)} analysed, {len(failed)} failed; written: "
             f"{out / 'records.parquet'}, {out / 'correlation.json'}, {out / 'analysis.html'}"
         )
+        if pdf:
+            console.print(f"written: {out / 'analysis.pdf'}", highlight=False)
     if len(failed):
         raise typer.Exit(EXIT_INVALID)
+
+
+SYNTH_END_WINDOW_S = 10.0
+"""End window of a synthetic record's truth (``synthesize_record``'s default) [s]."""
 
 
 @app.command("synth")
@@ -1041,6 +1127,11 @@ def synth_cmd(
     _check_finite("--peak-force", peak_force)
     _check_load_rate("--load-rate", load_rate, pattern)
     _positive("--duration", duration)
+    if duration is not None and duration < SYNTH_END_WINDOW_S:
+        raise InputError(
+            f"--duration {plain(duration)} s: at least {SYNTH_END_WINDOW_S:g} s (the record's "
+            f"truth is the dP mean over its last {SYNTH_END_WINDOW_S:g} s)"
+        )
     _in_range("--rate", rate, "Hz", 0.0, 1e5, lower_open=True)
     if duration is not None:
         _check_run_size(duration, 0.05)
@@ -1132,6 +1223,8 @@ def fit_cmd(
         float, typer.Option("--end-window", help="end window of the record analysis [s]")
     ] = 10.0,
     overwrite: OverwriteOpt = False,
+    pdf: PdfOpt = False,
+    svg: SvgOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no progress, no summary")] = False,
 ) -> None:
     """Fit vehicle parameters to measured records by robust least squares.
@@ -1141,12 +1234,13 @@ def fit_cmd(
     reads as a low corner); the residuals are the pressure changes and
     lever displacements on a fixed grid. Writes DIR/fit_summary.json,
     DIR/fitted_vehicle.toml, DIR/fit_channels.parquet, DIR/fit_overlay.png and
-    DIR/fit.html.
+    DIR/fit.html (--pdf: also DIR/fit.pdf; --svg: DIR/fit_overlay.svg).
     """
     from lvsim import fit
 
     if workers is not None and workers < 1:
         raise InputError(f"--workers = {workers}: must be >= 1")
+    _check_pdf(pdf)
     names = fit.resolve_parameters(params)
     veh = load_vehicle(vehicle)
     fit.check_start_values(names, veh)
@@ -1169,11 +1263,17 @@ def fit_cmd(
     else:
         result = _fit_with_progress(fit, records, names, veh, options, map_file)
     with folder.staging() as stage:
-        fit.write_fit(result, stage)
+        fit.write_fit(result, stage, svg=svg)
+        if pdf:
+            _write_pdf(stage, "fit.html")
     for w in result.warnings:
         _warn(w)
     if not quiet:
         _print_fit(result, out)
+        if pdf:
+            from rich.console import Console
+
+            Console().print(f"written: {out / 'fit.pdf'}", highlight=False)
 
 
 def _fit_with_progress(fit, records, names, veh, options, map_file):
@@ -1240,6 +1340,10 @@ def _print_fit(result, out: Path) -> None:
 
 
 # ------------------------------------------------------------ curve passage, twist test
+MIN_END_WINDOW_S = 1e-3
+"""Shortest end window of a curve passage or twist test (``lvsim.track``) [s]."""
+
+
 @app.command("curve")
 @handle_errors
 def curve_cmd(
@@ -1275,7 +1379,16 @@ def curve_cmd(
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Run the car through a curve (straight, transition, curve, transition, straight)."""
-    from lvsim.track import MAX_SPEED, MIN_RADIUS, CurvePassage, Track, stopping_profile
+    import numpy as np
+
+    from lvsim.track import (
+        MAX_SPEED,
+        MIN_RADIUS,
+        CurvePassage,
+        SpeedProfile,
+        Track,
+        stopping_profile,
+    )
 
     rods_mm = parse_rods(rods)
     for name, value in (("--radius", radius), ("--cant", cant), ("--speed", speed)):
@@ -1290,7 +1403,7 @@ def curve_cmd(
     _in_range("--straight", straight, "m", 0.0, 1e5)
     _in_range("--curve-length", curve_length, "m", 0.0, 1e5)
     _in_range("--settle", settle, "s", 0.0, 1e5)
-    _in_range("--end-window", end_window, "s", 0.0, lower_open=True)
+    _in_range("--end-window", end_window, "s", MIN_END_WINDOW_S)
     if stop is not None and (not math.isfinite(stop) or stop < 0.0):
         raise InputError(f"--stop {plain(stop)} s: must be a time >= 0 s")
     _in_range("--stop", stop, "s", 0.0, 1e5)
@@ -1322,6 +1435,13 @@ def curve_cmd(
         if speed <= 0.0:
             raise InputError("--speed = 0: the car would never reach the curve")
         profile = speed / 3.6
+    timing = profile if isinstance(profile, SpeedProfile) else SpeedProfile.constant(profile)
+    run_s = float(timing.time_at(np.array([track.length]))[0]) + settle
+    if math.isfinite(run_s) and end_window > run_s:
+        raise InputError(
+            f"--end-window {plain(end_window)} s: at most the run ({run_s:.4g} s: the passage "
+            "of the track and --settle)"
+        )
     scenario = CurvePassage(track, profile, settle=settle, end_window=end_window)
     warnings = _load_warnings(scenario, veh)
     result = simulate(veh, scenario, rods_mm)
@@ -1365,7 +1485,7 @@ def twist_cmd(
         _in_range(name, value, "per mille", -50.0, 50.0)
     _in_range("--ramp", ramp, "s", 1e-3, 1e4)
     _in_range("--hold", hold, "s", 0.0, 1e5)
-    _in_range("--end-window", end_window, "s", 0.0, lower_open=True)
+    _in_range("--end-window", end_window, "s", MIN_END_WINDOW_S)
     _check_run_size(
         5.0 + ramp + hold,
         SolverOptions().output_step,
@@ -1396,12 +1516,19 @@ def twist_cmd(
         limit = summary["wheel_load_checks"]["unloading_limit"]
         after = summary["unloading_after_ramp"]
         end = summary["unloading_end"]
-        Console().print(
+        console = Console()
+        console.print(
             f"dQ/Q0 after the ramp {after[0]:.3f} / {after[1]:.3f}, at the end "
             f"{end[0]:.3f} / {end[1]:.3f} (bogie 1 / 2; limit {limit:g}); "
             f"{'deflated' if deflated else 'inflated, LVs acting'}; "
             f"written: {out / 'timeseries.parquet'}, {out / 'summary.json'}"
         )
+        dp = summary["dp_end_pa"]
+        console.print(
+            f"dP end {dp[0] / 1e3:.3f} / {dp[1] / 1e3:.3f} kPa (bogie 1 / 2)", highlight=False
+        )
+        for line in _wheel_verdict_lines(summary):
+            console.print(line, highlight=False)
 
 
 def _print_wheel_loads(summary: dict) -> None:
@@ -1437,6 +1564,10 @@ def _print_wheel_loads(summary: dict) -> None:
     )
 
 
+# `lvsim advise` and `lvsim tolerance` live in their own module (registers on import).
+from lvsim import cli_advice  # noqa: E402, F401
+
+
 def main() -> None:
     """Console-script entry point."""
     try:
@@ -1447,4 +1578,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    # run the app of the imported module `lvsim.cli`: the commands that register on
+    # import (lvsim.cli_advice) register there, not on this `__main__` copy
+    from lvsim import cli as _cli
+
+    _cli.main()

@@ -126,6 +126,8 @@ from typing import Any
 
 import numpy as np
 
+from lvsim import limits
+from lvsim.limits import plain
 from lvsim.measured import ColumnMapping, RecordError, analyze_record, read_record
 from lvsim.params import Vehicle, VehicleError
 from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError
@@ -161,6 +163,31 @@ ALIASES: dict[str, str] = {
 ALIAS_OF: dict[str, str] = {v: k for k, v in ALIASES.items()}
 
 _LOSSES = ("linear", "soft_l1", "huber", "cauchy", "arctan")
+#: Largest values of fit options (CLI option in brackets) beyond which the cost
+#: overflows or the residuals vanish: a robust-loss scale of 1e6 scaled units is
+#: a plain quadratic loss already; a pressure or lever scale beyond these makes
+#: every residual zero to double precision (dP is at most ~1e6 Pa, levers ~1e3 mm).
+_OPTION_UPPER: dict[str, float] = {"f_scale": 1e6, "pressure_scale_pa": 1e12}
+#: The ``lvsim fit`` option of each fit option, named in its error messages.
+_CLI_OPTION = {
+    "grid_step_s": "--grid-step",
+    "pressure_scale_pa": "--pressure-scale",
+    "lever_scale_mm": "--lever-scale",
+    "diff_step": "--diff-step",
+    "f_scale": "--f-scale",
+    "end_window": "--end-window",
+    "loss": "--loss",
+    "max_evaluations": "--max-evaluations",
+    "workers": "--workers",
+    "stages": "--stages",
+}
+
+
+def _option(name: str) -> str:
+    """``fit option NAME (--cli-option)``: the field and what the user typed."""
+    cli = _CLI_OPTION.get(name)
+    return f"fit option {name} ({cli})" if cli else f"fit option {name}"
+
 
 STAGES: dict[str, str] = {
     "ramp": "up to two thirds of the loading ramp (the first valve openings)",
@@ -275,24 +302,29 @@ class FitOptions:
             v = getattr(self, name)
             ok = isinstance(v, int | float) and not isinstance(v, bool) and v > 0
             if not ok or (math.isinf(v) and name != "lever_scale_mm") or math.isnan(v):
-                raise FitError(f"fit option {name} = {v!r}: must be a finite number > 0")
+                raise FitError(f"{_option(name)} = {plain(v)}: must be a finite number > 0")
+        for name, upper in _OPTION_UPPER.items():
+            v = getattr(self, name)
+            if v > upper:
+                raise FitError(f"{_option(name)} = {plain(v)}: at most {plain(upper)}")
         if not self.diff_step <= 0.5:
-            raise FitError(f"fit option diff_step = {self.diff_step:g}: allowed up to 0.5")
+            raise FitError(f"{_option('diff_step')} = {plain(self.diff_step)}: at most 0.5")
         if not (isinstance(self.search_factor, int | float) and self.search_factor > 1.0):
             raise FitError(f"fit option search_factor = {self.search_factor!r}: must be > 1")
         if self.loss not in _LOSSES:
-            raise FitError(f"fit option loss = {self.loss!r}: allowed {', '.join(_LOSSES)}")
+            raise FitError(f"{_option('loss')} = {self.loss!r}: allowed {', '.join(_LOSSES)}")
         if not isinstance(self.max_evaluations, int) or self.max_evaluations < 1:
             raise FitError(
-                f"fit option max_evaluations = {self.max_evaluations!r}: must be an int >= 1"
+                f"{_option('max_evaluations')} = {plain(self.max_evaluations)}: must be an int >= 1"
             )
         if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 1):
-            raise FitError(f"fit option workers = {self.workers!r}: must be an int >= 1")
+            raise FitError(f"{_option('workers')} = {plain(self.workers)}: must be an int >= 1")
         stages = tuple(self.stages)
         object.__setattr__(self, "stages", stages)
         if not stages or any(st not in STAGES for st in stages):
             raise FitError(
-                f"fit option stages = {self.stages!r}: give one or more of {', '.join(STAGES)}"
+                f"{_option('stages')} = {','.join(map(str, self.stages))!r}: give one or more "
+                f"of {', '.join(STAGES)}"
             )
         if not (isinstance(self.settle_s, int | float) and 0.0 <= self.settle_s < 1e4):
             raise FitError(f"fit option settle_s = {self.settle_s!r}: must be >= 0 [s]")
@@ -306,7 +338,10 @@ class FitOptions:
         try:
             SolverOptions(rtol=self.rtol, output_step=self.grid_step_s / 5.0)
         except ScenarioError as exc:
-            raise FitError(f"fit option rtol or grid_step_s: {exc}") from None
+            raise FitError(
+                f"{_option('rtol')} = {plain(self.rtol)} or {_option('grid_step_s')} = "
+                f"{plain(self.grid_step_s)} s (5 model samples per bin): {exc}"
+            ) from None
 
 
 def resolve_parameters(names: str | Iterable[str]) -> list[str]:
@@ -685,6 +720,13 @@ def prepare_target(
     duration = float(tm[-1])
     if duration < 4 * o.grid_step_s:
         raise RecordError(f"{rec.source}: the record lasts {duration:g} s, too short to fit")
+    rows = limits.output_rows(duration, o.grid_step_s / 5.0)
+    if rows > limits.MAX_OUTPUT_ROWS:  # the model runs sample 5 points per bin
+        raise FitError(
+            f"{_option('grid_step_s')} = {plain(o.grid_step_s)} s: the {duration:g} s of "
+            f"{rec.source} give {rows} model output rows; at most {limits.MAX_OUTPUT_ROWS} "
+            f"(use --grid-step >= {5.0 * duration / (limits.MAX_OUTPUT_ROWS - 2):.3g} s)"
+        )
     n_bins = int(math.floor(duration / o.grid_step_s))
     grid = (np.arange(n_bins) + 0.5) * o.grid_step_s
     p = rec.pressures_pa
@@ -1310,28 +1352,35 @@ def fit_records(
     )
 
 
-def write_fit(result: FitResult, out_dir: str | Path) -> dict[str, Any]:
+def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> dict[str, Any]:
     """Write the calibration report to a folder.
 
     Files: ``fit_summary.json`` (:meth:`FitResult.summary`),
     ``fitted_vehicle.toml`` (``Vehicle.to_toml``), ``fit_channels.parquet``
     (measured, start and fitted channels on the grid, per record),
-    ``fit_overlay.png`` (measured and simulated channels) and ``fit.html``.
+    ``fit_overlay.png`` (measured and simulated channels, at
+    :data:`lvsim.report.PRINT_DPI`; with ``svg`` also ``fit_overlay.svg``) and
+    ``fit.html``.
 
     Parameters
     ----------
     result : FitResult
     out_dir : str or Path
         Created if missing.
+    svg : bool, default False
+        Also write the figure as SVG.
 
     Returns
     -------
     dict
         The summary.
     """
+    import dataclasses
+
     import pandas as pd
 
-    from lvsim.report import figure_png, html_page, img_tag
+    from lvsim.report import ReportFigure, render_report, save_figure, summary_table
+    from lvsim.report import vehicle_parameter_table as vehicle_table
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -1354,8 +1403,7 @@ def write_fit(result: FitResult, out_dir: str | Path) -> dict[str, Any]:
         frames.append(pd.DataFrame(cols))
     pd.concat(frames, ignore_index=True).to_parquet(out / "fit_channels.parquet", index=False)
     fig = plot_fit_overlay(result)
-    png = figure_png(fig)
-    (out / "fit_overlay.png").write_bytes(png)
+    png = save_figure(fig, out / "fit_overlay.png", svg=svg)
     params = pd.DataFrame(summary["parameters"]).drop(columns=["log_scaled"])
     rms_rows = []
     for r in result.rms:
@@ -1378,14 +1426,60 @@ def write_fit(result: FitResult, out_dir: str | Path) -> dict[str, Any]:
         "finite-difference Jacobian at the optimum (lower bounds: the residuals of "
         "neighbouring bins are correlated).",
     ]
-    page = html_page(
+    key_rows = []
+    for p in summary["parameters"]:
+        rel = p["rel_std_error_pct"]
+        key_rows.append(
+            {
+                "parameter": p["alias"] or p["name"],
+                "start": p["start"],
+                "fitted": p["fitted"],
+                "std error": "n/a" if rel is None else f"{rel:.2g} %",
+                "change": "n/a" if p["change_pct"] is None else f"{p['change_pct']:+.2f} %",
+            }
+        )
+    rms_summary = [
+        {
+            "record": r["record"],
+            "pressure RMS [Pa]": f"{r['start']['pressure_all_pa']:.0f} -> "
+            f"{r['fitted']['pressure_all_pa']:.0f}",
+            "lever RMS [mm]": f"{r['start']['lever_all_mm']:.3f} -> "
+            f"{r['fitted']['lever_all_mm']:.3f}",
+        }
+        for r in result.rms
+    ]
+    options = dataclasses.asdict(result.options) if dataclasses.is_dataclass(result.options) else {}
+    names = ", ".join(t.name for t in result.targets)
+    page = render_report(
         "lvsim: calibration",
-        [
-            ("Summary", text),
+        what=f"lvsim fit of {', '.join(key['parameter'] for key in key_rows)} to "
+        f"{len(result.targets)} record(s) ({names})",
+        vehicle=result.vehicle.name,
+        summary=key_rows,
+        summary_notes=[text[0], summary_table(rms_summary)],
+        figures=[
+            ReportFigure(
+                png,
+                "Every record's channels: measured (dots), simulated with the fitted values "
+                "(lines) and with the start values (dotted)",
+                alt="overlay",
+                id="fit_overlay",
+            )
+        ],
+        sections=[
+            ("Method", text[1:]),
             ("Fitted parameters", [params]),
             ("Residual RMS per channel", [pd.DataFrame(rms_rows)]),
-            ("Measured and simulated channels", [img_tag(png, "overlay")]),
         ],
+        parameters=[
+            pd.DataFrame(
+                [{"option": k, "value": str(v)} for k, v in options.items()],
+                columns=["option", "value"],
+            ),
+            "The fitted vehicle (SI units):",
+            vehicle_table(result.vehicle),
+        ],
+        parameters_heading="Fit options and the fitted vehicle",
     )
     (out / "fit.html").write_text(page, encoding="utf-8")
     return summary
@@ -1403,7 +1497,7 @@ def plot_fit_overlay(result: FitResult):
     from lvsim.plots import plot_channel_overlay
 
     n = len(result.targets)
-    fig = Figure(figsize=(13.0, 3.8 * n), layout="constrained")
+    fig = Figure(figsize=(15.0, 3.8 * n), layout="constrained")
     axes = fig.subplots(n, 2, squeeze=False)
     for i, (t, (p, lv), (p0, lv0)) in enumerate(
         zip(result.targets, result.simulated, result.simulated_start, strict=True)
@@ -1415,7 +1509,7 @@ def plot_fit_overlay(result: FitResult):
             start=p0,
             scale=1e-3,
             ylabel="p - p(rest) [kPa]",
-            labels=[f"p{k}" for k in range(1, 5)],
+            labels=[f"p{k} (spring {k})" for k in range(1, 5)],
             title=f"{t.name}: air spring pressures",
             ax=axes[i, 0],
         )
@@ -1425,7 +1519,7 @@ def plot_fit_overlay(result: FitResult):
             lv,
             start=lv0,
             ylabel="lever tip [mm]",
-            labels=[f"lever {k}" for k in range(1, 5)],
+            labels=[f"LV {k} lever" for k in range(1, 5)],
             title=f"{t.name}: LV levers",
             ax=axes[i, 1],
         )

@@ -55,7 +55,7 @@ Mapping file (TOML)
     [record]                       # optional: how to read the file
     delimiter = ";"                # default: detected from the header line
     decimal = ","                  # default "."
-    encoding = "latin-1"           # default utf-8 (BOM allowed), else latin-1
+    encoding = "latin-1"           # default utf-8 (BOM allowed), utf-16 (BOM), else latin-1
     sheet = "Messung"              # .xlsx sheet name or 0-based index; default 0
     skip_rows = 2                  # lines above the header; default 0
     aliases = true                 # also match unmapped columns by alias
@@ -117,7 +117,6 @@ See :func:`detect_phases`.
 from __future__ import annotations
 
 import csv
-import html
 import io
 import json
 import math
@@ -161,6 +160,7 @@ __all__ = [
     "detect_phases",
     "read_mapping",
     "read_record",
+    "plot_record",
     "write_analysis",
     "write_analysis_files",
 ]
@@ -770,6 +770,14 @@ def _decode(path: Path, encoding: str | None) -> str:
             return raw.decode(encoding)
         except (UnicodeDecodeError, LookupError) as exc:
             raise RecordError(f"{path}: cannot decode as {encoding}: {exc}") from None
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):  # UTF-16 with its byte order mark
+        try:
+            return raw.decode("utf-16")
+        except UnicodeDecodeError:
+            raise RecordError(
+                f"{path}: starts with a UTF-16 byte order mark but is not UTF-16 text; save it "
+                "as UTF-8 or give [record] encoding in a mapping file"
+            ) from None
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -1798,16 +1806,18 @@ def write_analysis_files(
     out_dir: str | Path,
     end_window: float = 10.0,
     lever_length: float = 0.150,
+    *,
+    svg: bool = False,
 ) -> dict:
     """Write the files of :func:`write_analysis` from an :func:`analyze_records` result.
 
     ``end_window`` [s] and ``lever_length`` [m] are the analysis settings the
-    report states. Returns the correlation summary (``correlation.json``).
+    report states. The figures are PNG at :data:`lvsim.report.PRINT_DPI`;
+    with ``svg`` each is also written as SVG beside its PNG. Returns the
+    correlation summary (``correlation.json``).
     """
-    from matplotlib.figure import Figure
-
     from lvsim import plots
-    from lvsim.report import RawHtml, figure_png, html_page, img_tag
+    from lvsim.report import ReportFigure, render_report, save_figure
 
     out = Path(out_dir)
     corr = correlation_from_table(table)
@@ -1817,27 +1827,13 @@ def write_analysis_files(
     (out / "correlation.json").write_text(json.dumps(corr, indent=2) + "\n", encoding="utf-8")
 
     def save(fig: Any, rel: str) -> bytes:
-        png = figure_png(fig)
-        (out / rel).write_bytes(png)
-        return png
+        return save_figure(fig, out / rel, svg=svg)
 
     fig7 = save(plots.plot_variation_vs_indicators(table, corr), "variation_vs_indicators.png")
     fig8 = save(plots.plot_variation_vs_peak_force(table), "variation_vs_peak_force.png")
     loops = []
     for res in analyses:
-        fig = Figure(figsize=(11.0, 4.0), layout="constrained")
-        ax_t, ax_l = fig.subplots(1, 2)
-        plots.plot_force_phases(
-            res.time_s, res.force_n, res.phases.intervals(), ax=ax_t, title=res.name
-        )
-        plots.plot_dp_force_loop(
-            res.force_n,
-            res.dp_pa,
-            dp_before_pa=res.dp_before_pa,
-            dp_after_pa=res.dp_after_pa,
-            ax=ax_l,
-            title=res.name,
-        )
+        fig = plot_record(res)
         loops.append((res.name, save(fig, f"loops/{_safe_filename(res.name)}.png")))
 
     n_ok = int((table["status"] == "ok").sum())
@@ -1856,10 +1852,8 @@ def write_analysis_files(
         "Eq. 5, 6).",
     ]
     sections: list[tuple[str, list[Any]]] = [
-        ("Summary", summary),
+        ("Method", summary),
         ("Correlation of the variation with the rod indicators", [corr_rows]),
-        ("Variation vs e_LR and e_diag (Fig. 7)", [img_tag(fig7, "variation vs indicators")]),
-        ("Variation vs peak lateral force (Fig. 8)", [img_tag(fig8, "variation vs peak")]),
         ("Records", [table.drop(columns=["notes"])]),
     ]
     if len(failed):
@@ -1870,10 +1864,129 @@ def write_analysis_files(
     sections.append(
         (
             "dP vs lateral force per record",
-            [RawHtml(f"<h3>{html.escape(n)}</h3>" + img_tag(png, n)) for n, png in loops],
+            [
+                ReportFigure(
+                    png, caption=f"{n}: lateral force with the test phases; dP against the "
+                    "lateral force", alt=n,
+                )
+                for n, png in loops
+            ],
         )
+    )  # fmt: skip
+    names = ", ".join(str(r) for r in table["record"])
+    page = render_report(
+        "lvsim: measured records",
+        what=f"lvsim analyze: {len(table)} record(s) ({_shorten(names)})",
+        meta=[("settings", f"end window {end_window:g} s, lever length {lever_length:g} m")],
+        summary=_analysis_summary_rows(table, corr),
+        summary_notes=[summary[0]],
+        figures=[
+            ReportFigure(
+                fig7, "Variation vs e_LR and e_diag (Fig. 7)", id="variation_vs_indicators"
+            ),
+            ReportFigure(
+                fig8, "Variation vs peak lateral force (Fig. 8)", id="variation_vs_peak_force"
+            ),
+        ],
+        sections=sections,
+        parameters=[
+            pd.DataFrame(
+                [
+                    {
+                        "setting": "end_window",
+                        "value": end_window,
+                        "unit": "s",
+                        "description": "'after' dP: mean over the last ... of the final rest",
+                    },
+                    {
+                        "setting": "lever_length",
+                        "value": lever_length,
+                        "unit": "m",
+                        "description": "LV lever length: lever-tip mm to lever angle",
+                    },
+                ]
+            )
+        ],
+        parameters_heading="Analysis settings",
     )
-    (out / "analysis.html").write_text(
-        html_page("lvsim: measured records", sections), encoding="utf-8"
-    )
+    (out / "analysis.html").write_text(page, encoding="utf-8")
     return corr
+
+
+def plot_record(res: RecordAnalysis):
+    """The figure of one analysed record: force with the test phases, and the dP-force loop.
+
+    Parameters
+    ----------
+    res : RecordAnalysis
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    from lvsim import plots
+
+    fig = Figure(figsize=(13.0, 4.0), layout="constrained")
+    ax_t, ax_l = fig.subplots(1, 2)
+    plots.plot_force_phases(
+        res.time_s, res.force_n, res.phases.intervals(), ax=ax_t, title=res.name
+    )
+    plots.plot_dp_force_loop(
+        res.force_n,
+        res.dp_pa,
+        dp_before_pa=res.dp_before_pa,
+        dp_after_pa=res.dp_after_pa,
+        ax=ax_l,
+        title=res.name,
+    )
+    return fig
+
+
+def _shorten(text: str, limit: int = 120) -> str:
+    return text if len(text) <= limit else text[: limit - 3].rstrip(", ") + "..."
+
+
+def _analysis_summary_rows(table: pd.DataFrame, corr: Mapping) -> list[dict[str, str]]:
+    """Key numbers of an analysis: records, correlations, slopes, ranges (bogie 1 / 2)."""
+
+    def pair(key: str, scale: float = 1.0, spec: str = "+.3f") -> str:
+        vals = [corr[f"bogie_{b}"].get(key) for b in (1, 2)]
+        return " / ".join("n/a" if v is None else format(v * scale, spec) for v in vals)
+
+    ok = table[table["status"] == "ok"]
+    n_failed = len(table) - len(ok)
+    rows = [
+        {
+            "quantity": "records analysed",
+            "value": f"{len(ok)} of {len(table)}",
+            "verdict": "OK" if n_failed == 0 else f"{n_failed} failed",
+        },
+        {"quantity": "r(variation, e_diag), bogie 1 / 2", "value": pair("r_e_diag"), "verdict": ""},
+        {"quantity": "r(variation, e_LR), bogie 1 / 2", "value": pair("r_e_lr"), "verdict": ""},
+        {
+            "quantity": "slope against e_diag, bogie 1 / 2 [kPa/deg]",
+            "value": pair("slope_pa_per_deg", 1e-3, "+.2f"),
+            "verdict": "",
+        },
+    ]
+    if len(ok):
+        for b in (1, 2):
+            v = ok[f"variation_pa_{b}"].to_numpy(float) * 1e-3
+            rows.append(
+                {
+                    "quantity": f"variation, bogie {b} [kPa]",
+                    "value": f"{np.nanmin(v):+.2f} .. {np.nanmax(v):+.2f}",
+                    "verdict": "",
+                }
+            )
+        f_kn = ok["peak_force_abs_n"].to_numpy(float) * 1e-3
+        rows.append(
+            {
+                "quantity": "peak lateral force [kN]",
+                "value": f"{np.nanmin(f_kn):.2f} .. {np.nanmax(f_kn):.2f}",
+                "verdict": "",
+            }
+        )
+    return rows

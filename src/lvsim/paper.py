@@ -734,6 +734,7 @@ def run_paper_study(
     plan: PaperPlan | None = None,
     workers: int | None = None,
     progress: bool = False,
+    svg: bool = False,
 ) -> PaperStudy:
     """Run the paper's study and, with ``out_dir``, write figures, tables and report.html.
 
@@ -756,6 +757,8 @@ def run_paper_study(
         Local worker processes of the sweeps (default: all cores).
     progress : bool, default False
         Progress bars on stderr.
+    svg : bool, default False
+        Also write each figure as SVG beside its PNG.
 
     Returns
     -------
@@ -817,7 +820,7 @@ def run_paper_study(
     )
     if out is None:
         return study
-    files = write_study(study, out, compute_time_s=time.perf_counter() - t0)
+    files = write_study(study, out, compute_time_s=time.perf_counter() - t0, svg=svg)
     timings["total"] = time.perf_counter() - t0
     return PaperStudy(**{**study.__dict__, "files": tuple(files), "timings_s": timings})
 
@@ -871,16 +874,8 @@ def _correlation_frame(corrs: Mapping[str, Mapping]) -> pd.DataFrame:
 def _vehicle_frame(vehicle: Vehicle, table3_vehicle: Vehicle | None = None) -> pd.DataFrame:
     """Every parameter: ``value`` of the experiment-like parts' vehicle and, if given,
     ``value_table3`` of the simulation figures' vehicle."""
-    docs = {name: doc for name, (_lo, _hi, doc) in Vehicle.numeric_fields().items()}
-    docs.update(Vehicle.switch_fields())
-    rows = []
-    for name, doc in docs.items():
-        row = {"parameter": name, "value": vehicle.value(name)}
-        if table3_vehicle is not None:
-            row["value_table3"] = table3_vehicle.value(name)
-        row["description"] = doc
-        rows.append(row)
-    return pd.DataFrame(rows)
+    others = {"value_table3": table3_vehicle} if table3_vehicle is not None else None
+    return report.vehicle_parameter_table(vehicle, others)
 
 
 def _figures(study: PaperStudy) -> dict[str, Any]:
@@ -894,10 +889,14 @@ def _figures(study: PaperStudy) -> dict[str, Any]:
             study.montecarlo, study.montecarlo_correlation
         ),
         "fig8_peak_force.png": plots.plot_variation_vs_peak_force(
-            _at_rate(study.peak_force, _main_rate(study.peak_force)), group="rod_offset_mm"
+            _at_rate(study.peak_force, _main_rate(study.peak_force)),
+            group="rod_offset_mm",
+            group_label=lambda v: f"rods 2, 3 +{v:g} mm",
         ),
         "fig8_rates.png": plots.plot_variation_vs_peak_force(
-            _largest_offset(study.peak_force), group="rate_n_per_s"
+            _largest_offset(study.peak_force),
+            group="rate_n_per_s",
+            group_label=lambda v: f"{v / 1e3:.3g} kN/s",
         ),
     }
 
@@ -908,10 +907,14 @@ def _largest_offset(peak: pd.DataFrame) -> pd.DataFrame:
     return peak[peak["rod_offset_mm"].abs() == peak["rod_offset_mm"].abs().max()]
 
 
-def write_study(study: PaperStudy, out: Path, compute_time_s: float | None = None) -> list[str]:
+def write_study(
+    study: PaperStudy, out: Path, compute_time_s: float | None = None, *, svg: bool = False
+) -> list[str]:
     """Write the figures (PNG), tables (CSV, JSON) and ``report.html`` of a study to ``out``.
 
-    Returns the names of the files written (relative to ``out``).
+    The PNGs are at :data:`lvsim.report.PRINT_DPI`; with ``svg`` each figure
+    is also written as SVG beside its PNG. Returns the names of the files
+    written (relative to ``out``).
     """
     out.mkdir(parents=True, exist_ok=True)
     written: list[str] = []
@@ -919,10 +922,10 @@ def write_study(study: PaperStudy, out: Path, compute_time_s: float | None = Non
     for name, fig in _figures(study).items():
         if fig is None:
             continue
-        png = report.figure_png(fig, dpi=110)
-        (out / name).write_bytes(png)
-        pngs[name] = png
+        pngs[name] = report.save_figure(fig, out / name, svg=svg)
         written.append(name)
+        if svg:
+            written.append(str(Path(name).with_suffix(".svg")))
     correlations = _correlation_frame(
         {"table3": study.table3_correlation, "montecarlo": study.montecarlo_correlation}
     )
@@ -977,6 +980,96 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+# Short names of the findings for the summary table: (what is checked, what the paper says).
+_FINDING_LABELS = {
+    "correlation_table3": (
+        "Table 3: variation follows e_diag, not e_LR",
+        "strong with e_diag, weak with e_LR",
+    ),
+    "correlation_montecarlo": (
+        "Monte Carlo: variation follows e_diag, not e_LR",
+        "strong with e_diag, weak with e_LR",
+    ),
+    "hysteresis": ("Hysteresis of no. 2 and 8", "large; no. 1, 6, 7, 10 almost linear"),
+    "opposite_signs": ("Opposite signs on the two bogies", "opposite (diagonal support)"),
+    "experiment_correlation": (
+        "The experiment's r(e_diag)",
+        f"{PAPER['experiment_r_e_diag'][0]:+.3f} / {PAPER['experiment_r_e_diag'][1]:+.3f} "
+        f"({PAPER['experiment_cases']} cases)",
+    ),
+    "saturation": (
+        "Saturation with the peak force",
+        f"about {PAPER['saturation_force_n'] / 1e3:g} kN",
+    ),
+    "scatter": ("Variation / e_diag has less scatter", "less scatter"),
+}
+
+
+def _pair(values: Any, spec: str = "+.3f") -> str:
+    """``"a / b"`` of two numbers (bogie 1 / bogie 2); ``"n/a"`` for missing ones."""
+    try:
+        return " / ".join(_fmt(float(v), spec) for v in values)
+    except (TypeError, ValueError):
+        return "n/a"
+
+
+def _key_number(f: Finding) -> str:
+    """The finding's key number(s), short, for the summary table."""
+    v = f.values or {}
+    try:
+        if f.key.startswith("correlation_"):
+            return f"r(e_diag) {_pair(v['r_e_diag'])}; r(e_LR) {_pair(v['r_e_lr'], '+.2f')}"
+        if f.key == "hysteresis":
+            return f"{_fmt(v['ratio'], '.1f')} x as open as the linear ones"
+        if f.key == "opposite_signs":
+            return f"{_fmt(v['share'] * 100, '.1f')} % of {v['n']} diagonal cases"
+        if f.key == "experiment_correlation":
+            return f"r(e_diag) {_pair(v['r_e_diag'])}"
+        if f.key == "saturation":
+            knees = v.get("knees_n", {})
+            text = f"{_fmt(v['saturation_force_n'] / 1e3, 'g')} kN"
+            others = [
+                f"{_fmt(knee / 1e3, 'g')} kN at {float(rate) / 1e3:.3g} kN/s"
+                for rate, knee in knees.items()
+                if float(rate) != v.get("rate_n_per_s")
+            ]
+            rate = v.get("rate_n_per_s")
+            if rate is not None:
+                text += f" at {float(rate) / 1e3:.3g} kN/s"
+            return "; ".join([text, *others])
+        if f.key == "scatter":
+            return f"CV {_fmt(v['cv_raw'], '.2f')} -> {_fmt(v['cv_per_e_diag'], '.2f')}"
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        pass
+    return ""
+
+
+def _summary_rows(study: PaperStudy) -> list[dict[str, str]]:
+    """One row per finding: what is checked, this run's key number, the paper's, the verdict."""
+    rows = []
+    for f in study.findings:
+        check, paper_says = _FINDING_LABELS.get(f.key, (f.key.replace("_", " "), ""))
+        rows.append(
+            {
+                "check": check,
+                "this run": _key_number(f) or "see below",
+                "paper": paper_says,
+                "verdict": f.verdict,
+            }
+        )
+    return rows
+
+
+# Order of the figures in the report: the correlations first (the paper's main result).
+_REPORT_ORDER = (
+    "fig5_indicators.png",
+    "fig_montecarlo.png",
+    "fig8_peak_force.png",
+    "fig8_rates.png",
+    "fig4_loops.png",
+)
+
+
 def _report_html(
     study: PaperStudy,
     pngs: Mapping[str, bytes],
@@ -986,18 +1079,23 @@ def _report_html(
 ) -> str:
     from lvsim import __version__
 
-    def fig(name: str) -> list:
-        if name not in pngs:
-            return ["(figure not drawn: no successful case)"]
-        return [report.img_tag(pngs[name], alt=_FIGURES[name]), _caption(_FIGURES[name])]
-
+    figures = [
+        report.ReportFigure(pngs[name], caption=_FIGURES[name], id=Path(name).stem)
+        for name in _REPORT_ORDER
+        if name in pngs
+    ]
+    not_drawn = [
+        f"{_FIGURES[name]}: not drawn (no successful case)."
+        for name in _REPORT_ORDER
+        if name not in pngs
+    ]
     counts = {v: int((findings["verdict"] == v).sum()) for v in findings["verdict"].unique()}
     overview = (
         f"{len(study.findings)} findings of the paper checked: "
         + ", ".join(f"{n} {v}" for v, n in counts.items())
-        + "."
+        + "; every verdict computed from this run's numbers (in full below)."
     )
-    plain: list[Any] = [overview, findings[["finding", "verdict"]]]
+    plain: list[Any] = []
     for f in study.findings:
         plain.append(
             report.RawHtml(
@@ -1068,6 +1166,19 @@ def _report_html(
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in study.timings_s.items())
     if compute_time_s is not None:
         timing += f"; whole study {compute_time_s:.1f} s"
+    plan = study.plan
+    what = (
+        f"lvsim paper, {'quick' if study.quick else 'full'} study: the 11 Table 3 conditions, "
+        f"{plan.montecarlo_cases} Monte Carlo cases, {len(plan.peak_forces_n)} peak forces x "
+        f"{len(plan.peak_force_rods_mm)} rod offset(s) x "
+        f"{len(plan.peak_force_rates_n_per_s)} loading rates"
+    )
+    vehicles = (
+        f"Table 3, Fig. 4, 5: {study.table3_vehicle.name}; Monte Carlo, peak force: "
+        f"{study.vehicle.name}"
+        if study.table3_vehicle != study.vehicle
+        else study.vehicle.name
+    )
     sections = [
         ("Comparison with the paper", plain),
         (
@@ -1082,16 +1193,13 @@ def _report_html(
                 "by 115 s, 200 s in all; the peak-force study at constant loading rates "
                 f"({', '.join(f'{r:.0f}' for r in study.plan.peak_force_rates_n_per_s)} N/s; "
                 "10 s at rest, ramp, 75 s hold, ramp, 85 s at rest). The dP end value is the "
-                f"mean of the last {SweepSettings().end_window:g} s. SI units. value: "
-                "Monte Carlo and peak force; value_table3: Table 3.",
-                _vehicle_frame(study.vehicle, study.table3_vehicle),
+                f"mean of the last {SweepSettings().end_window:g} s. SI units. Every parameter "
+                "of both vehicles is in the table at the end of this page.",
             ],
         ),
         (
             "Table 3: the 11 rod conditions (Fig. 4, Fig. 5)",
             [
-                *fig("fig4_loops.png"),
-                *fig("fig5_indicators.png"),
                 "Results per case (pressures in kPa; e > 0 is a longer rod, MODEL.md section 4):",
                 _kpa_table(study.table3, t3_cols),
             ],
@@ -1107,7 +1215,6 @@ def _report_html(
         (
             f"Monte Carlo: {len(mc)} random rod settings",
             [
-                *fig("fig_montecarlo.png"),
                 mc_stats,
                 report.RawHtml('<p>Every case: <a href="montecarlo.csv">montecarlo.csv</a>.</p>'),
                 *(
@@ -1122,11 +1229,7 @@ def _report_html(
         ),
         (
             "Peak-force study (Fig. 8): rods 2 and 3 longer, constant loading rate",
-            [
-                *fig("fig8_peak_force.png"),
-                *fig("fig8_rates.png"),
-                _kpa_table(study.peak_force, pf_cols),
-            ],
+            [_kpa_table(study.peak_force, pf_cols)],
         ),
         (
             "Run",
@@ -1143,8 +1246,18 @@ def _report_html(
             ],
         ),
     ]
-    return report.html_page("lvsim: the paper's study of LV rod settings", sections)
-
-
-def _caption(text: str) -> report.RawHtml:
-    return report.RawHtml(f'<p class="note">{html.escape(text)}</p>')
+    return report.render_report(
+        "lvsim: the paper's study of LV rod settings",
+        what=what,
+        vehicle=vehicles,
+        summary=_summary_rows(study),
+        summary_notes=[overview, *not_drawn],
+        figures=figures,
+        sections=sections,
+        parameters=[
+            "Every parameter (SI units). value: Monte Carlo and peak force "
+            f"({study.vehicle.name}); value_table3: Table 3 ({study.table3_vehicle.name}).",
+            _vehicle_frame(study.vehicle, study.table3_vehicle),
+        ],
+        parameters_heading="Vehicle parameters",
+    )

@@ -447,6 +447,41 @@ class Result:
             out.update(extra(self, window))
         return out
 
+    # ------------------------------------------------------------------ notebooks
+    def plot(self, axes=None):
+        """The four standard panels: force, dP per bogie, levers with the dead zone, wheel loads.
+
+        Draws the stored samples (:func:`lvsim.plots.plot_result`); nothing is
+        simulated again.
+
+        Parameters
+        ----------
+        axes : four matplotlib Axes, optional
+            Where to draw; a new figure if omitted.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from lvsim.plots import plot_result
+
+        return plot_result(self, axes)
+
+    def _repr_html_(self) -> str:
+        """Summary table for a notebook, from the stored solution (no new simulation)."""
+        from lvsim.report import repr_html
+
+        try:
+            rows = _summary_rows(self.summary(), self)
+        except Exception as exc:  # a notebook repr must never raise
+            return repr_html("lvsim Result", [{"quantity": "summary", "value": f"n/a ({exc})"}])
+        return repr_html(
+            f"lvsim Result: {type(self.scenario).__name__}, {self.vehicle.name}",
+            rows,
+            note="result.plot(): force, dP, levers, wheel loads; result.timeseries(): every "
+            "channel; result.summary(): these numbers and more.",
+        )
+
     # ------------------------------------------------------------------ export
     def write(
         self, out_dir: str | Path, csv: bool = False, end_window: float | None = None
@@ -471,6 +506,59 @@ class Result:
         tmp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         tmp.replace(out / "summary.json")
         return summary
+
+
+def _summary_rows(summary: dict, result: Result) -> list[dict[str, str]]:
+    """The rows of :meth:`Result._repr_html_`: quantity, value, limit, verdict."""
+
+    def pair(values, scale: float = 1e-3, spec: str = "+.3f") -> str:
+        return " / ".join(format(v * scale, spec) for v in values)
+
+    checks = summary["wheel_load_checks"]
+    imb = summary["wheel_imbalance_end"]
+    axle = int(np.argmax(np.abs(imb)))
+    imb_limit = f"{checks['imbalance_limit'] * 100:g} %"
+    unl_limit = f"{checks['unloading_limit']:g}"
+    rows = [
+        {"quantity": "rods e1..e4 [mm]", "value": ", ".join(f"{r:g}" for r in result.rods_mm)},
+        {
+            "quantity": "e_LR / e_diag [deg]",
+            "value": f"{summary['e_lr_deg']:+.3f} / {summary['e_diag_deg']:+.3f}",
+        },
+        {"quantity": "peak lateral force [kN]", "value": f"{summary['peak_force_n'] / 1e3:g}"},
+        {"quantity": "dP start, bogie 1 / 2 [kPa]", "value": pair(summary["dp_start_pa"])},
+        {"quantity": "dP at peak, bogie 1 / 2 [kPa]", "value": pair(summary["dp_peak_pa"])},
+        {"quantity": "dP end, bogie 1 / 2 [kPa]", "value": pair(summary["dp_end_pa"])},
+        {"quantity": "variation, bogie 1 / 2 [kPa]", "value": pair(summary["variation_pa"])},
+        {
+            "quantity": f"worst axle imbalance at the end (axle {axle + 1})",
+            "value": f"{imb[axle] * 100:+.2f} %",
+            "limit": imb_limit,
+            "verdict": "OK" if checks["imbalance_end_ok"] else f"EXCEEDS limit {imb_limit}",
+        },
+        {
+            "quantity": "max dQ/Q0, bogie 1 / 2",
+            "value": pair(summary["max_unloading"], 1.0, ".3f"),
+            "limit": unl_limit,
+            "verdict": "OK" if checks["unloading_ok"] else f"EXCEEDS limit {unl_limit}",
+        },
+        {"quantity": "max roll [deg]", "value": f"{summary['max_roll_deg']:.3f}"},
+        {
+            "quantity": "valve openings (LV 1..4)",
+            "value": ", ".join(str(c) for c in summary["valve_openings"]),
+        },
+        {
+            "quantity": "air from the main tank [g]",
+            "value": f"{summary['air_from_main_tank_kg'] * 1e3:.1f}",
+        },
+        {"quantity": "duration [s]", "value": f"{summary['duration_s']:g}"},
+    ]
+    for w in summary.get("warnings", []):
+        rows.append({"quantity": "warning", "value": w, "verdict": "warning"})
+    for row in rows:
+        row.setdefault("limit", "")
+        row.setdefault("verdict", "")
+    return rows
 
 
 def _floats(a) -> list[float]:

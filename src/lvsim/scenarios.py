@@ -215,6 +215,11 @@ def default_pattern(peak_force: float = 20e3) -> ForcePattern:
     return ForcePattern.from_points([(t, peak_force * s) for t, s in shape])
 
 
+MIN_RAMP_S = 1e-3
+"""Shortest ramp of a constant-rate pattern [s]: a step within a millisecond is
+faster than any winch, and a shorter one puts two breakpoints at one time."""
+
+
 def constant_rate_pattern(
     peak_force: float = 20e3,
     rate: float = DEFAULT_RATE,
@@ -253,6 +258,11 @@ def constant_rate_pattern(
         if not math.isfinite(value) or value < 0.0:
             raise ScenarioError(f"{name} = {plain(value)} s: must be >= 0")
     ramp = abs(peak_force) / rate
+    if ramp < MIN_RAMP_S:
+        raise ScenarioError(
+            f"peak force {plain(peak_force)} N at a loading rate of {plain(rate)} N/s: a ramp "
+            f"of {ramp:.3g} s; at least {MIN_RAMP_S:g} s (a larger peak force or a lower rate)"
+        )
     t = [0.0, start, start + ramp, start + ramp + hold, start + 2 * ramp + hold]
     f = [0.0, 0.0, peak_force, peak_force, 0.0]
     if rest > 0.0:

@@ -128,6 +128,9 @@ OUTPUT_COLUMNS = (
     "max_lateral_mm",
     "valve_openings",
     "air_from_main_tank_kg",
+    "imbalance_end_max",
+    "max_unloading_1",
+    "max_unloading_2",
     "status",
     "message",
 )
@@ -137,7 +140,10 @@ OUTPUT_COLUMNS = (
 (opposite on the two bogies: an internal force that unloads wheels) and
 ``variation_roll_pa`` = (var_1 + var_2)/2 the part with the same sign on both
 (:func:`lvsim.results.warp_and_roll`). ``e_lr_deg``, ``e_diag_deg`` come from the
-rod offsets (e > 0: longer rod, holds its corner higher)."""
+rod offsets (e > 0: longer rod, holds its corner higher). ``imbalance_end_max`` is
+the worst axle's wheel load imbalance max |Q_L - Q_R|/(Q_L + Q_R) at the end of
+the run and ``max_unloading_1/2`` the largest dQ/Q0 of each bogie's wheels over
+the run [-] (the summary's ``wheel_imbalance_end``, ``max_unloading``)."""
 
 _FLOAT_OUTPUTS = tuple(
     c for c in OUTPUT_COLUMNS if c not in ("valve_openings", "status", "message")
@@ -460,6 +466,9 @@ def _outputs(summary: Mapping[str, Any]) -> dict[str, Any]:
     out["max_lateral_mm"] = float(summary["max_lateral_mm"])
     out["valve_openings"] = int(sum(summary["valve_openings"]))
     out["air_from_main_tank_kg"] = float(summary["air_from_main_tank_kg"])
+    out["imbalance_end_max"] = float(np.max(np.abs(summary["wheel_imbalance_end"])))
+    out["max_unloading_1"] = float(summary["max_unloading"][0])
+    out["max_unloading_2"] = float(summary["max_unloading"][1])
     return out
 
 
@@ -622,6 +631,61 @@ class SweepResult:
     def n_failed(self) -> int:
         """Number of cases with status ``failed``."""
         return int((self.table["status"] != "ok").sum())
+
+    def _repr_html_(self) -> str:
+        """Summary table for a notebook, from the stored table (no case is run again)."""
+        from lvsim.report import repr_html
+
+        t = self.table
+        ok = t[t["status"] == "ok"]
+        n_failed = len(t) - len(ok)
+
+        def pair(key: str, scale: float = 1.0, spec: str = "+.3f") -> str:
+            vals = [self.correlation.get(f"bogie_{b}", {}).get(key) for b in (1, 2)]
+            return " / ".join("n/a" if v is None else format(v * scale, spec) for v in vals)
+
+        rows = [
+            {
+                "quantity": "cases",
+                "value": f"{len(ok)} ok of {len(t)}",
+                "verdict": "OK" if n_failed == 0 else f"{n_failed} failed",
+            },
+            {
+                "quantity": "computed by this call",
+                "value": f"{self.n_computed} in {self.wall_time_s:.1f} s",
+            },
+            {"quantity": "r(variation, e_diag), bogie 1 / 2", "value": pair("r_e_diag")},
+            {"quantity": "r(variation, e_LR), bogie 1 / 2", "value": pair("r_e_lr")},
+            {
+                "quantity": "slope against e_diag, bogie 1 / 2 [kPa/deg]",
+                "value": pair("slope_pa_per_deg", 1e-3, "+.2f"),
+            },
+        ]
+        if len(ok):
+            for b in (1, 2):
+                v = ok[f"variation_pa_{b}"].to_numpy(float) * 1e-3
+                rows.append(
+                    {
+                        "quantity": f"variation, bogie {b} [kPa]",
+                        "value": f"{np.nanmin(v):+.2f} .. {np.nanmax(v):+.2f}",
+                    }
+                )
+            if "imbalance_end_max" in ok:
+                worst = float(np.nanmax(ok["imbalance_end_max"].to_numpy(float)))
+                rows.append(
+                    {"quantity": "worst axle imbalance at the end", "value": f"{worst:.2%}"}
+                )
+            if "max_unloading_1" in ok:
+                unl = ok[["max_unloading_1", "max_unloading_2"]].to_numpy(float)
+                rows.append({"quantity": "max dQ/Q0", "value": f"{np.nanmax(unl):.3f}"})
+        for row in rows:
+            row.setdefault("verdict", "")
+        note = "res.table: one row per case; res.correlation: the correlation.json dict."
+        if n_failed:
+            first = t[t["status"] != "ok"].iloc[0]
+            note = f"first failure: case {first['case']}: {first['message']}. " + note
+        where = f" in {self.out_dir}" if self.out_dir is not None else ""
+        return repr_html(f"lvsim SweepResult: {len(t)} cases{where}", rows, note=note)
 
 
 def correlation_of(table: pd.DataFrame) -> dict:

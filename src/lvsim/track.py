@@ -304,8 +304,9 @@ def stopping_profile(
     s_brake = s_stop - v * v / (2.0 * a)
     if s_brake < 0.0:
         raise ScenarioError(
-            f"speed = {v:g} m/s: the car cannot stop at the curve middle ({s_stop:g} m) "
-            f"with {a:g} m/s^2 from the start of the track"
+            f"speed = {v:g} m/s ({v * 3.6:g} km/h): the car cannot stop at the curve middle "
+            f"({s_stop:g} m along the track) with {a:g} m/s^2 from the start of the track; "
+            f"at most {math.sqrt(2.0 * a * s_stop) * 3.6:.3g} km/h, or a longer straight"
         )
     t1 = s_brake / v
     t2 = t1 + v / a
