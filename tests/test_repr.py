@@ -126,3 +126,38 @@ def test_sweep_repr_from_the_stored_table(no_simulation):
     ok = table[table["status"] == "ok"]
     assert rows["max dQ/Q0"][0] == f"{ok['max_unloading_1'].max():.3f}"
     assert "first failure: case 11: air column height reached zero" in page
+
+
+@pytest.fixture(scope="module")
+def advice():
+    from lvsim.advice import AdviceSettings, advise
+
+    return advise(
+        lvsim.Vehicle.default(),
+        levers_mm=(2.0, -2.0, -2.0, 2.0),
+        settings=AdviceSettings(n_samples=4, duration_s=130.0),
+    )
+
+
+@pytest.fixture(scope="module")
+def tolerance_result():
+    from lvsim.tolerance import run_tolerance
+
+    return run_tolerance(2.0, 3, vehicle=lvsim.Vehicle.default(), seed=1, workers=1, duration=130.0)
+
+
+def test_advice_repr_shows_the_changes_without_simulating(advice, no_simulation):
+    text = advice._repr_html_()
+    assert text.startswith("<div") and "lvsim advice: adjust" in text
+    for r in advice.rods():
+        assert f"{abs(r['change_mm']):.3f} mm" in text and r["direction"] in text
+    after = advice.prediction["after"]["e_diag_deg"]["value"]
+    assert f"{after:+.3f}" in text
+
+
+def test_tolerance_repr_from_the_stored_summary(tolerance_result, no_simulation):
+    text = tolerance_result._repr_html_()
+    s = tolerance_result.summary
+    assert f"{s['n_ok']} of {s['n_cases']} cases ok" in text
+    assert f"q50 {s['worst_imbalance']['q50'] * 100:.3g}" in text
+    assert f"P(exceed) {s['p_exceed_imbalance']:.3f}" in text

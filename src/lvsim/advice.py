@@ -451,6 +451,36 @@ class Advice:
     notes: list[str]
     inputs: dict[str, Any]
 
+    def _repr_html_(self) -> str:
+        """Notebook view: the per-rod changes and the before/after prediction (nothing rerun)."""
+        from lvsim.report import repr_html
+
+        rows: list[dict[str, Any]] = [
+            {
+                "quantity": f"rod {r['rod']}",
+                "value": f"{r['direction']} {abs(r['change_mm']):.3f} mm "
+                f"({abs(r['turns']):.2f} turns)",
+            }
+            for r in self.rods()
+        ]
+        labels = (
+            ("e_diag_deg", "e_diag [deg]", 1.0, "+.3f"),
+            ("warp_variation_pa", "warp variation [kPa]", 1e-3, "+.2f"),
+            ("worst_imbalance", "worst axle imbalance [%]", 100.0, "+.2f"),
+        )
+        pred = self.prediction
+        force = pred.get("reference_force_n", float("nan")) / 1e3
+        for key, label, scale, spec in labels:
+            before = pred["before"][key]["value"] * scale
+            after = pred["after"][key]["value"] * scale
+            rows.append(
+                {
+                    "quantity": f"{label} at {force:g} kN",
+                    "value": f"{before:{spec}} -> {after:{spec}}",
+                }
+            )
+        return repr_html(f"lvsim advice: {self.recommendation}", rows, self.reason)
+
     @property
     def rods_after_mm(self) -> np.ndarray:
         """Estimated rod offsets after the change [mm]."""

@@ -158,6 +158,43 @@ class ToleranceResult:
     search: pd.DataFrame | None
     out_dir: Path | None
 
+    def _repr_html_(self) -> str:
+        """Notebook view: quantiles, limits and exceedance from the stored summary (no rerun)."""
+        from lvsim.report import repr_html
+
+        s = self.summary
+        rows = []
+        for key, label, scale, limit, p in (
+            (
+                "worst_imbalance",
+                "worst axle imbalance [%]",
+                100.0,
+                "imbalance_limit",
+                "p_exceed_imbalance",
+            ),
+            ("warp_variation_pa", "|warp variation| [kPa]", 1e-3, None, None),
+            ("max_unloading", "dQ/Q0 [-]", 1.0, "unloading_limit", "p_exceed_unloading"),
+        ):
+            q = s[key]
+            value = ", ".join(
+                f"{k} {'n/a' if v is None else format(v * scale, '.3g')}" for k, v in q.items()
+            )
+            row = {"quantity": label, "value": value}
+            if limit is not None:
+                row["limit"] = f"{s[limit] * scale:g}"
+                row["verdict"] = "n/a" if s[p] is None else f"P(exceed) {s[p]:.3f}"
+            rows.append(row)
+        if "tolerance_99_mm" in s:
+            t99 = s["tolerance_99_mm"]
+            rows.append(
+                {
+                    "quantity": "tolerance for 99 %",
+                    "value": "n/a" if t99 is None else f"+-{t99:.3f} mm",
+                }
+            )
+        title = f"lvsim tolerance: {s['n_ok']} of {s['n_cases']} cases ok"
+        return repr_html(title, rows)
+
 
 def run_tolerance(
     rod_tolerance_mm: float,
