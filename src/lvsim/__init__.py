@@ -11,14 +11,36 @@ Pipeline: vehicle parameters -> scenario -> simulate -> Result.
 
 __version__ = "0.2.0"
 
-from lvsim.advice import Advice, AdviceError, AdviceSettings, advise  # noqa: E402
 from lvsim.params import Vehicle, VehicleError  # noqa: E402
 from lvsim.results import Result  # noqa: E402
-from lvsim.rod_estimate import RestObservation, RodEstimate, estimate_rods  # noqa: E402
 from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError  # noqa: E402
 from lvsim.simulation import SimulationError, SolverOptions, simulate  # noqa: E402
-from lvsim.tolerance import ToleranceResult, run_tolerance  # noqa: E402
 from lvsim.track import CurvePassage, SpeedProfile, Track, TwistTest  # noqa: E402
+
+# the workshop tools load on first use (they pull in pandas and scipy.optimize)
+_LAZY = {
+    "Advice": "lvsim.advice",
+    "AdviceError": "lvsim.advice",
+    "AdviceSettings": "lvsim.advice",
+    "advise": "lvsim.advice",
+    "RestObservation": "lvsim.rod_estimate",
+    "RodEstimate": "lvsim.rod_estimate",
+    "estimate_rods": "lvsim.rod_estimate",
+    "ToleranceResult": "lvsim.tolerance",
+    "run_tolerance": "lvsim.tolerance",
+}
+
+
+def __getattr__(name: str):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'lvsim' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "Advice",
