@@ -41,6 +41,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from lvsim.cli import app
+from lvsim.daq import BINARY_FORMATS
 
 runner = CliRunner()
 
@@ -344,6 +345,13 @@ def _nan_in_table(df: pd.DataFrame) -> str | None:
     return None
 
 
+def _daq_format(path: Path) -> str:
+    """The record format lvsim reads the file as, by its content."""
+    from lvsim.daq import sniff_format
+
+    return sniff_format(path)
+
+
 def nan_in_file(path: Path, *, nan_ok_csv: bool = False) -> str | None:
     """A description of the first NaN in a written JSON, TOML, CSV or Parquet file."""
     suffix = path.suffix.lower()
@@ -357,6 +365,18 @@ def nan_in_file(path: Path, *, nan_ok_csv: bool = False) -> str | None:
         return _nan_in_obj(tomllib.loads(path.read_text("utf-8")))
     if suffix == ".parquet":
         return _nan_in_table(pd.read_parquet(path))
+    if suffix == ".csv" and _daq_format(path) in BINARY_FORMATS:
+        # `synth --format mf4 --out rec.csv` writes what was asked into that name:
+        # check the channels by the file's content, as lvsim reads it
+        from lvsim.daq import read_channels
+
+        if nan_ok_csv:
+            return None
+        for ch in read_channels(path):
+            values = np.asarray(ch.values)
+            if values.dtype.kind in "fc" and np.isnan(values).any():
+                return f"NaN in channel {ch.name!r}"
+        return None
     if suffix == ".csv":
         text = path.read_text("utf-8")
         for line in text.splitlines():
