@@ -73,3 +73,19 @@ def test_the_api_bounds_the_output_rows_before_any_work():
         lvsim.simulate(
             None, LateralLoadTest(duration=30000.0), options=SolverOptions(output_step=0.01)
         )
+
+
+def test_a_result_leaves_no_reference_cycle():
+    """The solution view is not a cycle: a finished case's arrays go with its last reference
+    (a cycle kept every sweep worker's results until the cyclic collector ran)."""
+    import gc
+
+    res = lvsim.simulate(None, LateralLoadTest(duration=30.0, end_window=5.0), (4.9, 0, 0, 4.9))
+    res.summary()
+    gc.collect()
+    gc.disable()
+    try:
+        del res
+        assert gc.collect() == 0
+    finally:
+        gc.enable()

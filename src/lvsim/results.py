@@ -86,26 +86,32 @@ class Result:
     solution_valves: np.ndarray | None = field(default=None, repr=False)
     solution_drive: np.ndarray | None = field(default=None, repr=False)
 
-    @cached_property
+    @property
     def on_solution(self) -> Result:
         """This run on the solver's own points (see ``solution_time``); itself without them.
 
         Every summary value is taken from it, so a summary is the same for any
-        output step.
+        output step. The view is made once and kept (not a reference to itself:
+        a result without a solution returns itself uncached, so no reference
+        cycle holds its arrays after use).
         """
         if self.solution_time is None:
             return self
-        return dataclasses.replace(
-            self,
-            time=self.solution_time,
-            states=self.solution_states,
-            valve_states=self.solution_valves,
-            drive=self.solution_drive,
-            solution_time=None,
-            solution_states=None,
-            solution_valves=None,
-            solution_drive=None,
-        )
+        view = self.__dict__.get("_solution_view")
+        if view is None:
+            view = dataclasses.replace(
+                self,
+                time=self.solution_time,
+                states=self.solution_states,
+                valve_states=self.solution_valves,
+                drive=self.solution_drive,
+                solution_time=None,
+                solution_states=None,
+                solution_valves=None,
+                solution_drive=None,
+            )
+            self.__dict__["_solution_view"] = view
+        return view
 
     # ------------------------------------------------------------------ channels
     @cached_property
