@@ -233,12 +233,6 @@ N_STATE4 = 4 * N_CSTATE
 
 
 @njit(cache=True)
-def flat_index(i: int, r: int) -> int:
-    """Index of local state r of corner i in the flat four-corner state."""
-    return 4 * r + i
-
-
-@njit(cache=True)
 def path_at(pt: np.ndarray, pd: np.ndarray, t: float, out: np.ndarray) -> None:
     """Heights H_i [m] (out[0:4]) and rates dH_i/dt [m/s] (out[4:8]) at time t.
 
@@ -315,13 +309,3 @@ def corners_time_derivative(y, par, valve, drv, ft, work) -> None:
         corner_jacobian(drv[i], yl, par[i * N_CPAR : (i + 1) * N_CPAR], valve[i], jl, dfdh)
         for r in range(N_CSTATE):
             ft[4 * r + i] = dfdh[r] * drv[4 + i]
-
-
-def to_flat(y4: np.ndarray) -> np.ndarray:
-    """(4, N_CSTATE) corner states -> flat four-corner state (N_STATE4,)."""
-    return np.ascontiguousarray(y4.T).reshape(-1)
-
-
-def from_flat(flat: np.ndarray, y4: np.ndarray) -> None:
-    """Flat four-corner state -> the (4, N_CSTATE) array ``y4`` (in place)."""
-    y4[:] = flat.reshape(N_CSTATE, 4).T

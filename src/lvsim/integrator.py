@@ -194,8 +194,7 @@ DENSE_H = np.array(
 )
 
 N_PROBE = 8  # sub-intervals of a step probed for a lever crossing
-MAX_STATE = car.N_STATE  # the largest model (scratch sizes)
-MAX_DYN = car.N_DYN
+MAX_DYN = car.N_DYN  # the largest model (scratch sizes)
 MAX_DRIVE = car.N_DRIVE
 N_STATS = 7  # accepted, rejected, rhs evaluations, Jacobians, lever crossings, LU, valve switches
 
