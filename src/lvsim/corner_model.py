@@ -280,8 +280,10 @@ def corners_rhs(y, par, valve, drv, f, work) -> int:
 
 
 @njit(cache=True)
-def corners_jacobian(y, par, valve, drv, jac, work) -> None:
-    """Analytic Jacobian (N_STATE4 x N_DYN4, block diagonal per corner) into ``jac``."""
+def corners_jacobian(y, par, valve, drv, jac, ft, work) -> None:
+    """Analytic Jacobian (N_STATE4 x N_DYN4, block diagonal per corner) into ``jac``, and
+    the time derivative through the prescribed heights, dF/dH dH/dt, into ``ft`` (flat):
+    both come from the one :func:`corner_jacobian` call per corner."""
     yl = work[0:N_CSTATE]
     jl = np.empty((N_CSTATE, N_CDYN))
     dfdh = np.empty(N_CSTATE)
@@ -293,19 +295,6 @@ def corners_jacobian(y, par, valve, drv, jac, work) -> None:
             yl[r] = y[4 * r + i]
         corner_jacobian(drv[i], yl, par[i * N_CPAR : (i + 1) * N_CPAR], valve[i], jl, dfdh)
         for r in range(N_CSTATE):
+            ft[4 * r + i] = dfdh[r] * drv[4 + i]
             for c in range(N_CDYN):
                 jac[4 * r + i, 4 * c + i] = jl[r, c]
-
-
-@njit(cache=True)
-def corners_time_derivative(y, par, valve, drv, ft, work) -> None:
-    """df/dt through the prescribed heights, dF/dH dH/dt, into ``ft`` (flat)."""
-    yl = work[0:N_CSTATE]
-    jl = np.empty((N_CSTATE, N_CDYN))
-    dfdh = np.empty(N_CSTATE)
-    for i in range(4):
-        for r in range(N_CSTATE):
-            yl[r] = y[4 * r + i]
-        corner_jacobian(drv[i], yl, par[i * N_CPAR : (i + 1) * N_CPAR], valve[i], jl, dfdh)
-        for r in range(N_CSTATE):
-            ft[4 * r + i] = dfdh[r] * drv[4 + i]

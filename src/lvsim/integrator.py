@@ -296,10 +296,10 @@ def _dead_time(kind, par, i):
 
 
 @njit(cache=True, inline="always")
-def _model_jacobian(kind, t, y, par, valve, drv, f0, fst, work, jac, atol, rtol, frozen, stats):
+def _model_jacobian(kind, t, y, par, valve, drv, f0, fst, ft, work, jac, atol, rtol, frozen, stats):
     """Jacobian of the dynamic columns into ``jac`` (all rows); returns the rhs code."""
     if kind == CORNERS:
-        cr.corners_jacobian(y, par, valve, drv, jac, work)
+        cr.corners_jacobian(y, par, valve, drv, jac, ft, work)  # ft as well
         return 0
     n = car.N_DYN
     ns = car.N_STATE
@@ -327,9 +327,7 @@ def _model_time_derivative(
     """Partial derivative of f with respect to time through the inputs, into ``ft``."""
     ns = model_sizes(kind)[1]
     if kind == CORNERS:
-        cr.path_at(pt, pd, t, drv)
-        cr.corners_time_derivative(y, par, valve, drv, ft, work)
-        return
+        return  # analytic, filled with the Jacobian taken at this step's start
     seats_move = car._drive_slope(pt, pd, t + 0.5 * h, drv_slope)
     if seats_move:
         delta_t = 1e-6
@@ -652,7 +650,7 @@ def _integrate(
         if analytic_jacobian or jac_age >= jac_every or jac_age < 0:
             _model_drive(kind, pt, pd, t, drv)
             flag = _model_jacobian(
-                kind, t, y, par, valve, drv, f0, fst, work, jac, atol, rtol, frozen, stats
+                kind, t, y, par, valve, drv, f0, fst, ft, work, jac, atol, rtol, frozen, stats
             )
             if flag != 0:
                 ok = False
