@@ -188,6 +188,7 @@ def test_air_column_rates_conserve_the_corners_air():
         dh01, dpsub = air_column_rates(m_lv, m_sub, area, p0, temp, gas, vsub)
         # air mass m = P0 A0 h01/(R T) + Psub V/(R T)
         dm = (p0 * area * dh01 + dpsub * vsub) / (gas * temp)
+        # 1e-12: round-off of the two rates' products (exact in real arithmetic)
         assert abs(dm - m_lv) <= 1e-12 * max(abs(m_lv), abs(m_sub))
         assert dpsub * m_sub <= 0.0  # the tank loses what it gives
 
@@ -215,4 +216,6 @@ def test_leveling_valve_flow_is_its_slope_functions_value_with_a_check_valve():
         fd = (
             leveling_valve_mass_flow(s, p + dp, *args) - leveling_valve_mass_flow(s, p - dp, *args)
         ) / (2 * dp)
+        # 1e-6: the central difference's truncation and round-off at dp = 1 Pa on a
+        # pressure of 4e5 Pa (the slopes are analytic)
         assert abs(slope - fd) <= 1e-6 * max(abs(fd), 1e-12)

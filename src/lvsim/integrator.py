@@ -848,7 +848,8 @@ def _integrate(
 # The kernel above is one source, inlined into one compiled entry point per
 # model with the model kind a constant: numba prunes the other model's branches
 # before compiling, so `lvsim run` never compiles the corners' code and the FMU
-# never the car's.
+# never the car's. The two argument lists are spelled out: numba cannot forward
+# *args into an inlined function.
 @njit(cache=True)
 def integrate_car(
     y,
