@@ -202,7 +202,7 @@ def bench_sweep_case(n_cases: int, reps: int, tmp: Path) -> dict:
     warm-up, files).
     """
     import lvsim
-    from lvsim.sweep import ROD_COLUMNS, SweepSettings, random_cases, run_sweep
+    from lvsim.studies.sweep import ROD_COLUMNS, SweepSettings, random_cases, run_sweep
 
     vehicle = lvsim.Vehicle.builtin("default")
     settings = SweepSettings()
@@ -263,7 +263,7 @@ def bench_sweep_case(n_cases: int, reps: int, tmp: Path) -> dict:
 
 
 def bench_table3(reps: int) -> dict:
-    from lvsim.sweep import run_sweep, table3_cases
+    from lvsim.studies.sweep import run_sweep, table3_cases
 
     cases = table3_cases()
     run_sweep(cases, workers=1)  # warm-up
@@ -287,7 +287,7 @@ def bench_accuracy(names: list[str], quick: bool) -> dict:
     the largest variation of the reference table.
     """
     import lvsim
-    from lvsim.sweep import table3_cases
+    from lvsim.studies.sweep import table3_cases
 
     rods = table3_cases()[["e1_mm", "e2_mm", "e3_mm", "e4_mm"]].to_numpy()
     if quick:
@@ -320,7 +320,7 @@ def bench_accuracy(names: list[str], quick: bool) -> dict:
 
 def bench_scaling(n_cases: int) -> dict:
     """Wall time of one random sweep on 1 and on 2 worker processes."""
-    from lvsim.sweep import random_cases, run_sweep
+    from lvsim.studies.sweep import random_cases, run_sweep
 
     run_sweep(random_cases(2, seed=1), workers=1)  # compile in this process
     wall = {}
@@ -434,7 +434,7 @@ def bench_measured_sweep(n_cases: int, tmp: Path) -> dict:
     """
     import pandas as pd
 
-    from lvsim.sweep import available_cores
+    from lvsim.studies.sweep import available_cores
 
     out_dir = tmp / f"sweep-{n_cases}"
     args = ["sweep", "--random", str(n_cases), "--seed", "3", "--out", str(out_dir), "--quiet"]

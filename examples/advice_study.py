@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 import lvsim
-from lvsim import synth
-from lvsim.advice import AdviceSettings, advise, rests_from_records
-from lvsim.rod_estimate import dead_zone_mm
+from lvsim.measured import synth
+from lvsim.studies.advice import AdviceSettings, advise, rests_from_records
+from lvsim.studies.rod_estimate import dead_zone_mm
 
 VEHICLE = lvsim.Vehicle.default()
 E_DIAG_TARGET_DEG = 0.15

@@ -1,7 +1,7 @@
 """Closed loop: a rigid car body on the host side carrying the four lvsim FMU corners.
 
 This is what a multibody code does with ``lvsim_suspension.fmu``, in a few lines:
-the host owns the car body (6 DOF, same body equations as ``lvsim.solver.rhs``:
+the host owns the car body (6 DOF, same body equations as ``lvsim.model.solver.rhs``:
 shear springs, lateral stoppers, displaced lever arms, gravity and the
 external lateral force), computes each air spring's total height H_i and its
 rate from the body motion, hands them to the FMU and gets the vertical forces
@@ -46,9 +46,9 @@ from pathlib import Path
 import numpy as np
 
 import lvsim
-from lvsim.corner import CornerModel
-from lvsim.physics import shear_spring_force, stopper_force
-from lvsim.results import window_mean
+from lvsim.model.corner import CornerModel
+from lvsim.model.physics import shear_spring_force, stopper_force
+from lvsim.output.results import window_mean
 
 
 # ---------------------------------------------------------------- host body
@@ -222,7 +222,7 @@ class FmuCorners:
 
 
 class ModelCorners:
-    """The same corners called in-process (lvsim.corner.CornerModel), without FMI."""
+    """The same corners called in-process (lvsim.model.corner.CornerModel), without FMI."""
 
     def __init__(self, vehicle: lvsim.Vehicle, rods_mm) -> None:
         self.model = CornerModel(vehicle, rods_mm)
@@ -418,7 +418,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dt", type=float, default=0.01, help="communication step [s]")
     parser.add_argument("--duration", type=float, default=200.0, help="simulated time [s]")
     parser.add_argument(
-        "--direct", action="store_true", help="call lvsim.corner in-process instead of the FMU"
+        "--direct",
+        action="store_true",
+        help="call lvsim.model.corner in-process instead of the FMU",
     )
     parser.add_argument(
         "--vehicle",

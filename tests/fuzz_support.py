@@ -41,7 +41,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from lvsim.cli import app
-from lvsim.daq import BINARY_FORMATS
+from lvsim.measured.daq import BINARY_FORMATS
 
 runner = CliRunner()
 
@@ -224,7 +224,7 @@ _ONE_PIXEL_PNG = _png(1, 1)
 @contextlib.contextmanager
 def fast_figures() -> Iterator[None]:
     """Build figures but skip rendering them to PNG (see the module docstring)."""
-    from lvsim import report
+    from lvsim.output import report
 
     original = report.figure_png
 
@@ -347,7 +347,7 @@ def _nan_in_table(df: pd.DataFrame) -> str | None:
 
 def _daq_format(path: Path) -> str:
     """The record format lvsim reads the file as, by its content."""
-    from lvsim.daq import sniff_format
+    from lvsim.measured.daq import sniff_format
 
     return sniff_format(path)
 
@@ -368,7 +368,7 @@ def nan_in_file(path: Path, *, nan_ok_csv: bool = False) -> str | None:
     if suffix == ".csv" and _daq_format(path) in BINARY_FORMATS:
         # `synth --format mf4 --out rec.csv` writes what was asked into that name:
         # check the channels by the file's content, as lvsim reads it
-        from lvsim.daq import read_channels
+        from lvsim.measured.daq import read_channels
 
         if nan_ok_csv:
             return None
@@ -418,7 +418,7 @@ def good_record_text() -> str:
 
 @functools.cache
 def good_vehicle_text() -> str:
-    from lvsim.params import Vehicle
+    from lvsim.model.params import Vehicle
 
     return Vehicle.default().to_toml()
 

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim import LateralLoadTest, SolverOptions, solver
+from lvsim import LateralLoadTest, SolverOptions
+from lvsim.model import solver
 
 from .conftest import TABLE3
 

@@ -13,10 +13,10 @@ import pytest
 from typer.testing import CliRunner
 
 import lvsim
-from lvsim import synth
-from lvsim.advice import AdviceSettings, advise
 from lvsim.cli import app
-from lvsim.rod_estimate import COMBINATIONS, RestObservation, dead_zone_mm, estimate_rods
+from lvsim.measured import synth
+from lvsim.studies.advice import AdviceSettings, advise
+from lvsim.studies.rod_estimate import COMBINATIONS, RestObservation, dead_zone_mm, estimate_rods
 
 FAST = AdviceSettings(n_samples=4, duration_s=130.0)
 SCENARIO = lvsim.LateralLoadTest(peak_force=20e3, duration=130.0)

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim import ForcePattern, LateralLoadTest, SolverOptions, solver
-from lvsim import wheel_loads as wl
+from lvsim import ForcePattern, LateralLoadTest, SolverOptions
 from lvsim.analysis import pearson_r, rod_angles_deg, rod_indicators, window_mean
-from lvsim.scenarios import DEFAULT_RATE, constant_rate_pattern, default_pattern
-from lvsim.track import CurvePassage, Track, TwistTest
+from lvsim.model import solver
+from lvsim.model import wheel_loads as wl
+from lvsim.scenarios.lateral_test import DEFAULT_RATE, constant_rate_pattern, default_pattern
+from lvsim.scenarios.track import CurvePassage, Track, TwistTest
 
 from .conftest import TABLE3
 
@@ -254,7 +255,7 @@ def test_peak_force_study_saturates_at_a_constant_rate():
 
 def test_correlations_of_the_car_as_built():
     """Table 3 and random rods: strong with e_diag, weak with e_LR, opposite signs."""
-    from lvsim.sweep import random_cases, run_sweep, table3_cases
+    from lvsim.studies.sweep import random_cases, run_sweep, table3_cases
 
     veh = lvsim.Vehicle.default()
     for cases in (table3_cases(), random_cases(150, seed=3)):

@@ -10,9 +10,9 @@ import pytest
 from typer.testing import CliRunner
 
 from lvsim.cli import app
-from lvsim.params import BUILTIN_VEHICLES, Vehicle
-from lvsim.scenarios import LateralLoadTest, constant_rate_pattern
-from lvsim.simulation import simulate
+from lvsim.model.params import BUILTIN_VEHICLES, Vehicle
+from lvsim.scenarios.lateral_test import LateralLoadTest, constant_rate_pattern
+from lvsim.scenarios.simulation import simulate
 
 runner = CliRunner()
 

@@ -18,9 +18,9 @@ from typer.testing import CliRunner
 
 from lvsim import limits
 from lvsim.cli import app
-from lvsim.fit import FitError, FitOptions, check_start_values, insensitive_parameters
-from lvsim.params import Vehicle, VehicleError
-from lvsim.scenarios import ForcePattern, ScenarioError, constant_rate_pattern
+from lvsim.measured.fit import FitError, FitOptions, check_start_values, insensitive_parameters
+from lvsim.model.params import Vehicle, VehicleError
+from lvsim.scenarios.lateral_test import ForcePattern, ScenarioError, constant_rate_pattern
 
 runner = CliRunner()
 NOT_UTF8 = b"\xff\xfe\xfa not utf-8 \xe9\n"
@@ -96,7 +96,7 @@ def test_run_duration_and_output_rows_are_bounded(args, fragments, tmp_path):
 def test_paper_needs_enough_cases_for_a_correlation_verdict(tmp_path):
     res = invoke("paper", "--quick", "--mc-cases", 2, "--out", tmp_path / "p")
     one_line_error(res, 2, "--mc-cases 2", str(limits.MIN_CORRELATION_CASES))
-    from lvsim import paper
+    from lvsim.studies import paper
 
     two = {f"bogie_{b}": {"r_e_diag": 1.0, "r_e_lr": 0.0, "n_cases": 2} for b in (1, 2)}
     finding = paper._finding_correlation("montecarlo", "2 random rod settings", two)

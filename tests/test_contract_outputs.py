@@ -17,7 +17,7 @@ import pytest
 from typer.testing import CliRunner
 
 from lvsim.cli import app
-from lvsim.output_files import MANIFEST, OutputFolder
+from lvsim.output.files import MANIFEST, OutputFolder
 
 runner = CliRunner()
 # short runs: 30 s of the default pattern (the force is on: a warning, which is fine here)
@@ -218,7 +218,7 @@ def test_interrupt_while_writing_leaves_old_results_and_no_temp_files(tmp_path, 
 
 
 def test_permission_denied_on_the_final_move_is_exit_1(tmp_path, monkeypatch):
-    import lvsim.output_files as of
+    import lvsim.output.files as of
 
     real = of.os.replace
 
@@ -235,7 +235,7 @@ def test_permission_denied_on_the_final_move_is_exit_1(tmp_path, monkeypatch):
 
 
 def test_failed_record_write_keeps_the_old_file(tmp_path, monkeypatch):
-    import lvsim.synth as synth
+    import lvsim.measured.synth as synth
 
     path = tmp_path / "rec.csv"
     path.write_text("old record\n")
@@ -260,7 +260,7 @@ def test_output_folder_api_refuses_a_file_and_names_the_option(tmp_path):
 
 
 def test_sweep_disk_full_is_exit_1_naming_the_file(tmp_path, monkeypatch):
-    import lvsim.sweep as sweep
+    import lvsim.studies.sweep as sweep
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")

@@ -1,6 +1,6 @@
 """The sub tank connection law of the corner model and its analytic slopes.
 
-- :func:`lvsim.physics.pneumatics.pipe_orifice_mass_flow_slopes` against central
+- :func:`lvsim.model.physics.pneumatics.pipe_orifice_mass_flow_slopes` against central
   finite differences of :func:`pipe_orifice_mass_flow`, over pressures on both
   sides of equality (linearised band, subsonic, choked), for R_lam = 0 and > 0;
 - with R_lam = 0 the law is the seed's nozzle, :func:`orifice_mass_flow`, exactly;
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim.corner import (
+from lvsim.model.corner import (
     C_H01,
     C_H2,
     C_PSUB,
@@ -29,7 +29,7 @@ from lvsim.corner import (
     corner_parameters,
     corner_rhs,
 )
-from lvsim.physics.pneumatics import (
+from lvsim.model.physics.pneumatics import (
     critical_pressure_ratio,
     orifice_mass_flow,
     orifice_mass_flow_slopes,

@@ -8,10 +8,10 @@ import pytest
 from typer.testing import CliRunner
 
 import lvsim
-from lvsim import solver
-from lvsim import wheel_loads as wl
 from lvsim.cli import app
-from lvsim.track import (
+from lvsim.model import solver
+from lvsim.model import wheel_loads as wl
+from lvsim.scenarios.track import (
     CurvePassage,
     SpeedProfile,
     Track,

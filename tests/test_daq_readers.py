@@ -1,8 +1,8 @@
 """Readers of DAQ record files (issue 16): TDMS, MDF4, MATLAB v5 / v7.3, HDF5.
 
 The files are written here with the real libraries, in the layout of the
-shared spec (module docstring of :mod:`lvsim.daq`), and read back through
-:func:`lvsim.measured.read_record`.
+shared spec (module docstring of :mod:`lvsim.measured.daq`), and read back through
+:func:`lvsim.measured.records.read_record`.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lvsim import daq
-from lvsim.measured import RecordError, read_record
+from lvsim.measured import daq
+from lvsim.measured.records import RecordError, read_record
 
 pytest.importorskip("nptdms")
 pytest.importorskip("asammdf")

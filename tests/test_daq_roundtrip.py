@@ -5,7 +5,7 @@ give the same ``records.parquet`` row through ``lvsim analyze``, with no
 mapping file (the units come from the channels' metadata). The writer-side
 tests open the files with the libraries themselves (nptdms, asammdf, scipy.io,
 h5py) and check the layout of docs/daq.md; the round trip needs the readers
-(lvsim.daq, lvsim.measured.read_record).
+(lvsim.measured.daq, lvsim.measured.records.read_record).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from lvsim import synth
 from lvsim.cli import app
-from lvsim.synth import (
+from lvsim.measured import synth
+from lvsim.measured.synth import (
     FORMATS,
     HEADERS,
     SensorModel,
@@ -314,7 +314,7 @@ def test_every_format_gives_the_csv_row(analysed, case, fmt):
 @pytest.mark.parametrize("case", CASES)
 @pytest.mark.parametrize("fmt", BINARY)
 def test_every_format_reads_like_the_csv(written, case, fmt):
-    from lvsim.measured import read_record
+    from lvsim.measured.records import read_record
 
     w = written[case]
     a = read_record(w["files"]["csv"])

@@ -26,8 +26,10 @@ from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
 import lvsim
-from lvsim import measured, paper, plots
-from lvsim.fit import plot_fit_overlay
+from lvsim.measured import records as measured
+from lvsim.measured.fit import plot_fit_overlay
+from lvsim.output import plots
+from lvsim.studies import paper
 
 UNIT = re.compile(r"\[[^\[\]]+\]")
 # A point on a legend's edge is not covered; the frame is 1 px wide.

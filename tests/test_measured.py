@@ -1,4 +1,4 @@
-"""Tests of lvsim.measured: reading measured records and their analysis.
+"""Tests of lvsim.measured.records: reading measured records and their analysis.
 
 Every record here is synthetic and written by the tests: a trapezoid lateral
 force, pressures whose dP per bogie follows the force and takes a known step
@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 from lvsim.analysis import rod_angles_deg, rod_indicators
-from lvsim.measured import (
+from lvsim.measured.records import (
     TABLE_COLUMNS,
     ColumnMapping,
     PhaseOptions,
@@ -632,7 +632,7 @@ def test_analyze_records_keeps_failures_and_correlates(tmp_path):
     assert np.allclose(ok["e_diag_deg"], [k["e_diag"] for k in known], atol=TOL_DEG)
     for k in range(4):
         assert np.allclose(ok[f"e{k + 1}_mm"], [kn["rods"][k] for kn in known], atol=TOL_MM)
-    from lvsim.measured import correlation_from_table
+    from lvsim.measured.records import correlation_from_table
 
     corr = correlation_from_table(table)
     # variation = +2000/-1800 Pa/deg * e_diag plus noise of a few Pa on

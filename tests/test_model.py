@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim import ForcePattern, LateralLoadTest, SolverOptions, solver
+from lvsim import ForcePattern, LateralLoadTest, SolverOptions
 from lvsim.analysis import window_mean
+from lvsim.model import solver
 
 DEAD_ZONE_DEG = 1.91
 

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim import ForcePattern, LateralLoadTest, SolverOptions, solver
+from lvsim import ForcePattern, LateralLoadTest, SolverOptions
 from lvsim.analysis import window_mean
-from lvsim.track import TwistTest
+from lvsim.model import solver
+from lvsim.scenarios.track import TwistTest
 
 STRONG_DIAGONAL = (4.9, -4.9, -4.9, 4.9)  # MODEL.md section 9, case 11
 

@@ -1,4 +1,4 @@
-"""Tests of lvsim.paper and `lvsim paper`: outputs, the computed comparison, the browser check.
+"""Tests of lvsim.studies.paper and `lvsim paper`: outputs, the comparison, the browser check.
 
 One quick study (``--quick``: 11 Table 3 cases, 40 Monte Carlo cases, 4 peak
 forces) is run once for the module through the command line; the tests read
@@ -21,7 +21,8 @@ from typer.testing import CliRunner
 
 from lvsim import Vehicle
 from lvsim.cli import app
-from lvsim.paper import (
+from lvsim.output.report import html_page, img_tag
+from lvsim.studies.paper import (
     PaperPlan,
     compare_with_paper,
     hysteresis_index,
@@ -29,8 +30,7 @@ from lvsim.paper import (
     run_paper_study,
     saturation_force,
 )
-from lvsim.report import html_page, img_tag
-from lvsim.sweep import correlation_of
+from lvsim.studies.sweep import correlation_of
 
 runner = CliRunner()
 FIGURES = (

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from lvsim.physics import (
+from lvsim.model.physics import (
     air_spring_force,
     air_spring_pressure,
     critical_pressure_ratio,
@@ -17,7 +17,7 @@ from lvsim.physics import (
     stopper_force,
     stopper_limit,
 )
-from lvsim.physics.pneumatics import orifice_mass_flow_slopes
+from lvsim.model.physics.pneumatics import orifice_mass_flow_slopes
 
 R, T0, KAPPA, BAND = 287.05, 293.15, 1.4, 1e-5
 
@@ -154,7 +154,7 @@ def test_lever_and_dead_zone():
 
 def test_pipe_orifice_flow_limits():
     """Laminar resistance in series with the nozzle: seed law at R = 0, 1/R conductance at 0."""
-    from lvsim.physics.pneumatics import orifice_mass_flow, pipe_orifice_mass_flow
+    from lvsim.model.physics.pneumatics import orifice_mass_flow, pipe_orifice_mass_flow
 
     args = (293.15, 287.05, 1.4, 1e-5)
     p_up = 370e3
@@ -181,7 +181,7 @@ def test_pipe_orifice_flow_limits():
 
 def test_air_column_rates_conserve_the_corners_air():
     """Spring plus sub tank gain exactly the valve's flow; the sub tank flow only moves air."""
-    from lvsim.physics.air_spring import air_column_rates
+    from lvsim.model.physics.air_spring import air_column_rates
 
     area, p0, temp, gas, vsub = 0.25, 101325.0, 293.15, 287.05, 0.04
     for m_lv, m_sub in ((0.0, 1e-3), (2e-3, -5e-4), (-1e-3, 0.0)):
@@ -194,7 +194,7 @@ def test_air_column_rates_conserve_the_corners_air():
 
 
 def test_leveling_valve_flow_is_its_slope_functions_value_with_a_check_valve():
-    from lvsim.physics.pneumatics import (
+    from lvsim.model.physics.pneumatics import (
         leveling_valve_mass_flow,
         leveling_valve_mass_flow_slopes,
         orifice_mass_flow,

@@ -1,9 +1,9 @@
-"""Tests of the report pages, their first screen and their PDF print (lvsim.report).
+"""Tests of the report pages, their first screen and their PDF print (lvsim.output.report).
 
 One quick paper study (``--quick --pdf --svg``) is run for the module through
 the command line; the tests read what it wrote. The analysis report is made
 from a few synthetic records (no simulation). The browser tests need headless
-Chromium (found as ``--pdf`` finds it, :func:`lvsim.report.find_chromium`).
+Chromium (found as ``--pdf`` finds it, :func:`lvsim.output.report.find_chromium`).
 
 How "no figure cut across pages" is checked: the PDF is read object by object
 (:func:`pdf_images`), each page's content stream is followed (``q``/``Q``,
@@ -30,7 +30,7 @@ from typer.testing import CliRunner
 
 from lvsim import __version__
 from lvsim.cli import app
-from lvsim.report import (
+from lvsim.output.report import (
     CHROMIUM_MISSING,
     RawHtml,
     ReportFigure,

@@ -1,7 +1,7 @@
 """Results that show themselves in a notebook: ``_repr_html_`` and ``Result.plot``.
 
 The reprs format numbers that are already there: with every way to simulate
-patched to raise (``lvsim.simulate``, ``lvsim.simulation.simulate``, the
+patched to raise (``lvsim.simulate``, ``lvsim.scenarios.simulation.simulate``, the
 integrator kernel, ``run_sweep``), they still produce their HTML, and it holds
 the same numbers as ``Result.summary()`` / the sweep table.
 """
@@ -17,8 +17,10 @@ import pytest
 from matplotlib.figure import Figure
 
 import lvsim
-from lvsim import integrator, simulation, sweep
-from lvsim.sweep import SweepResult
+from lvsim.model import integrator
+from lvsim.scenarios import simulation
+from lvsim.studies import sweep
+from lvsim.studies.sweep import SweepResult
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +132,7 @@ def test_sweep_repr_from_the_stored_table(no_simulation):
 
 @pytest.fixture(scope="module")
 def advice():
-    from lvsim.advice import AdviceSettings, advise
+    from lvsim.studies.advice import AdviceSettings, advise
 
     return advise(
         lvsim.Vehicle.default(),
@@ -141,7 +143,7 @@ def advice():
 
 @pytest.fixture(scope="module")
 def tolerance_result():
-    from lvsim.tolerance import run_tolerance
+    from lvsim.studies.tolerance import run_tolerance
 
     return run_tolerance(2.0, 3, vehicle=lvsim.Vehicle.default(), seed=1, workers=1, duration=130.0)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim import integrator, solver
+from lvsim.model import integrator, solver
 
 
 def _jacobian(vehicle, valve, y):

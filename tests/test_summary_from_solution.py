@@ -7,7 +7,7 @@ import lvsim
 from lvsim import LateralLoadTest, SolverOptions
 from lvsim.analysis import window_mean
 from lvsim.limits import MAX_OUTPUT_ROWS
-from lvsim.scenarios import ScenarioError
+from lvsim.scenarios.lateral_test import ScenarioError
 
 KEYS = (
     "max_roll_deg",
@@ -40,7 +40,9 @@ def test_summary_does_not_depend_on_the_output_step(name):
             assert other[key] == first[key], key
     # and the peaks see between the samples: at least the largest sample
     coarse = runs[2]
-    assert first["max_roll_deg"] >= np.degrees(np.max(np.abs(coarse.states[:, lvsim.solver.IROLL])))
+    assert first["max_roll_deg"] >= np.degrees(
+        np.max(np.abs(coarse.states[:, lvsim.model.solver.IROLL]))
+    )
     assert np.array_equal(runs[0].variation(), coarse.variation())
 
 

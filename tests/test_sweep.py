@@ -1,4 +1,4 @@
-"""Tests of lvsim.sweep and `lvsim sweep`: case tables, backends, failures, resume, kill.
+"""Tests of lvsim.studies.sweep and `lvsim sweep`: case tables, backends, failures, resume, kill.
 
 Most runs here are shortened to 130 s (the default pattern is back at 0 N at
 115 s, so the end window 120-130 s is still after unloading): the sweep
@@ -24,7 +24,7 @@ from typer.testing import CliRunner
 import lvsim
 from lvsim.analysis import correlation_summary
 from lvsim.cli import app
-from lvsim.sweep import (
+from lvsim.studies.sweep import (
     OUTPUT_COLUMNS,
     ROD_COLUMNS,
     SweepError,

@@ -1,6 +1,6 @@
 """Synthetic records, their analysis, calibration, and the analyze/synth/fit commands.
 
-A synthetic record is the model seen through noisy sensors (lvsim.synth); the
+A synthetic record is the model seen through noisy sensors (lvsim.measured.synth); the
 truth it was made from is known, so the analysis of measured records and the
 calibration can be checked against it end to end.
 """
@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 
 import lvsim
 from lvsim.cli import app
-from lvsim.fit import (
+from lvsim.measured.fit import (
     FitError,
     FitOptions,
     bin_means,
@@ -26,15 +26,15 @@ from lvsim.fit import (
     force_pattern_from_record,
     resolve_parameters,
 )
-from lvsim.measured import analyze_record, read_record
-from lvsim.scenarios import ForcePattern
-from lvsim.synth import (
+from lvsim.measured.records import analyze_record, read_record
+from lvsim.measured.synth import (
     HEADERS,
     SensorModel,
     read_truth,
     synthesize_record,
     write_record,
 )
+from lvsim.scenarios.lateral_test import ForcePattern
 
 runner = CliRunner()
 

@@ -13,8 +13,8 @@ import pytest
 from typer.testing import CliRunner
 
 from lvsim.cli import app
-from lvsim.sweep import SweepSettings, run_sweep
-from lvsim.tolerance import run_tolerance, tolerance_cases, tolerance_summary
+from lvsim.studies.sweep import SweepSettings, run_sweep
+from lvsim.studies.tolerance import run_tolerance, tolerance_cases, tolerance_summary
 
 runner = CliRunner()
 

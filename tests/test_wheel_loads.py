@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim import LateralLoadTest, solver
-from lvsim import wheel_loads as wl
-from lvsim.track import CurvePassage, Track, TwistTest
+from lvsim import LateralLoadTest
+from lvsim.model import solver
+from lvsim.model import wheel_loads as wl
+from lvsim.scenarios.track import CurvePassage, Track, TwistTest
 
 
 @pytest.fixture(scope="module")

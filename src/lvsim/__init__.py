@@ -11,23 +11,23 @@ Pipeline: vehicle parameters -> scenario -> simulate -> Result.
 
 __version__ = "0.2.0"
 
-from lvsim.params import Vehicle, VehicleError  # noqa: E402
-from lvsim.results import Result  # noqa: E402
-from lvsim.scenarios import ForcePattern, LateralLoadTest, ScenarioError  # noqa: E402
-from lvsim.simulation import SimulationError, SolverOptions, simulate  # noqa: E402
-from lvsim.track import CurvePassage, SpeedProfile, Track, TwistTest  # noqa: E402
+from lvsim.model.params import Vehicle, VehicleError  # noqa: E402
+from lvsim.output.results import Result  # noqa: E402
+from lvsim.scenarios.lateral_test import ForcePattern, LateralLoadTest, ScenarioError  # noqa: E402
+from lvsim.scenarios.simulation import SimulationError, SolverOptions, simulate  # noqa: E402
+from lvsim.scenarios.track import CurvePassage, SpeedProfile, Track, TwistTest  # noqa: E402
 
 # the workshop tools load on first use (they pull in pandas and scipy.optimize)
 _LAZY = {
-    "Advice": "lvsim.advice",
-    "AdviceError": "lvsim.advice",
-    "AdviceSettings": "lvsim.advice",
-    "advise": "lvsim.advice",
-    "RestObservation": "lvsim.rod_estimate",
-    "RodEstimate": "lvsim.rod_estimate",
-    "estimate_rods": "lvsim.rod_estimate",
-    "ToleranceResult": "lvsim.tolerance",
-    "run_tolerance": "lvsim.tolerance",
+    "Advice": "lvsim.studies.advice",
+    "AdviceError": "lvsim.studies.advice",
+    "AdviceSettings": "lvsim.studies.advice",
+    "advise": "lvsim.studies.advice",
+    "RestObservation": "lvsim.studies.rod_estimate",
+    "RodEstimate": "lvsim.studies.rod_estimate",
+    "estimate_rods": "lvsim.studies.rod_estimate",
+    "ToleranceResult": "lvsim.studies.tolerance",
+    "run_tolerance": "lvsim.studies.tolerance",
 }
 
 

@@ -34,8 +34,8 @@ from xml.etree import ElementTree as ET
 
 import lvsim
 from lvsim.fmu import slave
-from lvsim.params import Vehicle
-from lvsim.simulation import validate_rods
+from lvsim.model.params import Vehicle
+from lvsim.scenarios.simulation import validate_rods
 
 __all__ = ["FmuBuildError", "build_fmu", "variable_units"]
 
@@ -102,7 +102,7 @@ def build_fmu(
         Vehicle whose air spring, sub tank, pneumatics and leveling valve data
         become the start values of the FMU parameters; the static load of each
         corner starts at m g/4. A name or path is read with
-        :meth:`lvsim.params.Vehicle.load`: a built-in vehicle (``"default"``,
+        :meth:`lvsim.model.params.Vehicle.load`: a built-in vehicle (``"default"``,
         ``"seed"``) or a vehicle TOML file. None: the built-in ``default``.
         Only the values the corners use become FMU parameters
         (:func:`lvsim.fmu.slave.vehicle_parameters`); the rest, including the
@@ -122,7 +122,7 @@ def build_fmu(
     ------
     FmuBuildError
         pythonfmu is missing or failed, or ``out`` does not end in ``.fmu``.
-    lvsim.params.VehicleError
+    lvsim.model.params.VehicleError
         ``vehicle`` names no built-in vehicle and no readable, valid vehicle file.
     """
     try:

@@ -1,0 +1,300 @@
+"""``lvsim advise`` and ``lvsim tolerance``: rod adjustment advice and rod tolerances.
+
+Registered into :data:`lvsim.cli.main.app` when :mod:`lvsim.cli` is imported.
+Exit codes as every command: 0 success, 2 invalid input (one line naming it),
+1 a failed simulation or write.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from lvsim.cli.main import (
+    EXIT_FAILED,
+    InputError,
+    OverwriteOpt,
+    VehicleOpt,
+    _fail,
+    _in_range,
+    app,
+    handle_errors,
+    load_vehicle,
+)
+from lvsim.output.files import OutputFolder, write_error_message
+
+__all__ = ["advise_cmd", "parse_four", "tolerance_cmd"]
+
+
+def parse_four(option: str, text: str, what: str) -> tuple[float, float, float, float]:
+    """Parse ``A,B,C,D`` [mm] of ``option``: four finite numbers, one line errors."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 4:
+        raise InputError(
+            f"{option} {text!r}: give four comma-separated {what} in mm (1 bogie 1 left, "
+            f"2 bogie 1 right, 3 bogie 2 left, 4 bogie 2 right), got {len(parts)}"
+        )
+    values = []
+    for i, p in enumerate(parts, start=1):
+        try:
+            v = float(p)
+        except ValueError:
+            raise InputError(f"{option}: value {i} = {p!r} is not a number (mm)") from None
+        if not math.isfinite(v):
+            raise InputError(f"{option}: value {i} = {p!r} is not a finite number (mm)")
+        values.append(v)
+    return tuple(values)  # type: ignore[return-value]
+
+
+@app.command("advise")
+@handle_errors
+def advise_cmd(
+    records: Annotated[
+        list[Path] | None,
+        typer.Argument(help="stationary-test records (the `lvsim analyze` reader)"),
+    ] = None,
+    out: Annotated[str, typer.Option("--out", help="output folder")] = "lvsim-advice",
+    map_file: Annotated[
+        Path | None, typer.Option("--map", help="TOML mapping file for the records")
+    ] = None,
+    levers: Annotated[
+        str | None,
+        typer.Option(
+            "--levers", help="lever tip readings at rest L1,L2,L3,L4 [mm], > 0: corner high"
+        ),
+    ] = None,
+    heights: Annotated[
+        str | None,
+        typer.Option(
+            "--heights", help="body corner heights above the rail against nominal Z1..Z4 [mm]"
+        ),
+    ] = None,
+    rods: Annotated[
+        str | None,
+        typer.Option("--rods", help="known rod offsets E1..E4 [mm], > 0: longer rod"),
+    ] = None,
+    vehicle: VehicleOpt = None,
+    pitch: Annotated[
+        float, typer.Option("--pitch", help="turnbuckle thread pitch [mm per turn]")
+    ] = 1.5,
+    max_change: Annotated[
+        float, typer.Option("--max-change", help="largest change of one rod [mm]")
+    ] = 10.0,
+    margin: Annotated[
+        float, typer.Option("--margin", help="lever margin from the dead zone's edge [mm]")
+    ] = 1.0,
+    samples: Annotated[
+        int, typer.Option("--samples", help="Monte Carlo draws over the estimate")
+    ] = 16,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the Monte Carlo")] = 0,
+    workers: Annotated[
+        int, typer.Option("--workers", help="local processes for the simulations")
+    ] = 1,
+    duration: Annotated[
+        float | None,
+        typer.Option("--duration", help="simulated time of each model case [s] (default 200)"),
+    ] = None,
+    overwrite: OverwriteOpt = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Which LV rod to turn, by how much: writes DIR/advice.json and DIR/advice.html.
+
+    Inputs (any of): RECORD... (stationary-test records), --levers (and
+    --heights) measured at rest, --rods when the offsets are known. The rods
+    are estimated with their uncertainty and what the inputs do not identify
+    is reported (levers alone: only the warp e1 - e2 - e3 + e4). The change
+    minimises the model's warp variation over 5-30 kN, keeps the mean ride
+    height and every lever inside the dead zone with --margin; a car already
+    within the targets gets `none`.
+    """
+    from lvsim.studies.advice import AdviceError, AdviceSettings, advise
+    from lvsim.studies.rod_estimate import RodEstimateError
+    from lvsim.studies.sweep import SweepError
+
+    if not records and levers is None and heights is None and rods is None:
+        raise InputError("give records, --levers (with --heights) or --rods")
+    _in_range("--pitch", pitch, "mm", 0.0, 20.0, lower_open=True)
+    _in_range("--max-change", max_change, "mm", 0.0, 50.0, lower_open=True)
+    _in_range("--margin", margin, "mm", 0.0, 4.9)
+    if not 2 <= samples <= 10_000:
+        raise InputError(f"--samples {samples}: must be 2 to 10000")
+    if seed < 0:
+        raise InputError(f"--seed {seed}: must be >= 0")
+    if workers < 1:
+        raise InputError(f"--workers {workers}: must be >= 1")
+    if duration is not None:
+        _in_range("--duration", duration, "s", 0.0, 36000.0, lower_open=True)
+    lv = None if levers is None else parse_four("--levers", levers, "lever readings")
+    hz = None if heights is None else parse_four("--heights", heights, "corner heights")
+    rd = None if rods is None else parse_four("--rods", rods, "rod offsets")
+    if rd is not None and max(abs(x) for x in rd) > 100.0:
+        raise InputError(f"--rods {rods!r}: offsets beyond +-100 mm are not LV rod offsets")
+    veh = load_vehicle(vehicle)
+    folder = OutputFolder(out, "advise", overwrite=overwrite)
+    try:
+        settings = AdviceSettings(
+            pitch_mm=pitch,
+            max_change_mm=max_change,
+            margin_mm=margin,
+            n_samples=samples,
+            seed=seed,
+            duration_s=duration,
+        )
+        result = advise(
+            veh,
+            records=list(records or []),
+            mapping=map_file,
+            levers_mm=lv,
+            heights_mm=hz,
+            rods_mm=rd,
+            settings=settings,
+            workers=workers,
+        )
+    except (AdviceError, RodEstimateError, SweepError) as exc:
+        raise InputError(str(exc)) from None
+    with folder.staging() as stage:
+        result.write(stage)
+    if not quiet:
+        _print_advice(result, folder.path)
+
+
+def _print_advice(advice, out: Path) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    from lvsim.output.advice_report import fitter_table, prediction_table
+
+    console = Console()
+    console.print(f"[bold]{advice.recommendation.upper()}[/bold]: {escape(advice.reason)}")
+    for title, frame in (
+        (f"rod changes (pitch {advice.settings.pitch_mm:g} mm/turn)", fitter_table(advice)),
+        (
+            f"prediction at {advice.settings.reference_force_n / 1e3:g} kN (model, 90 % bands)",
+            prediction_table(advice),
+        ),
+    ):
+        table = Table(title=title)
+        for col in frame.columns:
+            table.add_column(escape(str(col)), justify="right")
+        for row in frame.itertuples(index=False):
+            table.add_row(*(escape(str(x)) for x in row))
+        console.print(table)
+    est = advice.to_dict()["estimate"]
+    if est["not_identified"]:
+        console.print(escape("not identified by the inputs: " + "; ".join(est["not_identified"])))
+    for note in advice.notes:
+        console.print(escape(f"note: {note}"))
+    console.print(f"written: {out / 'advice.json'}, {out / 'advice.html'}")
+
+
+@app.command("tolerance")
+@handle_errors
+def tolerance_cmd(
+    rod_tolerance: Annotated[
+        float,
+        typer.Option("--rod-tolerance", help="each rod set within +-MM (normal: MM = 2 sigma)"),
+    ],
+    out: Annotated[str, typer.Option("--out", help="output folder")] = "lvsim-tolerance",
+    cases: Annotated[int, typer.Option("--cases", help="random rod sets")] = 200,
+    peak_force: Annotated[
+        float, typer.Option("--peak-force", help="peak lateral force of every case [N]")
+    ] = 20000.0,
+    distribution: Annotated[
+        str, typer.Option("--distribution", help="uniform (+-MM) or normal (MM = 2 sigma)")
+    ] = "uniform",
+    find: Annotated[
+        bool,
+        typer.Option(
+            "--find",
+            help="also find the tolerance that keeps the imbalance below its limit "
+            "with 99 % probability",
+        ),
+    ] = False,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the random rod sets")] = 0,
+    vehicle: VehicleOpt = None,
+    rate: Annotated[
+        float | None,
+        typer.Option("--rate", "--load-rate", help="constant loading rate [N/s]"),
+    ] = None,
+    duration: Annotated[
+        float | None, typer.Option("--duration", help="simulated time of each case [s]")
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="local worker processes (default: all cores)")
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", "--dask", help="run on a Dask cluster: scheduler tcp://host:port"
+        ),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="continue in --out: compute only missing cases")
+    ] = False,
+    overwrite: OverwriteOpt = False,
+    chunk_size: Annotated[
+        int | None, typer.Option("--chunk-size", help="cases per task (default: automatic)")
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress bar, no summary")] = False,
+) -> None:
+    """Rod tolerances: the wheel load imbalance, warp variation and dQ/Q0 of random rods.
+
+    Writes DIR/tolerance.json (quantiles, p_exceed_imbalance, with --find
+    tolerance_99_mm), DIR/cases.parquet (the sweep's table) and
+    DIR/tolerance.png. Runs on the sweep machinery: --workers, --scheduler
+    (Dask), --resume.
+    """
+    from lvsim.studies import sweep, tolerance
+
+    _in_range("--rod-tolerance", rod_tolerance, "mm", 0.0, 50.0, lower_open=True)
+    if not 1 <= cases <= 100_000:
+        raise InputError(f"--cases {cases}: must be 1 to 100000")
+    _in_range("--peak-force", peak_force, "N", -1e6, 1e6)
+    if distribution not in tolerance.DISTRIBUTIONS:
+        raise InputError(
+            f"--distribution {distribution!r}: allowed {', '.join(tolerance.DISTRIBUTIONS)}"
+        )
+    if seed < 0:
+        raise InputError(f"--seed {seed}: must be >= 0")
+    if workers is not None and scheduler is not None:
+        raise InputError("--workers and --scheduler exclude each other: local or Dask, not both")
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers {workers}: must be >= 1")
+    if rate is not None:
+        _in_range("--rate", rate, "N/s", 0.0, 1e7, lower_open=True)
+    if duration is not None:
+        _in_range("--duration", duration, "s", 0.0, 36000.0, lower_open=True)
+    veh = load_vehicle(vehicle)
+    folder = OutputFolder(out, "tolerance", overwrite=overwrite, own_results_ok=True)
+    try:
+        result = tolerance.run_tolerance(
+            rod_tolerance,
+            cases,
+            vehicle=veh,
+            peak_force=peak_force,
+            distribution=distribution,
+            seed=seed,
+            find=find,
+            out_dir=folder.path,
+            workers=workers,
+            scheduler=scheduler,
+            resume=resume,
+            overwrite=overwrite,
+            chunk_size=chunk_size,
+            progress=not quiet,
+            rate=rate,
+            duration=duration,
+        )
+    except (sweep.SweepError, tolerance.ToleranceError) as exc:
+        raise InputError(str(exc)) from None
+    except sweep.SweepRunError as exc:
+        _fail(str(exc), EXIT_FAILED)
+    except OSError as exc:
+        _fail(write_error_message(exc, folder.path), EXIT_FAILED)
+    folder.record(tolerance.TOLERANCE_OUTPUTS)
+    if not quiet:
+        tolerance.print_summary(result)

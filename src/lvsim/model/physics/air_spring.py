@@ -1,0 +1,79 @@
+"""Air spring with laminated rubber in series (seed Eq. 1 and Eq. 3).
+
+The air spring is a cylinder of pressurised area A0 holding an isothermal air
+column of height h1 = H - h2, where H is the total height (air spring plus
+laminated rubber) and h2 the laminated rubber height. The air mass is carried
+as h01, the height the same air would have at atmospheric pressure P0:
+m = P0 A0 h01 / (R T0).
+"""
+
+from numba import njit
+
+
+@njit(cache=True)
+def air_spring_pressure(no_load_height: float, air_column_height: float, p_atm: float) -> float:
+    """Absolute air spring pressure p = P0 h01 / h1 [Pa] (isothermal, Boyle).
+
+    Parameters
+    ----------
+    no_load_height : float
+        h01, air column height at atmospheric pressure [m] (measures air mass).
+    air_column_height : float
+        h1 = H - h2, current air column height [m].
+    p_atm : float
+        Atmospheric pressure P0 [Pa].
+    """
+    return p_atm * no_load_height / air_column_height
+
+
+@njit(cache=True)
+def air_spring_force(
+    no_load_height: float, air_column_height: float, area: float, p_atm: float
+) -> float:
+    """Vertical (gauge) air spring force F = A0 P0 (h01/h1 - 1) [N].
+
+    This is seed Eq. 1, A0 P0 h01/(F + A0 P0) = h1, solved for F.
+    """
+    return area * p_atm * (no_load_height / air_column_height - 1.0)
+
+
+@njit(cache=True)
+def rubber_height_rate(
+    rubber_height: float, force: float, stiffness: float, damping: float, free_height: float
+) -> float:
+    """Rate of the laminated rubber height dh2/dt [m/s].
+
+    The rubber carries the air spring force in series:
+    F = k (h02 - h2) - c dh2/dt, hence dh2/dt = (k (h02 - h2) - F) / c.
+    """
+    return (stiffness * (free_height - rubber_height) - force) / damping
+
+
+@njit(cache=True)
+def air_mass(
+    no_load_height: float, area: float, p_atm: float, temperature: float, gas_constant: float
+) -> float:
+    """Air mass in the air spring m = P0 A0 h01 / (R T0) [kg]."""
+    return p_atm * area * no_load_height / (gas_constant * temperature)
+
+
+@njit(cache=True)
+def air_column_rates(
+    valve_flow: float,
+    sub_tank_flow: float,
+    area: float,
+    p_atm: float,
+    temperature: float,
+    gas_constant: float,
+    sub_tank_volume: float,
+):
+    """Rates of the air states of one corner (seed Eq. 3), (dh01/dt [m/s], dPsub/dt [Pa/s]).
+
+    The air spring gains the valve's and the sub tank's flows,
+    dh01/dt = R T0/(A0 P0) (mdot_LV + mdot_sub) (h01 measures the air mass,
+    m = P0 A0 h01/(R T0)); the sub tank (isothermal, volume V_sub) loses its
+    flow, dPsub/dt = -R T0/V_sub mdot_sub. One implementation for the car
+    (:func:`lvsim.model.solver.rhs`) and the corners (:func:`lvsim.model.corner_model.corner_rhs`).
+    """
+    rt = gas_constant * temperature
+    return rt / (area * p_atm) * (valve_flow + sub_tank_flow), -rt / sub_tank_volume * sub_tank_flow

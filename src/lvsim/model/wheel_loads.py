@@ -1,0 +1,201 @@
+"""Wheel loads from the bogie frames' primary forces (MODEL.md sections 11 and 12).
+
+Each bogie is a rigid frame on four equal primary (axle-box) springs, carrying
+two wheelsets. The loads the car body puts on the frame are the reactions of
+the model's right-hand side, each at its point (:func:`lvsim.model.solver.frame_loads`):
+the air spring loads where the spring tops stand (a spring top displaced
+sideways by q carries its load at q off the seat: the P-delta moment of the
+displaced load paths), the shear forces at the spring tops, the stopper, the
+lateral damper and the anti-roll bar. With the frames on their primary
+(vehicle ``default``) the primary forces come from the frame states; with the
+frames fixed (``seed``) from the frame's quasi-static equilibrium. Everything
+is written in the track-plane frame of the car body (y to the left, z up,
+small angles).
+
+Equations, per bogie (x_j = +-w/2, y_j = +-b_p for the axle boxes; s the wheel
+contact spacing; heights above the rails; columns of ``frame_loads``: V, M, Y,
+X, P, M_p):
+
+- frame pitch moment of the longitudinal shear forces at the spring tops,
+  N = (h_top - h_a) X, shared out quasi-statically between the axles;
+- primary force of each axle box, P_j = P/4 + x_j N / (4 (w/2)^2)
+  + y_j M_p' / (4 b_p^2) + k_p d t_j, with the track twist under the bogie
+  d = b_p (delta_front - delta_rear) / 2, t = (+1, -1, -1, +1), and M_p' the
+  primary roll moment (with the frames fixed it also carries the frame's
+  inertia in the track's roll acceleration, (I_f + m_f h_f (h_f - h_a)) alpha);
+- a bogie rolled by delta against the body's frame (cant difference, twist)
+  sees the body's vertical load with the lateral component -V delta;
+- each wheelset takes half the frame's lateral force, Y_w = (Y - V delta +
+  m_f a_y [+ m_f h_f alpha, frames fixed]) / 2, at axle height, and
+  Q_L + Q_R = P_L + P_R + m_w g,
+  (Q_L - Q_R) s / 2 = b_p (P_L - P_R) + h_a (Y_w + m_w a_y).
+
+Summed over the car, s/2 sum (Q_L - Q_R) is the lateral force times its
+height plus sum m g y over the body and the frames (the global moment
+balance, tested), and the eight wheel loads sum to the total weight plus the
+inertia forces.
+
+Wheel order: axle 1 (bogie 1 front) left, right; axle 2 (bogie 1 rear) left,
+right; axle 3 (bogie 2 front) left, right; axle 4 (bogie 2 rear) left, right.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lvsim.model import solver
+from lvsim.model.params import Vehicle
+
+__all__ = [
+    "WHEEL_LABELS",
+    "axle_imbalance",
+    "body_cg_height_above_rail",
+    "max_unloading",
+    "static_wheel_loads",
+    "total_weight",
+    "unloading",
+    "wheel_loads",
+]
+
+WHEEL_LABELS = tuple(f"axle{a}_{side}" for a in range(1, 5) for side in ("left", "right"))
+
+# forces[..., b, :] columns (see lvsim.model.solver.frame_loads)
+_V, _M, _Y, _X, _P, _MP = range(6)
+
+
+def body_cg_height_above_rail(vehicle: Vehicle) -> float:
+    """Car body CG above the rails at the reference pose [m].
+
+    h_c = air spring seat height + total air spring height H_ref + h_g.
+    """
+    return (
+        vehicle.bogie.spring_seat_height
+        + solver.reference_height(vehicle)
+        + vehicle.car_body.cg_height
+    )
+
+
+def total_weight(vehicle: Vehicle) -> float:
+    """Weight of car body, both bogie frames and four wheelsets [N]."""
+    bg = vehicle.bogie
+    return (vehicle.car_body.mass + 2 * bg.frame_mass + 4 * bg.wheelset_mass) * vehicle.gravity
+
+
+def wheel_loads(
+    vehicle: Vehicle,
+    forces: np.ndarray,
+    lateral_acceleration: np.ndarray | None = None,
+    bogie_roll: np.ndarray | None = None,
+    wheelset_roll: np.ndarray | None = None,
+    roll_acceleration: np.ndarray | None = None,
+) -> np.ndarray:
+    """The eight wheel loads Q from the loads on the bogie frames [N].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Uses ``vehicle.bogie`` and the car body geometry.
+    forces : ndarray (..., 2, 6)
+        Per bogie, the columns of :func:`lvsim.model.solver.frame_loads`: vertical
+        load of the body on the frame V [N], roll moment about the axle-box
+        axis of everything but the primary M [N m], lateral force Y [N],
+        longitudinal force X [N], primary vertical force P [N], primary roll
+        moment M_p [N m].
+    lateral_acceleration : ndarray (..., 2), optional
+        Lateral field on the bogie masses in the bogie's own track plane, +y
+        [m/s^2]: in a curve -(V^2 kappa + g phi_track) at the bogie. Default 0.
+    bogie_roll : ndarray (..., 2), optional
+        Roll of each bogie's track relative to the car body's track-plane frame
+        [rad] (cant difference, twist). Default 0.
+    wheelset_roll : ndarray (..., 4), optional
+        Roll of each wheelset (its track cant) relative to the car body's
+        track-plane frame [rad], axles 1-4. Only the difference within a bogie
+        (wheelbase twist) acts here. Default 0.
+    roll_acceleration : ndarray (..., 2), optional
+        Absolute roll acceleration of each bogie's track [rad/s^2]; its inertia
+        term acts with the frames fixed (frames on their primary move by their
+        own states). Default 0.
+
+    Returns
+    -------
+    ndarray (..., 8)
+        Wheel loads normal to the track plane [N], order :data:`WHEEL_LABELS`.
+    """
+    f = np.asarray(forces, dtype=float)
+    shape = f.shape[:-2]
+    acc = _broadcast(lateral_acceleration, shape, 2)
+    delta = _broadcast(bogie_roll, shape, 2)
+    roll = _broadcast(wheelset_roll, shape, 4)
+    alpha = _broadcast(roll_acceleration, shape, 2)
+    bg, cb = vehicle.bogie, vehicle.car_body
+    g = vehicle.gravity
+    h_c = body_cg_height_above_rail(vehicle)
+    h_a = bg.axle_height
+    h_f = bg.frame_cg_height
+    bp = bg.primary_half_spacing
+    half_w = 0.5 * bg.wheelbase
+    s = bg.wheel_contact_spacing
+    fixed = not bg.frames_on_primary
+    out = np.empty(shape + (8,))
+    for k in range(2):
+        fb = f[..., k, :]
+        a_y = acc[..., k]
+        al = alpha[..., k]
+        primary_moment = fb[..., _MP]
+        frame_lateral = fb[..., _Y] - fb[..., _V] * delta[..., k] + bg.frame_mass * a_y
+        if fixed:
+            primary_moment = (
+                primary_moment + (bg.frame_roll_inertia + bg.frame_mass * h_f * (h_f - h_a)) * al
+            )
+            frame_lateral = frame_lateral + bg.frame_mass * h_f * al
+        pitch = (h_c - cb.cg_height - h_a) * fb[..., _X]
+        twist = bg.primary_stiffness * bp * 0.5 * (roll[..., 2 * k] - roll[..., 2 * k + 1])
+        lateral = 0.5 * frame_lateral
+        for axle, x_sign, t_left in ((0, 1.0, 1.0), (1, -1.0, -1.0)):
+            p_common = 0.25 * fb[..., _P] + x_sign * half_w * pitch / (4.0 * half_w**2)
+            p_roll = bp * primary_moment / (4.0 * bp**2)
+            p_left = p_common + p_roll + t_left * twist
+            p_right = p_common - p_roll - t_left * twist
+            total = p_left + p_right + bg.wheelset_mass * g
+            diff = (
+                2.0 * bp * (p_left - p_right) + 2.0 * h_a * (lateral + bg.wheelset_mass * a_y)
+            ) / s
+            j = 4 * k + 2 * axle
+            out[..., j] = 0.5 * (total + diff)
+            out[..., j + 1] = 0.5 * (total - diff)
+    return out
+
+
+def static_wheel_loads(vehicle: Vehicle) -> np.ndarray:
+    """Wheel loads of the car at rest on level track, each spring carrying m g / 4 [N] (8,)."""
+    w = solver.static_corner_load(vehicle)
+    forces = np.zeros((2, 6))
+    forces[:, _V] = 2.0 * w
+    forces[:, _P] = 2.0 * w + vehicle.bogie.frame_mass * vehicle.gravity
+    return wheel_loads(vehicle, forces)
+
+
+def axle_imbalance(q: np.ndarray) -> np.ndarray:
+    """Wheel load imbalance per axle, (Q_L - Q_R) / (Q_L + Q_R) [-] (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    left = q[..., 0::2]
+    right = q[..., 1::2]
+    return (left - right) / (left + right)
+
+
+def unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """Wheel unloading dQ/Q0 = (Q0 - Q)/Q0 of each wheel [-] (..., 8); > 0 unloads."""
+    q0 = np.asarray(q0, dtype=float)
+    return (q0 - np.asarray(q, dtype=float)) / q0
+
+
+def max_unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """Largest unloading dQ/Q0 of the four wheels of each bogie at each sample [-] (..., 2)."""
+    du = unloading(q, q0)
+    return np.stack([du[..., 0:4].max(axis=-1), du[..., 4:8].max(axis=-1)], axis=-1)
+
+
+def _broadcast(value, shape: tuple[int, ...], width: int) -> np.ndarray:
+    if value is None:
+        return np.zeros(shape + (width,))
+    return np.broadcast_to(np.asarray(value, dtype=float), shape + (width,))

@@ -1,0 +1,231 @@
+"""simulate(vehicle, scenario, rods_mm) -> Result: the thin driver.
+
+>>> import lvsim
+>>> res = lvsim.simulate(lvsim.Vehicle.default(), lvsim.LateralLoadTest(peak_force=20e3),
+...                      rods_mm=(4.9, 0, 0, 4.9))
+>>> res.summary()["variation_pa"]        # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from lvsim import limits
+from lvsim.model import integrator, solver
+from lvsim.model.params import Vehicle
+from lvsim.output.results import Result
+from lvsim.scenarios.lateral_test import LateralLoadTest, ScenarioError
+
+__all__ = ["SimulationError", "SolverOptions", "simulate", "validate_rods"]
+
+
+class SimulationError(RuntimeError):
+    """The integration failed (the message gives the reason and the time)."""
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Integrator settings.
+
+    Parameters
+    ----------
+    rtol : float, default 3e-6
+        Relative tolerance of the step control; absolute tolerances are
+        ``rtol`` times each state's typical magnitude (10 mm for body motion,
+        h1_ref for the air mass, P0 for the sub tank pressure). At 3e-6 every
+        Table 3 variation lies within 0.03 % of the largest one of a run at
+        rtol 1e-8, on both built-in vehicles (``benchmarks/run.py``).
+    output_step : float, default 0.05
+        Sampling interval of the time series [s].
+    max_step : float, default 2.0
+        Largest integration step [s].
+    event_tol : float, default 1e-6
+        Resolution to which the dead-zone crossings of the levers are located [s].
+    first_step : float, default 1e-3
+        Initial step [s].
+    max_steps : int, default 1_000_000
+    valves_enabled : bool, default True
+        False freezes every LV closed (the passive suspension).
+    jacobian_age : int, default 8
+        The finite-difference Jacobian is reused for up to this many accepted
+        steps, and renewed at once after a rejected step or a valve switch
+        (1 renews it at every step).
+    structured_solve : bool, default True
+        Solve the linear stage equations through the corner blocks and a 6 x 6
+        Schur complement (same solution as the dense LU, fewer operations);
+        False forces the dense LU (a cross-check).
+    """
+
+    rtol: float = 3e-6
+    output_step: float = 0.05
+    max_step: float = 2.0
+    event_tol: float = 1e-6
+    first_step: float = 1e-3
+    max_steps: int = 1_000_000
+    valves_enabled: bool = True
+    jacobian_age: int = 8
+    structured_solve: bool = True
+
+    def __post_init__(self) -> None:
+        checks = {
+            "rtol": (1e-12, 1e-1),
+            "output_step": (1e-4, 1e3),
+            "max_step": (1e-6, 1e3),
+            "event_tol": (1e-12, 1e-1),
+            "first_step": (1e-9, 1e2),
+        }
+        for name, (lo, hi) in checks.items():
+            v = getattr(self, name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, numbers.Real)
+                or not math.isfinite(v)
+                or not lo <= v <= hi
+            ):
+                raise ScenarioError(f"solver option {name} = {v!r}: allowed {lo:g} to {hi:g}")
+        if not isinstance(self.jacobian_age, int) or not 1 <= self.jacobian_age <= 1000:
+            raise ScenarioError(
+                f"solver option jacobian_age = {self.jacobian_age!r}: allowed 1 to 1000"
+            )
+        if not isinstance(self.max_steps, int) or self.max_steps < 10:
+            raise ScenarioError(f"solver option max_steps = {self.max_steps!r}: must be >= 10")
+
+
+def validate_rods(rods_mm: Sequence[float]) -> tuple[float, float, float, float]:
+    """Check rod offsets e_1..e_4 [mm]: four finite numbers within +-100 mm."""
+    try:
+        rods = tuple(float(r) for r in rods_mm)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"rods_mm = {rods_mm!r}: need four numbers (mm)") from None
+    if len(rods) != 4:
+        raise ScenarioError(f"rods_mm = {rods_mm!r}: need exactly four offsets e1..e4 (mm)")
+    for i, r in enumerate(rods, start=1):
+        if not math.isfinite(r) or abs(r) > 100.0:
+            raise ScenarioError(f"rod offset e{i} = {r!r} mm: must be finite, within +-100 mm")
+    return rods  # type: ignore[return-value]
+
+
+def simulate(
+    vehicle: Vehicle | None = None,
+    scenario: LateralLoadTest | None = None,
+    rods_mm: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+    options: SolverOptions | None = None,
+) -> Result:
+    """Simulate the stationary lateral-force test.
+
+    Parameters
+    ----------
+    vehicle : Vehicle, optional
+        Vehicle data; the default (assumed) vehicle when omitted.
+    scenario : LateralLoadTest or any :class:`lvsim.scenarios.lateral_test.Scenario`, optional
+        Force pattern and duration; 20 kN default pattern, 200 s when omitted.
+        A curve passage (:class:`lvsim.scenarios.track.CurvePassage`) or a twist test
+        (:class:`lvsim.scenarios.track.TwistTest`) moves the bogies as well.
+    rods_mm : sequence of 4 float
+        LV rod offsets e_1..e_4 at the lever tip [mm], e > 0 for a longer rod
+        (MODEL.md section 4).
+    options : SolverOptions, optional
+
+    Returns
+    -------
+    Result
+        Time series and summary. Raises :class:`SimulationError` when the
+        integration fails (stopper singularity, non-finite state, ...).
+    """
+    vehicle = vehicle if vehicle is not None else Vehicle.default()
+    scenario = scenario if scenario is not None else LateralLoadTest()
+    options = options if options is not None else SolverOptions()
+    rods = validate_rods(rods_mm)
+    deflated = bool(getattr(scenario, "deflated", False))
+    par = solver.pack_parameters(
+        vehicle, np.asarray(rods) * 1e-3, scenario.force_height, deflated=deflated
+    )
+    y0 = solver.static_state(vehicle)
+    pt, pd = scenario.drive_table(vehicle)
+    duration = scenario.duration
+    if not 0.0 < duration <= limits.MAX_DURATION_S:
+        raise ScenarioError(
+            f"duration {limits.plain(duration)} s: must be > 0 and at most "
+            f"{limits.MAX_DURATION_S:g} s"
+        )
+    rows = limits.output_rows(duration, options.output_step)
+    if rows > limits.MAX_OUTPUT_ROWS:
+        raise ScenarioError(
+            f"duration {duration:g} s at output step {options.output_step:g} s gives {rows} "
+            f"time-series rows: at most {limits.MAX_OUTPUT_ROWS} (raise the output step)"
+        )
+    n_out = int(math.floor(duration / options.output_step + 1e-9)) + 1
+    out_times = np.arange(n_out) * options.output_step
+    if out_times[-1] < duration - 1e-9:
+        out_times = np.append(out_times, duration)
+    atol = options.rtol * solver.tolerance_scales(vehicle)
+    y = y0.copy()
+    y_out = np.full((out_times.shape[0], solver.N_STATE), np.nan)
+    valve_out = np.zeros((out_times.shape[0], 4), dtype=np.int8)
+    stats = np.zeros(integrator.N_STATS, dtype=np.int64)
+    status, t_stop, n_filled, events, n_events, sol, n_sol = integrator.integrate_car(
+        y,
+        par,
+        pt,
+        pd,
+        0.0,
+        float(duration),
+        out_times,
+        y_out,
+        valve_out,
+        float(options.rtol),
+        atol,
+        np.array([float(options.first_step)]),
+        float(options.max_step),
+        float(options.event_tol),
+        int(options.max_steps),
+        bool(options.valves_enabled) and not deflated,  # deflated springs take no air
+        int(options.jacobian_age),
+        bool(options.structured_solve),
+        np.zeros((4, 3), dtype=np.int64),
+        np.full(4, np.inf),
+        np.zeros((256, 3)),
+        stats,
+        True,
+        np.empty((4096, 1 + solver.N_STATE + 4)),
+    )
+    events = events[:n_events]
+    sol = sol[:n_sol]
+    sol_time = sol[:, 0].copy()
+    if status != solver.OK:
+        raise SimulationError(
+            f"simulation failed at t = {t_stop:.3f} s: {solver.STATUS_MESSAGES[int(status)]}"
+        )
+    return Result(
+        vehicle=vehicle,
+        scenario=scenario,
+        rods_mm=rods,
+        options=options,
+        time=out_times[:n_filled],
+        states=y_out[:n_filled],
+        valve_states=valve_out[:n_filled].astype(np.int64),
+        events=np.asarray(events),
+        drive=np.column_stack(
+            [np.interp(out_times[:n_filled], pt, pd[:, j]) for j in range(pd.shape[1])]
+        ),
+        stats={
+            "steps": int(stats[0]),
+            "rejected_steps": int(stats[1]),
+            "rhs_evaluations": int(stats[2]),
+            "jacobians": int(stats[3]),
+            "lever_crossings": int(stats[4]),
+            "lu_factorisations": int(stats[5]),
+        },
+        parameters=par,
+        solution_time=sol_time,
+        solution_states=sol[:, 1 : 1 + solver.N_STATE].copy(),
+        solution_valves=sol[:, 1 + solver.N_STATE :].astype(np.int64),
+        solution_drive=np.column_stack(
+            [np.interp(sol_time, pt, pd[:, j]) for j in range(pd.shape[1])]
+        ),
+    )

@@ -1,0 +1,437 @@
+"""Rod offsets from what a workshop or a test rig measures at rest, with what they identify.
+
+The measurement model (MODEL.md 4, docs/model.md 13.1). At rest, with the car
+body rigid, each LV lever reads (lever-tip displacement, > 0: corner high)
+
+    l_i = h_i - e_i,      h_i = H_i - H_ref = (B q)_i - s_i                      (1)
+
+with e_i the rod offset (> 0: longer rod, holds its corner higher), h_i the
+air spring height against its reference, q = (heave, roll, pitch) the body's
+rigid pose as corner displacements,
+
+    B = [[1,  1,  1],      (spring 1: bogie 1 left)
+         [1, -1,  1],      (spring 2: bogie 1 right)
+         [1,  1, -1],      (spring 3: bogie 2 left)
+         [1, -1, -1]]      (spring 4: bogie 2 right)                            (2)
+
+and s_i the displacement of the spring seat on its bogie frame. Workshop
+corner heights ``z_i`` are the body corners above the rail against nominal,
+z = B q (+ noise). Known rod offsets (``--rods``) observe e directly.
+
+Frames on their primary (vehicle ``default``): a spring load that differs from
+the static share m g / 4 by dF_i deflects the frame it stands on (four
+axle-box springs k_p at +-b_p, air springs at +-b)::
+
+    s_L = -(dF_L + dF_R) / (4 k_p) - b^2 (dF_L - dF_R) / (4 b_p^2 k_p)
+    s_R = -(dF_L + dF_R) / (4 k_p) + b^2 (dF_L - dF_R) / (4 b_p^2 k_p)          (3)
+
+with dF_i = A0 (p_i - m g / (4 A0)) from the gauge pressures at rest. A car
+left on a diagonal support (a warp load) rests with its frames rolled in
+opposite senses, and the levers read that roll: without (3) the warp of the
+lever readings would be taken for a rod difference (the seed's rigid frames:
+s = 0). The lateral force is zero at rest; an anti-roll bar or body torsion is
+not included in (3).
+
+Identifiability. From the lever readings alone, (1) fixes e only up to the
+body's rigid motion: e + B dq with q + dq reads the same levers. Three of the
+four combinations of the rods (the common offset, left/right and front/rear)
+are therefore not identified; the fourth, the warp e1 - e2 - e3 + e4 (what
+decides the diagonal two-point support, seed Eq. 6: e_diag = (e1 - e2 - e3 +
+e4) / (2 L)), is orthogonal to every column of B and is identified. With the
+corner heights as well, q and then every e_i = h_i - l_i follow. The
+estimator (:func:`estimate_rods`) is generalised least squares over the
+unknowns x = (e, q_1, ..., q_R) (one pose per rest state) with a prior only
+on the poses, q ~ N(0, (d/3)^2) per component, d the dead zone at the lever
+tip (a car at rest sits inside its +-d band: each corner then has a standard
+deviation of d/sqrt(3), that of a uniform band). A combination c . e is
+*identified* when c lies in the row space of the measurement matrix (the data
+alone fix it); otherwise its value is the convention "body at its reference
+pose" and its standard deviation comes from that prior, and the output says
+so.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lvsim.model.params import Vehicle
+
+__all__ = [
+    "COMBINATIONS",
+    "HEIGHT_STD_MM",
+    "LEVER_ZERO_STD_MM",
+    "PRESSURE_ZERO_STD_PA",
+    "ROD_STD_MM",
+    "RestObservation",
+    "RodEstimate",
+    "RodEstimateError",
+    "dead_zone_mm",
+    "estimate_rods",
+    "seat_displacement_mm",
+]
+
+#: Repeatability of a lever sensor's zero (the dead zone's centre) [mm]: assumed.
+LEVER_ZERO_STD_MM = 0.05
+#: Standard deviation of a workshop corner height measurement [mm]: assumed.
+HEIGHT_STD_MM = 0.3
+#: Standard deviation of a known rod offset (``--rods``, e.g. gauge-set) [mm]: assumed.
+ROD_STD_MM = 0.05
+#: Zero offset of a pressure transducer, one standard deviation [Pa]: +-500 Pa uniform.
+PRESSURE_ZERO_STD_PA = 500.0 / math.sqrt(3.0)
+
+_B = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0], [1.0, 1.0, -1.0], [1.0, -1.0, -1.0]])
+
+COMBINATIONS: dict[str, tuple[np.ndarray, str]] = {
+    "common": (np.array([1.0, 1.0, 1.0, 1.0]) / 4.0, "(e1 + e2 + e3 + e4)/4"),
+    "left_right": (np.array([1.0, -1.0, 1.0, -1.0]) / 4.0, "(e1 - e2 + e3 - e4)/4"),
+    "front_rear": (np.array([1.0, 1.0, -1.0, -1.0]) / 4.0, "(e1 + e2 - e3 - e4)/4"),
+    "warp": (np.array([1.0, -1.0, -1.0, 1.0]) / 4.0, "(e1 - e2 - e3 + e4)/4"),
+}
+"""The four rod combinations [mm]: name -> (coefficients on e_1..e_4, formula).
+``warp`` = L e_diag / 2 and ``left_right`` = L e_LR / 2 (angles in rad)."""
+
+
+class RodEstimateError(ValueError):
+    """The inputs cannot give a rod estimate (nothing observes the rods, bad values)."""
+
+
+def dead_zone_mm(vehicle: Vehicle) -> float:
+    """Half width of the LV dead zone as lever-tip displacement, L tan(lambda_dz) [mm]."""
+    lv = vehicle.leveling_valve
+    return float(lv.lever_length * math.tan(math.radians(lv.dead_zone_deg)) * 1e3)
+
+
+def seat_displacement_mm(vehicle: Vehicle, pressures_pa: Sequence[float]) -> np.ndarray:
+    """Spring seat displacement s_i of the frames on their primary, Eq. (3) [mm].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Zero for frames fixed to the track (``bogie.frames_on_primary`` false).
+    pressures_pa : 4 floats
+        Gauge pressures of the four air springs at rest [Pa].
+
+    Returns
+    -------
+    ndarray (4,)
+        Seat displacement, > 0 up [mm].
+    """
+    p = np.asarray(pressures_pa, dtype=float)
+    return _seat_matrix(vehicle) @ (p - _static_pressure(vehicle))
+
+
+def _static_pressure(vehicle: Vehicle) -> float:
+    return vehicle.car_body.mass * vehicle.gravity / (4.0 * vehicle.air_spring.effective_area)
+
+
+def _seat_matrix(vehicle: Vehicle) -> np.ndarray:
+    """d s_i / d p_j [mm/Pa] of Eq. (3)."""
+    if not vehicle.bogie.frames_on_primary:
+        return np.zeros((4, 4))
+    kp = vehicle.bogie.primary_stiffness
+    bp = vehicle.bogie.primary_half_spacing
+    b = vehicle.car_body.spring_half_spacing
+    a0 = vehicle.air_spring.effective_area
+    bounce = a0 / (4.0 * kp)
+    roll = a0 * b * b / (4.0 * bp * bp * kp)
+    one = np.array([[-bounce - roll, -bounce + roll], [-bounce + roll, -bounce - roll]])
+    out = np.zeros((4, 4))
+    out[:2, :2] = one
+    out[2:, 2:] = one
+    return out * 1e3
+
+
+@dataclass(frozen=True)
+class RestObservation:
+    """What was measured on the car at one rest state.
+
+    Attributes
+    ----------
+    label : str
+        Where it came from (``"--levers"``, ``"rec1: before loading"``).
+    levers_mm : ndarray (4,) or None
+        Lever-tip readings l_i [mm], > 0 corner high.
+    levers_std_mm : ndarray (4,)
+        Their standard deviations [mm] (reading and zero together).
+    heights_mm : ndarray (4,) or None
+        Body corner heights above the rail against nominal, z_i [mm].
+    heights_std_mm : float
+        [mm].
+    pressures_pa : ndarray (4,) or None
+        Gauge pressures at rest [Pa] (for the frame seats, Eq. 3).
+    pressures_std_pa : float
+        Zero-offset uncertainty of each pressure [Pa].
+    settled : bool, default True
+        A settled rest (the car standing at its ride height: before a test, in
+        the workshop). False for the rest right after a test, which the LVs
+        leave anywhere in their dead zone: it observes the rods as well, but
+        the advice keeps only the settled rests' levers inside the margin.
+    """
+
+    label: str
+    levers_mm: np.ndarray | None = None
+    levers_std_mm: np.ndarray = field(default_factory=lambda: np.full(4, LEVER_ZERO_STD_MM))
+    heights_mm: np.ndarray | None = None
+    heights_std_mm: float = HEIGHT_STD_MM
+    pressures_pa: np.ndarray | None = None
+    pressures_std_pa: float = PRESSURE_ZERO_STD_PA
+    settled: bool = True
+
+    def seat_mm(self, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
+        """Seat displacement s (Eq. 3) and its covariance from the pressure zeros [mm, mm^2]."""
+        if self.pressures_pa is None:
+            return np.zeros(4), np.zeros((4, 4))
+        m = _seat_matrix(vehicle)
+        return m @ (self.pressures_pa - _static_pressure(vehicle)), (self.pressures_std_pa**2) * (
+            m @ m.T
+        )
+
+
+@dataclass(frozen=True)
+class RodEstimate:
+    """Estimated rod offsets with their uncertainty and what the data identify.
+
+    Attributes
+    ----------
+    rods_mm : ndarray (4,)
+        Estimate of e_1..e_4 [mm] (in the directions the data do not fix: the
+        convention "body at its reference pose").
+    covariance_mm2 : ndarray (4, 4)
+        Posterior covariance of e [mm^2] (the pose prior in unidentified directions).
+    identified : dict
+        Combination name (:data:`COMBINATIONS`) -> bool; and ``rod1``..``rod4``.
+    rest_levers_mm : list of ndarray (4,)
+        Lever readings at each rest state (measured, or predicted ``h - e``
+        where none were measured) [mm].
+    rest_labels : list of str
+    lever_measured : list of bool
+        Whether each rest state's lever readings were measured.
+    assumptions : list of str
+    rest_settled : list of bool
+        Whether each rest state is a settled one (:class:`RestObservation`).
+    """
+
+    rods_mm: np.ndarray
+    covariance_mm2: np.ndarray
+    identified: dict[str, bool]
+    rest_levers_mm: list[np.ndarray]
+    rest_labels: list[str]
+    lever_measured: list[bool]
+    assumptions: list[str]
+    rest_settled: list[bool] = field(default_factory=list)
+
+    @property
+    def rods_std_mm(self) -> np.ndarray:
+        """Standard deviations of e_1..e_4 [mm]."""
+        return np.sqrt(np.clip(np.diag(self.covariance_mm2), 0.0, None))
+
+    def combination(self, name: str) -> tuple[float, float]:
+        """Value and standard deviation of a rod combination [mm]."""
+        c = COMBINATIONS[name][0]
+        return float(c @ self.rods_mm), float(math.sqrt(max(c @ self.covariance_mm2 @ c, 0.0)))
+
+    def indicator_deg(self, name: str, lever_length: float) -> tuple[float, float]:
+        """e_diag (``"warp"``) or e_LR (``"left_right"``) and its standard deviation [deg].
+
+        e_diag = 2 warp / L, e_LR = 2 left_right / L (seed Eq. 5, 6; rad -> deg).
+        """
+        value, std = self.combination(name)
+        k = math.degrees(2e-3 / lever_length)
+        return value * k, std * k
+
+    def sample(self, n: int, seed: int) -> np.ndarray:
+        """``n`` draws of e from N(rods_mm, covariance) [mm], shape (n, 4); seeded."""
+        rng = np.random.default_rng(seed)
+        w, v = np.linalg.eigh(0.5 * (self.covariance_mm2 + self.covariance_mm2.T))
+        root = v * np.sqrt(np.clip(w, 0.0, None))
+        return self.rods_mm + rng.standard_normal((n, 4)) @ root.T
+
+    def to_dict(self, lever_length: float) -> dict[str, Any]:
+        """JSON-able summary (``advice.json`` ``estimate``), mm and deg."""
+        std = self.rods_std_mm
+        combos = {}
+        for name, (_, formula) in COMBINATIONS.items():
+            value, s = self.combination(name)
+            combos[name] = {
+                "formula": formula,
+                "value_mm": value,
+                "std_mm": s,
+                "identified": self.identified[name],
+            }
+        e_diag = self.indicator_deg("warp", lever_length)
+        e_lr = self.indicator_deg("left_right", lever_length)
+        return {
+            "rods_mm": [float(x) for x in self.rods_mm],
+            "rods_std_mm": [float(x) for x in std],
+            "rods_identified": [self.identified[f"rod{k}"] for k in range(1, 5)],
+            "combinations": combos,
+            "e_diag_deg": {
+                "value": e_diag[0],
+                "std": e_diag[1],
+                "identified": self.identified["warp"],
+            },
+            "e_lr_deg": {
+                "value": e_lr[0],
+                "std": e_lr[1],
+                "identified": self.identified["left_right"],
+            },
+            "identified": [k for k in COMBINATIONS if self.identified[k]],
+            "not_identified": [
+                f"{k} {COMBINATIONS[k][1]}" for k in COMBINATIONS if not self.identified[k]
+            ],
+            "assumptions": list(self.assumptions),
+        }
+
+
+def estimate_rods(
+    vehicle: Vehicle,
+    rests: Sequence[RestObservation] = (),
+    rods_mm: Sequence[float] | None = None,
+    rods_std_mm: float = ROD_STD_MM,
+) -> RodEstimate:
+    """Generalised least-squares estimate of the rod offsets from rest states, Eq. (1)-(3).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Lever length, dead zone (pose prior) and frames (Eq. 3).
+    rests : sequence of RestObservation
+        Lever readings and/or corner heights (and pressures) at rest, each
+        with its own body pose.
+    rods_mm : 4 floats, optional
+        Known rod offsets e_1..e_4 [mm].
+    rods_std_mm : float
+        Their standard deviation [mm].
+
+    Returns
+    -------
+    RodEstimate
+
+    Raises
+    ------
+    RodEstimateError
+        Neither lever readings nor rod offsets are given (heights alone say
+        nothing about the rods).
+    """
+    rests = list(rests)
+    if rods_mm is None and not any(r.levers_mm is not None for r in rests):
+        raise RodEstimateError(
+            "nothing observes the rods: give lever readings (--levers or records) or the rod "
+            "offsets (--rods); corner heights alone do not tell the rod lengths"
+        )
+    n_x = 4 + 3 * len(rests)
+    rows: list[np.ndarray] = []
+    ys: list[float] = []
+    cov_blocks: list[np.ndarray] = []
+    seats = [r.seat_mm(vehicle) for r in rests]
+    for k, (rest, (s, s_cov)) in enumerate(zip(rests, seats, strict=True)):
+        qs = slice(4 + 3 * k, 7 + 3 * k)
+        if rest.levers_mm is not None:
+            a = np.zeros((4, n_x))
+            a[:, :4] = -np.eye(4)
+            a[:, qs] = _B
+            rows.append(a)
+            ys.extend(rest.levers_mm + s)  # l + s = B q - e
+            cov_blocks.append(np.diag(np.asarray(rest.levers_std_mm, float) ** 2) + s_cov)
+        if rest.heights_mm is not None:
+            a = np.zeros((4, n_x))
+            a[:, qs] = _B
+            rows.append(a)
+            ys.extend(rest.heights_mm)
+            cov_blocks.append(np.eye(4) * rest.heights_std_mm**2)
+    if rods_mm is not None:
+        a = np.zeros((4, n_x))
+        a[:, :4] = np.eye(4)
+        rows.append(a)
+        ys.extend(np.asarray(rods_mm, float))
+        cov_blocks.append(np.eye(4) * rods_std_mm**2)
+    a = np.vstack(rows)
+    y = np.asarray(ys, float)
+    r_cov = _block_diag(cov_blocks)
+    w = np.linalg.inv(r_cov)
+    sigma_pose = dead_zone_mm(vehicle) / 3.0
+    prior = np.zeros((n_x, n_x))
+    prior[4:, 4:] = np.eye(n_x - 4) / sigma_pose**2
+    info = a.T @ w @ a + prior
+    cov = np.linalg.inv(info)
+    x = cov @ (a.T @ w @ y)
+
+    identified = _identified(a, n_x)
+    levers_rest, measured, labels, settled = [], [], [], []
+    for k, (rest, (s, _)) in enumerate(zip(rests, seats, strict=True)):
+        labels.append(rest.label)
+        settled.append(rest.settled)
+        if rest.levers_mm is not None:
+            levers_rest.append(np.asarray(rest.levers_mm, float).copy())
+            measured.append(True)
+        else:
+            levers_rest.append(_B @ x[4 + 3 * k : 7 + 3 * k] - s - x[:4])
+            measured.append(False)
+    assumptions = [
+        "car body rigid (body torsion not included); heights are the body corners above the "
+        "rail against nominal; lever readings > 0 mean corner high"
+    ]
+    if vehicle.bogie.frames_on_primary and any(r.pressures_pa is not None for r in rests):
+        assumptions.append(
+            "the frames' deflection on their primary from the spring loads at rest is "
+            "subtracted (docs/advice.md, Eq. 3)"
+        )
+    elif vehicle.bogie.frames_on_primary:
+        assumptions.append(
+            "no pressures at rest: the frames are taken at their nominal-load position (no warp "
+            "load at rest)"
+        )
+    if not all(identified[k] for k in ("common", "left_right", "front_rear")):
+        missing = [k for k in ("common", "left_right", "front_rear") if not identified[k]]
+        assumptions.append(
+            f"not identified by the inputs: {', '.join(missing)}; their value is the convention "
+            "'body at its reference pose' and their spread the +-dead-zone band a car at rest "
+            "sits in (give --heights, or --rods, to identify them)"
+        )
+    if not rests:
+        levers_rest.append(-x[:4])
+        measured.append(False)
+        labels.append("rods at the reference pose (assumed)")
+        settled.append(True)
+        assumptions.append("no lever readings: the car taken at its reference pose, l = -e")
+    return RodEstimate(
+        rods_mm=x[:4].copy(),
+        covariance_mm2=cov[:4, :4].copy(),
+        identified=identified,
+        rest_levers_mm=levers_rest,
+        rest_labels=labels,
+        lever_measured=measured,
+        assumptions=assumptions,
+        rest_settled=settled,
+    )
+
+
+def _identified(a: np.ndarray, n_x: int) -> dict[str, bool]:
+    """Is each combination (and each rod) in the row space of the measurement matrix?"""
+    _, sv, vt = np.linalg.svd(a, full_matrices=False)
+    basis = vt[sv > 1e-9 * sv.max()]
+    out = {}
+    vectors = {name: c for name, (c, _) in COMBINATIONS.items()}
+    vectors.update({f"rod{k + 1}": np.eye(4)[k] for k in range(4)})
+    for name, c in vectors.items():
+        v = np.zeros(n_x)
+        v[:4] = c
+        rest = v - basis.T @ (basis @ v)
+        out[name] = bool(np.linalg.norm(rest) < 1e-8 * np.linalg.norm(v))
+    return out
+
+
+def _block_diag(blocks: Sequence[np.ndarray]) -> np.ndarray:
+    n = sum(b.shape[0] for b in blocks)
+    out = np.zeros((n, n))
+    i = 0
+    for b in blocks:
+        k = b.shape[0]
+        out[i : i + k, i : i + k] = b
+        i += k
+    return out

@@ -1,0 +1,417 @@
+"""Rod tolerances: how tight the workshop must set the LV rods.
+
+Every rod of a car is set within a tolerance +-T around nominal: e_i = T u_i
+with u_i uniform in [-1, 1] (``distribution="uniform"``) or normal with
+standard deviation 1/2 (``"normal"``: T is 2 sigma). :func:`run_tolerance`
+draws ``n`` such cars (``numpy.random.default_rng(seed)``), simulates the
+stationary test of each at ``peak_force`` through the sweep machinery
+(:func:`lvsim.studies.sweep.run_sweep`: local workers or Dask, Parquet parts,
+``resume``) and reports the distributions of
+
+- the worst axle imbalance at the end, max_a |Q_L - Q_R| / (Q_L + Q_R) [-]
+  (the residual diagonal support; sweep column ``imbalance_end_max``),
+- the warp variation |var_1 - var_2| / 2 [Pa],
+- the largest wheel unloading dQ/Q0 over the run [-],
+
+their quantiles (50, 90, 95, 99 %) and the probability of exceeding the
+vehicle's limits (``wheel_load_limits``: imbalance, unloading) with a 95 %
+Wilson interval.
+
+``find=True`` also finds the tolerance T_99 that keeps the imbalance below its
+limit with 99 % probability: the largest T whose share of cases above the
+limit is <= 1 %. The same unit draws u are scaled for every T (common random
+numbers), so the share is a step function growing with T and a bracket
+(doubling or halving from the given T) then a bisection to 0.05 mm (or 2 %)
+finds it; each tried T is a sweep of its own in ``DIR/find/`` (resumable).
+With n cases, "<= 1 %" means at most floor(n / 100) cases above the limit:
+the answer is only as good as n (n = 200 allows 2).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from lvsim.model.params import Vehicle
+from lvsim.studies.sweep import ROD_COLUMNS, SWEEP_OUTPUTS, SweepSettings, run_sweep
+
+__all__ = [
+    "DISTRIBUTIONS",
+    "QUANTILES",
+    "TOLERANCE_OUTPUTS",
+    "ToleranceError",
+    "ToleranceResult",
+    "print_summary",
+    "run_tolerance",
+    "tolerance_cases",
+    "tolerance_summary",
+]
+
+DISTRIBUTIONS = ("uniform", "normal")
+QUANTILES = (0.5, 0.9, 0.95, 0.99)
+#: Largest tolerance the search tries [mm] (beyond it the levers start outside the dead zone).
+MAX_SEARCH_MM = 25.0
+#: What ``lvsim tolerance`` writes into its folder.
+TOLERANCE_OUTPUTS = (*SWEEP_OUTPUTS, "tolerance.json", "tolerance.png", "find")
+_TARGET = 0.01
+
+
+class ToleranceError(ValueError):
+    """Invalid tolerance input (the message names it)."""
+
+
+def _unit_draws(n: int, seed: int, distribution: str) -> np.ndarray:
+    rng = np.random.default_rng(int(seed))
+    if distribution == "uniform":
+        return rng.uniform(-1.0, 1.0, size=(n, 4))
+    return 0.5 * rng.standard_normal(size=(n, 4))
+
+
+def tolerance_cases(
+    tolerance_mm: float, n: int, seed: int = 0, distribution: str = "uniform"
+) -> pd.DataFrame:
+    """Case table of ``n`` cars with rods within +-``tolerance_mm`` (module docstring).
+
+    Returns
+    -------
+    DataFrame
+        ``case`` (1..n), ``e1_mm``..``e4_mm`` [mm].
+    """
+    if distribution not in DISTRIBUTIONS:
+        raise ToleranceError(f"distribution {distribution!r}: allowed {', '.join(DISTRIBUTIONS)}")
+    if not (math.isfinite(tolerance_mm) and 0.0 < tolerance_mm <= 50.0):
+        raise ToleranceError(f"rod tolerance {tolerance_mm!r} mm: must be > 0 and <= 50 mm")
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= 100_000:
+        raise ToleranceError(f"number of cases {n!r}: must be an integer 1 .. 100000")
+    rods = float(tolerance_mm) * _unit_draws(int(n), seed, distribution)
+    table = pd.DataFrame(rods, columns=list(ROD_COLUMNS))
+    table.insert(0, "case", np.arange(1, int(n) + 1, dtype=np.int64))
+    return table
+
+
+def _wilson(k: int, n: int, z: float = 1.96) -> list[float | None]:
+    if n == 0:
+        return [None, None]
+    p = k / n
+    den = 1.0 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return [max(0.0, mid - half), min(1.0, mid + half)]
+
+
+def tolerance_summary(table: pd.DataFrame, vehicle: Vehicle) -> dict[str, Any]:
+    """Quantiles and exceedance probabilities of a tolerance sweep's table."""
+    ok = table[table["status"] == "ok"]
+    limits = vehicle.wheel_load_limits
+    imb = ok["imbalance_end_max"].to_numpy(float)
+    warp = np.abs(ok["variation_warp_pa"].to_numpy(float))
+    unl = np.maximum(ok["max_unloading_1"], ok["max_unloading_2"]).to_numpy(float)
+
+    def quantiles(v: np.ndarray) -> dict[str, float | None]:
+        return {
+            f"q{round(q * 100)}": (float(np.quantile(v, q)) if v.size else None) for q in QUANTILES
+        }
+
+    n = int(imb.size)
+    k_imb = int(np.sum(imb > limits.imbalance))
+    k_unl = int(np.sum(unl > limits.unloading))
+    return {
+        "n_cases": int(len(table)),
+        "n_ok": n,
+        "n_failed": int(len(table) - n),
+        "imbalance_limit": float(limits.imbalance),
+        "unloading_limit": float(limits.unloading),
+        "worst_imbalance": quantiles(imb),
+        "warp_variation_pa": quantiles(warp),
+        "max_unloading": quantiles(unl),
+        "p_exceed_imbalance": (k_imb / n) if n else None,
+        "p_exceed_imbalance_95ci": _wilson(k_imb, n),
+        "p_exceed_unloading": (k_unl / n) if n else None,
+        "p_exceed_unloading_95ci": _wilson(k_unl, n),
+    }
+
+
+@dataclass(frozen=True)
+class ToleranceResult:
+    """Outcome of :func:`run_tolerance`.
+
+    Attributes
+    ----------
+    table : DataFrame
+        The sweep table of the cases at the given tolerance (``cases.parquet``).
+    summary : dict
+        The ``tolerance.json`` content.
+    search : DataFrame or None
+        With ``find``: every tried tolerance [mm], its share above the
+        imbalance limit and its case count.
+    out_dir : Path or None
+    """
+
+    table: pd.DataFrame
+    summary: dict[str, Any]
+    search: pd.DataFrame | None
+    out_dir: Path | None
+
+    def _repr_html_(self) -> str:
+        """Notebook view: quantiles, limits and exceedance from the stored summary (no rerun)."""
+        from lvsim.output.report import repr_html
+
+        s = self.summary
+        rows = []
+        for key, label, scale, limit, p in (
+            (
+                "worst_imbalance",
+                "worst axle imbalance [%]",
+                100.0,
+                "imbalance_limit",
+                "p_exceed_imbalance",
+            ),
+            ("warp_variation_pa", "|warp variation| [kPa]", 1e-3, None, None),
+            ("max_unloading", "dQ/Q0 [-]", 1.0, "unloading_limit", "p_exceed_unloading"),
+        ):
+            q = s[key]
+            value = ", ".join(
+                f"{k} {'n/a' if v is None else format(v * scale, '.3g')}" for k, v in q.items()
+            )
+            row = {"quantity": label, "value": value}
+            if limit is not None:
+                row["limit"] = f"{s[limit] * scale:g}"
+                row["verdict"] = "n/a" if s[p] is None else f"P(exceed) {s[p]:.3f}"
+            rows.append(row)
+        if "tolerance_99_mm" in s:
+            t99 = s["tolerance_99_mm"]
+            rows.append(
+                {
+                    "quantity": "tolerance for 99 %",
+                    "value": "n/a" if t99 is None else f"+-{t99:.3f} mm",
+                }
+            )
+        title = f"lvsim tolerance: {s['n_ok']} of {s['n_cases']} cases ok"
+        return repr_html(title, rows)
+
+
+def run_tolerance(
+    rod_tolerance_mm: float,
+    n_cases: int = 200,
+    *,
+    vehicle: Vehicle | None = None,
+    peak_force: float = 20e3,
+    distribution: str = "uniform",
+    seed: int = 0,
+    find: bool = False,
+    out_dir: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: Any = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    chunk_size: int | None = None,
+    progress: bool = False,
+    rate: float | None = None,
+    duration: float | None = None,
+) -> ToleranceResult:
+    """Distribution of imbalance, warp variation and dQ/Q0 for rods within +-T (module docstring).
+
+    Parameters
+    ----------
+    rod_tolerance_mm : float
+        T [mm]: uniform within +-T, or normal with T = 2 sigma.
+    n_cases : int
+        Cars drawn.
+    vehicle : Vehicle, optional
+        Default ``default``; its ``wheel_load_limits`` are the limits.
+    peak_force : float
+        Peak lateral force [N].
+    distribution : {"uniform", "normal"}
+    seed : int
+    find : bool
+        Also search T_99 (``tolerance_99_mm``).
+    out_dir : path, optional
+        ``cases.parquet``, ``tolerance.json``, ``tolerance.png`` and the sweep's
+        ``parts/``, ``sweep.json``; ``find/`` holds the search's sweeps.
+    workers, scheduler, resume, overwrite, chunk_size, progress
+        As :func:`lvsim.studies.sweep.run_sweep`.
+    rate : float, optional
+        Constant loading rate [N/s].
+    duration : float, optional
+        Simulated time of each case [s].
+
+    Returns
+    -------
+    ToleranceResult
+    """
+    vehicle = vehicle if vehicle is not None else Vehicle.default()
+    cases = tolerance_cases(rod_tolerance_mm, n_cases, seed, distribution)
+    settings = SweepSettings(peak_force=peak_force, rate=rate, duration=duration)
+    out = Path(out_dir) if out_dir is not None else None
+
+    def sweep(table: pd.DataFrame, folder: Path | None, label: str) -> pd.DataFrame:
+        res = run_sweep(
+            table,
+            folder,
+            vehicle=vehicle,
+            settings=settings,
+            workers=workers,
+            scheduler=scheduler,
+            resume=resume,
+            overwrite=overwrite,
+            chunk_size=chunk_size,
+            progress=progress,
+            description=label,
+        )
+        return res.table
+
+    table = sweep(cases, out, f"+-{rod_tolerance_mm:g} mm")
+    summary = {
+        "rod_tolerance_mm": float(rod_tolerance_mm),
+        "distribution": distribution,
+        "seed": int(seed),
+        "peak_force_n": float(peak_force),
+        "rate_n_per_s": rate,
+        "vehicle": vehicle.name,
+        **tolerance_summary(table, vehicle),
+    }
+    search = None
+    if find:
+        limit = vehicle.wheel_load_limits.imbalance
+        tried: dict[float, tuple[float, int]] = {}
+
+        def share(t: float) -> float:
+            t = round(float(t), 4)
+            if t not in tried:
+                if math.isclose(t, rod_tolerance_mm):
+                    tab = table
+                else:
+                    folder = None if out is None else out / "find" / f"tol_{t:.4f}mm"
+                    tab = sweep(
+                        tolerance_cases(t, n_cases, seed, distribution), folder, f"+-{t:g} mm"
+                    )
+                ok = tab[tab["status"] == "ok"]
+                k = int(np.sum(ok["imbalance_end_max"].to_numpy(float) > limit))
+                tried[t] = (k / max(len(ok), 1), len(ok))
+            return tried[t][0]
+
+        t0 = float(rod_tolerance_mm)
+        lo = hi = None
+        if share(t0) <= _TARGET:
+            lo, t = t0, t0
+            while hi is None and t < MAX_SEARCH_MM:
+                t = round(min(2.0 * t, MAX_SEARCH_MM), 4)
+                if share(t) <= _TARGET:
+                    lo = t
+                else:
+                    hi = t
+        else:
+            hi, t = t0, t0
+            while lo is None and t > 0.05:
+                t = round(0.5 * t, 4)
+                if share(t) <= _TARGET:
+                    lo = t
+                else:
+                    hi = t
+        if lo is not None and hi is not None:
+            for _ in range(12):
+                if hi - lo <= max(0.05, 0.02 * lo):
+                    break
+                mid = round(0.5 * (lo + hi), 4)
+                if share(mid) <= _TARGET:
+                    lo = mid
+                else:
+                    hi = mid
+        search = pd.DataFrame(
+            [{"tolerance_mm": t, "p_exceed_imbalance": p, "n_ok": n} for t, (p, n) in tried.items()]
+        ).sort_values("tolerance_mm", ignore_index=True)
+        summary["tolerance_99_mm"] = None if (lo is None or hi is None) else float(lo)
+        if lo is not None and hi is None:
+            summary["tolerance_99_note"] = (
+                f"the imbalance stays below its limit in >= 99 % of the cases up to "
+                f"+-{MAX_SEARCH_MM:g} mm, the largest tolerance searched"
+            )
+        elif lo is None:
+            summary["tolerance_99_note"] = "even +-0.05 mm exceeds the limit in > 1 % of the cases"
+        else:
+            summary["tolerance_99_note"] = (
+                f"largest tolerance tried with <= 1 % of the cases above the imbalance limit; "
+                f"+-{hi:.3f} mm exceeds it (n = {n_cases}: at most {int(n_cases * _TARGET)} cases)"
+            )
+        summary["search"] = search.to_dict(orient="records")
+    if out is not None:
+        (out / "tolerance.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
+        _figure(table, vehicle, search).savefig(out / "tolerance.png", dpi=100)
+    return ToleranceResult(table=table, summary=summary, search=search, out_dir=out)
+
+
+def _figure(table: pd.DataFrame, vehicle: Vehicle, search: pd.DataFrame | None):
+    from matplotlib.figure import Figure
+
+    ok = table[table["status"] == "ok"]
+    n_ax = 3 if search is not None else 2
+    fig = Figure(figsize=(5 * n_ax, 4))
+    axes = fig.subplots(1, n_ax)
+    axes[0].hist(ok["imbalance_end_max"] * 100, bins=30, color="tab:blue")
+    axes[0].axvline(vehicle.wheel_load_limits.imbalance * 100, color="tab:red", label="limit")
+    axes[0].set_xlabel("worst axle imbalance at the end [%]")
+    axes[0].set_ylabel("cases")
+    axes[0].legend()
+    axes[1].scatter(ok["e_diag_deg"], ok["variation_warp_pa"] / 1e3, s=8)
+    axes[1].set_xlabel("e_diag [deg]")
+    axes[1].set_ylabel("warp variation [kPa]")
+    if search is not None:
+        axes[2].plot(search["tolerance_mm"], search["p_exceed_imbalance"] * 100, "o-")
+        axes[2].axhline(1.0, color="tab:red", lw=0.8)
+        axes[2].set_xlabel("rod tolerance [mm]")
+        axes[2].set_ylabel("cases above the imbalance limit [%]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    return fig
+
+
+def print_summary(result: ToleranceResult) -> None:
+    """A terminal table of the quantiles and exceedance probabilities."""
+    from rich.console import Console
+    from rich.table import Table
+
+    s = result.summary
+    table = Table(
+        title=f"lvsim tolerance: rods within +-{s['rod_tolerance_mm']:g} mm "
+        f"({s['distribution']}), {s['peak_force_n'] / 1e3:g} kN"
+    )
+    for col in ("quantity", *(f"q{round(q * 100)}" for q in QUANTILES), "limit", "P(exceed)"):
+        table.add_column(col, justify="right")
+    for key, label, scale, limit, p in (
+        (
+            "worst_imbalance",
+            "worst axle imbalance [%]",
+            100.0,
+            s["imbalance_limit"] * 100,
+            s["p_exceed_imbalance"],
+        ),
+        ("warp_variation_pa", "|warp variation| [kPa]", 1e-3, None, None),
+        ("max_unloading", "dQ/Q0 [-]", 1.0, s["unloading_limit"], s["p_exceed_unloading"]),
+    ):
+        q = s[key]
+        table.add_row(
+            label,
+            *(("n/a" if q[k] is None else f"{q[k] * scale:.3g}") for k in q),
+            "" if limit is None else f"{limit:g}",
+            "" if p is None else f"{p:.3f}",
+        )
+    console = Console()
+    console.print(table)
+    if "tolerance_99_mm" in s:
+        t99 = s["tolerance_99_mm"]
+        console.print(
+            f"tolerance_99_mm: {'n/a' if t99 is None else f'+-{t99:.3f} mm'} "
+            f"({s['tolerance_99_note']})"
+        )
+    console.print(f"{s['n_ok']} of {s['n_cases']} cases ok")
+    if result.out_dir is not None:
+        console.print(
+            f"written: {result.out_dir / 'tolerance.json'}, {result.out_dir / 'cases.parquet'}, "
+            f"{result.out_dir / 'tolerance.png'}"
+        )
