@@ -9,13 +9,13 @@ Pipeline: vehicle parameters -> scenario -> simulate -> Result.
     >>> result.summary()["variation_pa"]                     # doctest: +SKIP
 """
 
-__version__ = "0.2.0"
-
-from lvsim.model.params import Vehicle, VehicleError  # noqa: E402
-from lvsim.output.results import Result  # noqa: E402
-from lvsim.scenarios.lateral_test import ForcePattern, LateralLoadTest, ScenarioError  # noqa: E402
-from lvsim.scenarios.simulation import SimulationError, SolverOptions, simulate  # noqa: E402
-from lvsim.scenarios.track import CurvePassage, SpeedProfile, Track, TwistTest  # noqa: E402
+from lvsim._version import __version__
+from lvsim.errors import InputError, LvsimError, ScenarioError, SimulationError, VehicleError
+from lvsim.model.params import Vehicle
+from lvsim.output.results import Result
+from lvsim.scenarios.lateral_test import ForcePattern, LateralLoadTest
+from lvsim.scenarios.simulation import SolverOptions, simulate
+from lvsim.scenarios.track import CurvePassage, SpeedProfile, Track, TwistTest
 
 # the workshop tools load on first use (they pull in pandas and scipy.optimize)
 _LAZY = {
@@ -48,6 +48,8 @@ __all__ = [
     "AdviceSettings",
     "CurvePassage",
     "ForcePattern",
+    "InputError",
+    "LvsimError",
     "LateralLoadTest",
     "RestObservation",
     "Result",

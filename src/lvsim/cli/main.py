@@ -37,18 +37,18 @@ except ImportError:  # pragma: no cover - typer on the click package
     import click.exceptions as _click_exc
 
 from lvsim import limits
+from lvsim.errors import InputError, LvsimError
 from lvsim.limits import plain
 from lvsim.model.params import BUILTIN_VEHICLES, Vehicle, VehicleError
+from lvsim.model.rods import validate_rods
 from lvsim.output.files import (
-    OutputError,
     OutputFile,
     OutputFolder,
-    OutputWriteError,
     output_path,
     write_error_message,
 )
 from lvsim.scenarios.lateral_test import ForcePattern, LateralLoadTest, ScenarioError, load_at_end
-from lvsim.scenarios.simulation import SimulationError, SolverOptions, simulate, validate_rods
+from lvsim.scenarios.simulation import SolverOptions, simulate
 
 
 class _OneLineUsageError(_click_exc.UsageError):
@@ -115,10 +115,6 @@ EXIT_INVALID = 2
 EXIT_FAILED = 1
 
 
-class InputError(ValueError):
-    """A command-line input is invalid (exit code 2)."""
-
-
 def _fail(message: str, code: int) -> None:
     first = " ".join(str(message).split())  # one line, whatever the message held
     typer.echo(f"lvsim: error: {first}", err=True)
@@ -129,20 +125,6 @@ def _warn(message: str) -> None:
     typer.echo(f"lvsim: warning: {' '.join(str(message).split())}", err=True)
 
 
-_LAZY_INPUT_ERRORS = (("lvsim.measured.records", "RecordError"), ("lvsim.measured.fit", "FitError"))
-"""Input error classes of modules the commands import lazily (exit code 2)."""
-
-
-def _lazy_input_errors() -> tuple[type[BaseException], ...]:
-    # a module that is not loaded cannot have raised its error: no import needed
-    found = []
-    for module, name in _LAZY_INPUT_ERRORS:
-        mod = sys.modules.get(module)
-        if mod is not None:
-            found.append(getattr(mod, name))
-    return tuple(found)
-
-
 def handle_errors(func):
     """Turn user mistakes into exit code 2, failed simulations and writes into exit code 1."""
 
@@ -150,18 +132,14 @@ def handle_errors(func):
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
-        except (VehicleError, ScenarioError, InputError, OutputError) as exc:
+        except InputError as exc:  # every user mistake (lvsim.errors)
             _fail(str(exc), EXIT_INVALID)
-        except (SimulationError, OutputWriteError) as exc:
+        except LvsimError as exc:  # a failed simulation, write or build
             _fail(str(exc), EXIT_FAILED)
         except UnicodeDecodeError as exc:  # a reader that did not name its file
             _fail(f"an input file is not UTF-8 text ({exc.reason})", EXIT_INVALID)
         except OSError as exc:  # reading an input (writes raise OutputWriteError)
             _fail(f"{exc.strerror or exc}: {exc.filename or ''}".strip(), EXIT_INVALID)
-        except Exception as exc:
-            if isinstance(exc, _lazy_input_errors()):  # RecordError, FitError
-                _fail(str(exc), EXIT_INVALID)
-            raise
 
     return wrapper
 

@@ -33,15 +33,12 @@ from xml.dom.minidom import parseString
 from xml.etree import ElementTree as ET
 
 import lvsim
+from lvsim.errors import FmuBuildError
 from lvsim.fmu import slave
 from lvsim.model.params import Vehicle
-from lvsim.scenarios.simulation import validate_rods
+from lvsim.model.rods import validate_rods
 
 __all__ = ["FmuBuildError", "build_fmu", "variable_units"]
-
-
-class FmuBuildError(RuntimeError):
-    """pythonfmu is missing or failed to package the FMU."""
 
 
 # unit name -> SI base-unit exponents (and factor) of FMI 2.0 <BaseUnit>

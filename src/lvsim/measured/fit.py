@@ -127,6 +127,7 @@ from typing import Any
 import numpy as np
 
 from lvsim import limits
+from lvsim.errors import FitError
 from lvsim.limits import plain
 from lvsim.measured.records import ColumnMapping, RecordError, analyze_record, read_record
 from lvsim.model.params import Vehicle, VehicleError
@@ -198,10 +199,6 @@ STAGES: dict[str, str] = {
 }
 """Fitting stages: each fits the residuals on a growing time window of every
 record, starting from the previous stage's optimum."""
-
-
-class FitError(ValueError):
-    """Invalid calibration input (unknown parameter, bad option, unusable record)."""
 
 
 # --------------------------------------------------------------------------- options
@@ -1008,7 +1005,7 @@ class FitResult:
                     "log_scaled": self.log_scaled[n],
                 }
             )
-        from lvsim import __version__
+        from lvsim._version import __version__
 
         return {
             "parameters": params,

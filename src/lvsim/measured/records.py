@@ -138,6 +138,7 @@ from lvsim.analysis import (
     rods_from_lever_rest,
     window_mean,
 )
+from lvsim.errors import RecordError
 from lvsim.measured import daq
 
 __all__ = [
@@ -167,14 +168,6 @@ __all__ = [
 
 P_ATM_STANDARD = 101_325.0
 """Standard atmosphere subtracted from pressures marked ``absolute`` [Pa]."""
-
-
-class RecordError(ValueError):
-    """A measured record (or its mapping file) that cannot be analysed.
-
-    The message names the file, the column or channel, the offending value and
-    what is allowed.
-    """
 
 
 # --------------------------------------------------------------------------

@@ -52,9 +52,11 @@ import numpy as np
 import pandas as pd
 
 from lvsim.analysis import rod_angles_deg, rod_indicators
+from lvsim.errors import SensorModelError, SynthFormatError
 from lvsim.model.params import Vehicle
+from lvsim.model.rods import validate_rods
 from lvsim.scenarios.lateral_test import ForcePattern, LateralLoadTest, ScenarioError
-from lvsim.scenarios.simulation import SolverOptions, simulate, validate_rods
+from lvsim.scenarios.simulation import SolverOptions, simulate
 
 __all__ = [
     "FORMATS",
@@ -141,17 +143,17 @@ class SensorModel:
         for name, (lo, hi) in limits.items():
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ScenarioError(f"sensor {name} = {v!r}: must be a finite number")
+                raise SensorModelError(f"sensor {name} = {v!r}: must be a finite number")
             if not lo <= v <= hi:
-                raise ScenarioError(f"sensor {name} = {v:g}: allowed {lo:g} to {hi:g}")
+                raise SensorModelError(f"sensor {name} = {v:g}: allowed {lo:g} to {hi:g}")
         if self.rate_hz <= 0.0:
-            raise ScenarioError(f"sensor rate_hz = {self.rate_hz:g}: must be > 0")
+            raise SensorModelError(f"sensor rate_hz = {self.rate_hz:g}: must be > 0")
         if not (isinstance(self.jitter, int | float) and 0.0 <= self.jitter < 1.0):
-            raise ScenarioError(f"sensor jitter = {self.jitter!r}: allowed 0 <= jitter < 1")
+            raise SensorModelError(f"sensor jitter = {self.jitter!r}: allowed 0 <= jitter < 1")
         if not isinstance(self.dropouts, int) or self.dropouts < 0:
-            raise ScenarioError(f"sensor dropouts = {self.dropouts!r}: must be an int >= 0")
+            raise SensorModelError(f"sensor dropouts = {self.dropouts!r}: must be an int >= 0")
         if not isinstance(self.oversample, int) or not 1 <= self.oversample <= 100:
-            raise ScenarioError(f"sensor oversample = {self.oversample!r}: allowed 1 to 100")
+            raise SensorModelError(f"sensor oversample = {self.oversample!r}: allowed 1 to 100")
 
 
 @dataclass(frozen=True)
@@ -331,10 +333,6 @@ CSV_NUMBER_FORMATS: tuple[str, ...] = ("%.4f", "%.5f") + ("%.4f",) * 4 + ("%.4f"
 """printf formats of the CSV columns (:data:`HEADERS`): 0.1 ms, 0.01 N, 0.1 Pa, 0.1 um."""
 
 _TRUTH_COMMENT = "lvsim synthetic stationary-test record (model + sensor noise)"
-
-
-class SynthFormatError(ScenarioError):
-    """An unknown output format, or a missing optional library to write it."""
 
 
 def format_for_path(path: str | Path) -> str:

@@ -100,6 +100,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from lvsim.errors import CornerError
 from lvsim.model import integrator
 from lvsim.model.corner_model import (  # noqa: F401  (the layout is part of this module's API)
     C_AIRIN,
@@ -192,10 +193,6 @@ S_RHS = 2
 S_CROSSINGS = 3
 S_SWITCHES = 4
 N_STATS = 5
-
-
-class CornerError(RuntimeError):
-    """The corner integration failed (the message gives the reason, corner and time)."""
 
 
 # ------------------------------------------------------------------ one advance
@@ -541,7 +538,7 @@ class CornerModel:
         event_tol: float = 1e-9,
         max_steps: int = 100_000,
     ) -> None:
-        from lvsim.scenarios.simulation import validate_rods
+        from lvsim.model.rods import validate_rods
 
         self.vehicle = vehicle if vehicle is not None else Vehicle.default()
         self.rods_mm = validate_rods(rods_mm)

@@ -28,6 +28,8 @@ from pydantic import (
     model_validator,
 )
 
+from lvsim.errors import VehicleError
+
 __all__ = [
     "BUILTIN_VEHICLES",
     "AirSpring",
@@ -48,10 +50,6 @@ __all__ = [
     "VehicleError",
     "WheelLoadLimits",
 ]
-
-
-class VehicleError(ValueError):
-    """Invalid vehicle data; the message names the field and the value."""
 
 
 BUILTIN_VEHICLES: dict[str, str] = {

@@ -36,6 +36,8 @@ from collections.abc import Iterable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 
+from lvsim.errors import OutputError, OutputWriteError
+
 __all__ = [
     "KNOWN_OUTPUTS",
     "MANIFEST",
@@ -105,18 +107,6 @@ KNOWN_OUTPUTS: dict[str, tuple[str, ...]] = {
     ),
 }
 _ALL_KNOWN = sorted({n for names in KNOWN_OUTPUTS.values() for n in names})
-
-
-class OutputError(ValueError):
-    """An output path is refused (exists, empty name, a file where a folder is
-    expected): an input error, exit code 2."""
-
-
-class OutputWriteError(RuntimeError):
-    """Writing the results failed (disk full, no permission): exit code 1.
-
-    The message names the file (or folder) that could not be written.
-    """
 
 
 def output_path(text: str | Path, option: str = "--out") -> Path:
@@ -332,7 +322,7 @@ class OutputFolder:
         return [n for n in self.previous if n not in keep]
 
     def _write_manifest(self, files: Iterable[str]) -> None:
-        from lvsim import __version__
+        from lvsim._version import __version__
 
         data = {
             "command": self.command,

@@ -35,6 +35,8 @@ from typing import Any
 import pandas as pd
 from matplotlib.figure import Figure
 
+from lvsim.errors import PdfUnavailableError
+
 __all__ = [
     "CHROMIUM_NAMES",
     "PRINT_DPI",
@@ -66,10 +68,6 @@ CHROMIUM_MISSING = (
     "or put chromium, chromium-browser or google-chrome on PATH"
 )
 """The one-line message when no Chromium is found."""
-
-
-class PdfUnavailableError(RuntimeError):
-    """No headless Chromium to print a PDF with (:data:`CHROMIUM_MISSING`)."""
 
 
 class RawHtml(str):
@@ -313,7 +311,7 @@ def _template():
 
 
 def _version() -> str:
-    from lvsim import __version__
+    from lvsim._version import __version__
 
     return __version__
 

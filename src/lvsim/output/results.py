@@ -36,7 +36,7 @@ def warp_and_roll(variation) -> tuple[float, float]:
 
 
 def _version() -> str:
-    from lvsim import __version__
+    from lvsim._version import __version__
 
     return __version__
 

@@ -17,6 +17,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from lvsim.errors import ScenarioError
 from lvsim.limits import MAX_DURATION_S, MAX_PATTERN_POINTS, check_file_size, plain
 
 __all__ = [
@@ -32,10 +33,6 @@ __all__ = [
 
 #: Loading rate of the default 20 kN pattern (20 kN in 15 s) [N/s].
 DEFAULT_RATE = 20e3 / 15.0
-
-
-class ScenarioError(ValueError):
-    """Invalid scenario input; the message names the field and the value."""
 
 
 @runtime_checkable

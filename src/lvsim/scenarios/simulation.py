@@ -16,16 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from lvsim import limits
+from lvsim.errors import SimulationError, SolverOptionsError
 from lvsim.model import integrator, solver
 from lvsim.model.params import Vehicle
+from lvsim.model.rods import validate_rods
 from lvsim.output.results import Result
-from lvsim.scenarios.lateral_test import LateralLoadTest, ScenarioError
+from lvsim.scenarios.lateral_test import LateralLoadTest, Scenario, ScenarioError
 
 __all__ = ["SimulationError", "SolverOptions", "simulate", "validate_rods"]
-
-
-class SimulationError(RuntimeError):
-    """The integration failed (the message gives the reason and the time)."""
 
 
 @dataclass(frozen=True)
@@ -87,36 +85,22 @@ class SolverOptions:
                 or not math.isfinite(v)
                 or not lo <= v <= hi
             ):
-                raise ScenarioError(f"solver option {name} = {v!r}: allowed {lo:g} to {hi:g}")
+                raise SolverOptionsError(f"solver option {name} = {v!r}: allowed {lo:g} to {hi:g}")
         if not isinstance(self.jacobian_age, int) or not 1 <= self.jacobian_age <= 1000:
-            raise ScenarioError(
+            raise SolverOptionsError(
                 f"solver option jacobian_age = {self.jacobian_age!r}: allowed 1 to 1000"
             )
         if not isinstance(self.max_steps, int) or self.max_steps < 10:
-            raise ScenarioError(f"solver option max_steps = {self.max_steps!r}: must be >= 10")
-
-
-def validate_rods(rods_mm: Sequence[float]) -> tuple[float, float, float, float]:
-    """Check rod offsets e_1..e_4 [mm]: four finite numbers within +-100 mm."""
-    try:
-        rods = tuple(float(r) for r in rods_mm)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"rods_mm = {rods_mm!r}: need four numbers (mm)") from None
-    if len(rods) != 4:
-        raise ScenarioError(f"rods_mm = {rods_mm!r}: need exactly four offsets e1..e4 (mm)")
-    for i, r in enumerate(rods, start=1):
-        if not math.isfinite(r) or abs(r) > 100.0:
-            raise ScenarioError(f"rod offset e{i} = {r!r} mm: must be finite, within +-100 mm")
-    return rods  # type: ignore[return-value]
+            raise SolverOptionsError(f"solver option max_steps = {self.max_steps!r}: must be >= 10")
 
 
 def simulate(
     vehicle: Vehicle | None = None,
-    scenario: LateralLoadTest | None = None,
+    scenario: Scenario | None = None,
     rods_mm: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
     options: SolverOptions | None = None,
 ) -> Result:
-    """Simulate the stationary lateral-force test.
+    """Simulate a vehicle in a scenario (the stationary lateral-force test by default).
 
     Parameters
     ----------

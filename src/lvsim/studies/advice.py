@@ -53,6 +53,7 @@ import numpy as np
 import pandas as pd
 
 from lvsim.analysis import window_mean
+from lvsim.errors import AdviceError
 from lvsim.model.params import Vehicle
 from lvsim.scenarios.simulation import SolverOptions
 from lvsim.studies.rod_estimate import (
@@ -83,10 +84,6 @@ LEVER_OUTSIDE_TOLERANCE_MM = 0.5
 MAX_HEIGHT_MM = 60.0
 #: Largest warp of measured body corner heights a rigid body allows [mm] (~7 sigma).
 MAX_HEIGHT_WARP_MM = 2.0
-
-
-class AdviceError(ValueError):
-    """Invalid advice input (counts, values, impossible readings); the message names it."""
 
 
 @dataclass(frozen=True)
@@ -504,7 +501,7 @@ class Advice:
 
     def to_dict(self) -> dict[str, Any]:
         """The ``advice.json`` content (mm, deg, Pa, N; imbalance as a fraction)."""
-        from lvsim import __version__
+        from lvsim._version import __version__
 
         lever = self.vehicle.leveling_valve.lever_length
         dz = dead_zone_mm(self.vehicle)

@@ -1077,7 +1077,7 @@ def _report_html(
     findings: pd.DataFrame,
     compute_time_s: float | None,
 ) -> str:
-    from lvsim import __version__
+    from lvsim._version import __version__
 
     figures = [
         report.ReportFigure(pngs[name], caption=_FIGURES[name], id=Path(name).stem)

@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from lvsim.errors import RodEstimateError
 from lvsim.model.params import Vehicle
 
 __all__ = [
@@ -94,10 +95,6 @@ COMBINATIONS: dict[str, tuple[np.ndarray, str]] = {
 }
 """The four rod combinations [mm]: name -> (coefficients on e_1..e_4, formula).
 ``warp`` = L e_diag / 2 and ``left_right`` = L e_LR / 2 (angles in rad)."""
-
-
-class RodEstimateError(ValueError):
-    """The inputs cannot give a rod estimate (nothing observes the rods, bad values)."""
 
 
 def dead_zone_mm(vehicle: Vehicle) -> float:

@@ -65,10 +65,12 @@ import numpy as np
 import pandas as pd
 
 from lvsim.analysis import correlation_summary, rod_angles_deg, rod_indicators
+from lvsim.errors import SweepError, SweepRunError
 from lvsim.limits import MAX_CASES, check_file_size, plain
 from lvsim.model.params import Vehicle, VehicleError
+from lvsim.model.rods import validate_rods
 from lvsim.scenarios.lateral_test import LateralLoadTest, ScenarioError
-from lvsim.scenarios.simulation import SimulationError, SolverOptions, simulate, validate_rods
+from lvsim.scenarios.simulation import SimulationError, SolverOptions, simulate
 
 __all__ = [
     "OUTPUT_COLUMNS",
@@ -153,14 +155,6 @@ _PARTS = "parts"
 _MANIFEST = "sweep.json"
 #: What a sweep writes into its output folder (the lvsim output manifest lists these).
 SWEEP_OUTPUTS = ("cases.parquet", "correlation.json", _MANIFEST, _PARTS)
-
-
-class SweepError(ValueError):
-    """Invalid sweep input (case table, options, output folder); the message says which."""
-
-
-class SweepRunError(RuntimeError):
-    """The sweep could not run at all (e.g. the Dask scheduler is unreachable)."""
 
 
 # ----------------------------------------------------------------------------- settings
@@ -737,7 +731,7 @@ def _cases_digest(cases: pd.DataFrame) -> str:
 
 
 def _manifest(cases: pd.DataFrame, vehicle: Vehicle, settings: SweepSettings) -> dict[str, Any]:
-    from lvsim import __version__
+    from lvsim._version import __version__
 
     return {
         "lvsim_version": __version__,

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from lvsim.errors import ToleranceError
 from lvsim.model.params import Vehicle
 from lvsim.studies.sweep import ROD_COLUMNS, SWEEP_OUTPUTS, SweepSettings, run_sweep
 
@@ -60,10 +61,6 @@ MAX_SEARCH_MM = 25.0
 #: What ``lvsim tolerance`` writes into its folder.
 TOLERANCE_OUTPUTS = (*SWEEP_OUTPUTS, "tolerance.json", "tolerance.png", "find")
 _TARGET = 0.01
-
-
-class ToleranceError(ValueError):
-    """Invalid tolerance input (the message names it)."""
 
 
 def _unit_draws(n: int, seed: int, distribution: str) -> np.ndarray:
