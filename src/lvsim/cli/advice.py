@@ -13,17 +13,9 @@ from typing import Annotated
 
 import typer
 
-from lvsim.cli.main import (
-    EXIT_FAILED,
-    InputError,
-    OverwriteOpt,
-    VehicleOpt,
-    _fail,
-    _in_range,
-    app,
-    handle_errors,
-    load_vehicle,
-)
+from lvsim.cli.main import EXIT_FAILED, _fail, app, handle_errors
+from lvsim.cli.options import OverwriteOpt, VehicleOpt, _in_range, load_vehicle
+from lvsim.errors import InputError
 from lvsim.output.files import OutputFolder, write_error_message
 
 __all__ = ["advise_cmd", "parse_four", "tolerance_cmd"]

@@ -1,0 +1,458 @@
+"""``lvsim analyze``, ``lvsim synth`` and ``lvsim fit``: measured records.
+
+Analyse records, write synthetic ones, fit vehicle parameters to them.
+Registered into :data:`lvsim.cli.main.app` when :mod:`lvsim.cli` is imported.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from lvsim import limits
+from lvsim.cli.main import EXIT_INVALID, _warn, app, handle_errors
+from lvsim.cli.options import (
+    LoadRateHelp,
+    OverwriteFileOpt,
+    OverwriteOpt,
+    PdfOpt,
+    RodsOpt,
+    SvgOpt,
+    VehicleOpt,
+    _check_finite,
+    _check_load_rate,
+    _check_pdf,
+    _check_run_size,
+    _in_range,
+    _positive,
+    _write_pdf,
+    load_vehicle,
+    parse_rods,
+)
+from lvsim.errors import InputError
+from lvsim.limits import plain
+from lvsim.output.files import OutputFile, OutputFolder, output_path
+from lvsim.scenarios.lateral_test import ForcePattern
+
+MapOpt = Annotated[
+    Path | None, typer.Option("--map", help="column mapping TOML (names, units, offsets)")
+]
+
+
+def _parse_assignments(items: list[str] | None) -> dict[str, float]:
+    """``NAME=VALUE`` pairs (dotted vehicle fields or fit aliases) -> dict."""
+    from lvsim.measured.fit import resolve_parameters
+
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise InputError(f"--set {item!r}: write NAME=VALUE, e.g. alpha_in=2.2e-6")
+        try:
+            value = float(text)
+        except ValueError:
+            raise InputError(f"--set {item!r}: {text!r} is not a number") from None
+        out[resolve_parameters([name.strip()])[0]] = value
+    return out
+
+
+@app.command("analyze")
+@handle_errors
+def analyze_cmd(
+    records: Annotated[
+        list[Path],
+        typer.Argument(
+            help="measured records (.csv, .txt, .xlsx; .tdms, .mf4, .mat, .h5: lvsim[daq])",
+            show_default=False,
+        ),
+    ],
+    out: Annotated[str, typer.Option("--out", help="output folder")],
+    map_file: MapOpt = None,
+    end_window: Annotated[
+        float,
+        typer.Option("--end-window", help="'after' dP: mean over the last ... of the rest [s]"),
+    ] = 10.0,
+    lever_length: Annotated[
+        float, typer.Option("--lever-length", help="LV lever length, mm -> angle [m]")
+    ] = 0.150,
+    overwrite: OverwriteOpt = False,
+    pdf: PdfOpt = False,
+    svg: SvgOpt = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Analyse measured stationary-test records: dP before/after, variation, e_LR, e_diag.
+
+    The rod offsets are read from the levers at rest, e_i = -L * lambda_i (a
+    lever reading > 0: corner high; e > 0: longer rod, holds its corner
+    higher), and e_LR, e_diag come from them. Writes DIR/records.parquet,
+    DIR/correlation.json, figures and DIR/analysis.html (--pdf: also
+    DIR/analysis.pdf; --svg: the figures as SVG too). A record that cannot
+    be analysed is kept in the table (status failed, with its message) and
+    named on stderr; the exit code is then 2, after the good records are
+    written.
+    """
+    from lvsim.measured import records as measured
+
+    _positive("--end-window", end_window)
+    _positive("--lever-length", lever_length)
+    _check_pdf(pdf)
+    folder = OutputFolder(out, "analyze", overwrite=overwrite)
+    out = folder.path
+    table, analyses = measured.analyze_records(records, map_file, end_window, lever_length)
+    failed = table[table["status"] != "ok"]
+    with folder.staging() as stage:
+        measured.write_analysis_files(table, analyses, stage, end_window, lever_length, svg=svg)
+        if pdf:
+            _write_pdf(stage, "analysis.html")
+    for _, row in failed.iterrows():
+        typer.echo(f"lvsim: error: {' '.join(str(row['message']).split())}", err=True)
+    if not quiet:
+        ok = table[table["status"] == "ok"]
+        from rich.console import Console
+        from rich.table import Table
+
+        view = Table(title="lvsim analyze", show_header=True)
+        for col in (
+            "record",
+            "peak (kN)",
+            "e_LR (deg)",
+            "e_diag (deg)",
+            "var 1 (kPa)",
+            "var 2 (kPa)",
+        ):
+            view.add_column(col, justify="right")
+        for _, r in ok.iterrows():
+            view.add_row(
+                str(r["record"]),
+                f"{r['peak_force_n'] / 1e3:.2f}",
+                f"{r['e_lr_deg']:+.3f}",
+                f"{r['e_diag_deg']:+.3f}",
+                f"{r['variation_pa_1'] / 1e3:+.3f}",
+                f"{r['variation_pa_2'] / 1e3:+.3f}",
+            )
+        console = Console()
+        console.print(view)
+        console.print(
+            f"{len(table)} record(s), {len(ok)} analysed, {len(failed)} failed; written: "
+            f"{out / 'records.parquet'}, {out / 'correlation.json'}, {out / 'analysis.html'}"
+        )
+        if pdf:
+            console.print(f"written: {out / 'analysis.pdf'}", highlight=False)
+    if len(failed):
+        raise typer.Exit(EXIT_INVALID)
+
+
+SYNTH_END_WINDOW_S = 10.0
+"""End window of a synthetic record's truth (``synthesize_record``'s default) [s]."""
+
+
+@app.command("synth")
+@handle_errors
+def synth_cmd(
+    out: Annotated[
+        str,
+        typer.Option(
+            "--out", help="record file to write (.csv; .tdms, .mf4, .mat, .h5/.hdf5 set --format)"
+        ),
+    ],
+    rods: RodsOpt = "0,0,0,0",
+    vehicle: VehicleOpt = None,
+    set_values: Annotated[
+        list[str] | None,
+        typer.Option("--set", help="change a vehicle value: NAME=VALUE (dotted or alpha_in ...)"),
+    ] = None,
+    peak_force: Annotated[
+        float, typer.Option("--peak-force", help="peak lateral force [N], negative to the right")
+    ] = 20e3,
+    pattern: Annotated[
+        Path | None,
+        typer.Option("--pattern", help="force shape CSV time_s,lateral_force_n (scaled to peak)"),
+    ] = None,
+    load_rate: Annotated[
+        float | None,
+        typer.Option(
+            "--load-rate",
+            help=LoadRateHelp + " (--rate is the sampling rate here)",
+        ),
+    ] = None,
+    duration: Annotated[
+        float | None,
+        typer.Option(
+            "--duration", help="record length [s] (default 200, or the --load-rate pattern)"
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of every random draw")] = 0,
+    rate: Annotated[
+        float, typer.Option("--rate", "--sample-rate", help="sampling rate [Hz]")
+    ] = 100.0,
+    jitter: Annotated[
+        float, typer.Option("--jitter", help="timing jitter, share of the interval [0, 1)")
+    ] = 0.3,
+    noise_pa: Annotated[
+        float, typer.Option("--noise-pa", help="pressure sensor noise, std [Pa]")
+    ] = 100.0,
+    noise_n: Annotated[float, typer.Option("--noise-n", help="load cell noise, std [N]")] = 50.0,
+    noise_mm: Annotated[
+        float, typer.Option("--noise-mm", help="lever sensor noise, std [mm]")
+    ] = 0.02,
+    pressure_offset: Annotated[
+        float, typer.Option("--pressure-offset", help="pressure zero offsets, +- range [Pa]")
+    ] = 500.0,
+    force_offset: Annotated[
+        float, typer.Option("--force-offset", help="load cell zero offset [N]")
+    ] = 120.0,
+    dropouts: Annotated[
+        int, typer.Option("--dropouts", help="isolated empty samples (the reader fills them)")
+    ] = 0,
+    fmt: Annotated[
+        str | None,
+        typer.Option(
+            "--format",
+            help="file format: csv, tdms, mf4, mat or h5 (default: from the --out suffix, "
+            "else csv); tdms/mf4/h5 need pip install 'lvsim[daq]'",
+            show_default=False,
+        ),
+    ] = None,
+    overwrite: OverwriteFileOpt = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
+) -> None:
+    """Write a synthetic measured record: the model seen through noisy sensors.
+
+    Columns time [s], force [kN], p1..p4 [kPa] (gauge), lever1..4 [mm] (lever-tip
+    displacement, > 0 corner high; at rest a lever reads minus its rod offset);
+    the truth (rods, e_diag, the model's variation, sensor settings) is in a
+    '# truth:' comment line on top. `lvsim analyze` and `lvsim fit` read it
+    and recover the rods as e_i = -(lever reading at rest). Here --rate is the
+    sampling rate [Hz]; the loading rate is --load-rate [N/s].
+
+    --format tdms|mf4|mat|h5 writes the same numbers as a TDMS, MDF4, MATLAB v5
+    or HDF5 file with the units in the channel metadata and the truth in the
+    file's metadata (docs/daq.md); `lvsim analyze` reads them without a
+    mapping file.
+    """
+    from lvsim.measured import synth
+
+    out = output_path(out)
+    if fmt is None:
+        fmt = synth.format_for_path(out)
+    elif fmt.strip().lower() not in synth.FORMATS:
+        raise InputError(f"--format {fmt!r}: allowed {', '.join(synth.FORMATS)}")
+    fmt = synth.check_format(fmt)
+    synth.require_writer(fmt)  # a missing optional library fails before the simulation
+    rods_mm = parse_rods(rods)
+    _check_finite("--peak-force", peak_force)
+    _check_load_rate("--load-rate", load_rate, pattern)
+    _positive("--duration", duration)
+    if duration is not None and duration < SYNTH_END_WINDOW_S:
+        raise InputError(
+            f"--duration {plain(duration)} s: at least {SYNTH_END_WINDOW_S:g} s (the record's "
+            f"truth is the dP mean over its last {SYNTH_END_WINDOW_S:g} s)"
+        )
+    _in_range("--rate", rate, "Hz", 0.0, 1e5, lower_open=True)
+    if duration is not None:
+        _check_run_size(duration, 0.05)
+    length = duration if duration is not None else 200.0
+    if length * rate > limits.MAX_OUTPUT_ROWS:
+        raise InputError(
+            f"--rate {plain(rate)} Hz over {plain(length)} s gives {length * rate:.0f} "
+            f"samples; at most {limits.MAX_OUTPUT_ROWS} (lower --rate or --duration)"
+        )
+    if seed < 0:
+        raise InputError(f"--seed = {seed}: must be >= 0")
+    veh = load_vehicle(vehicle)
+    changes = _parse_assignments(set_values)
+    if changes:
+        veh = veh.with_values(changes)
+    target = OutputFile(out, overwrite=overwrite)
+    force_pattern = ForcePattern.from_csv(pattern) if pattern is not None else None
+    sensors = synth.SensorModel(
+        rate_hz=rate,
+        jitter=jitter,
+        noise_pa=noise_pa,
+        pressure_offset_pa=pressure_offset,
+        noise_n=noise_n,
+        force_offset_n=force_offset,
+        noise_mm=noise_mm,
+        dropouts=dropouts,
+    )
+    record = synth.synthesize_record(
+        veh, rods_mm, peak_force, force_pattern, duration, sensors, seed=seed, load_rate=load_rate
+    )
+    with target.staging() as tmp:
+        synth.write_record(record, tmp, fmt)
+    if not quiet:
+        tr = record.truth
+        typer.echo(
+            f"written: {out} ({fmt}, {len(record.table)} samples at {rate:g} Hz); "
+            f"rods {list(rods_mm)} "
+            f"mm, e_diag {tr['e_diag_deg']:+.3f} deg, model variation "
+            f"{tr['variation_pa'][0] / 1e3:+.3f} / {tr['variation_pa'][1] / 1e3:+.3f} kPa"
+        )
+
+
+@app.command("fit")
+@handle_errors
+def fit_cmd(
+    records: Annotated[
+        list[Path],
+        typer.Argument(
+            help="measured records (.csv, .txt, .xlsx; .tdms, .mf4, .mat, .h5: lvsim[daq])",
+            show_default=False,
+        ),
+    ],
+    params: Annotated[
+        str,
+        typer.Option(
+            "--params",
+            help="parameters to fit: alpha_in, alpha_ex, alpha_sub or dotted vehicle fields",
+        ),
+    ],
+    out: Annotated[str, typer.Option("--out", help="output folder")],
+    vehicle: VehicleOpt = None,
+    map_file: MapOpt = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", help="worker processes (default: all cores)")
+    ] = None,
+    max_evaluations: Annotated[
+        int, typer.Option("--max-evaluations", help="optimizer evaluations per stage")
+    ] = 40,
+    stages: Annotated[
+        str, typer.Option("--stages", help="time windows fitted in turn: ramp,loading,hold,all")
+    ] = "ramp,loading,hold,all",
+    diff_step: Annotated[
+        float, typer.Option("--diff-step", help="relative finite-difference step")
+    ] = 0.03,
+    loss: Annotated[
+        str, typer.Option("--loss", help="linear, soft_l1, huber, cauchy or arctan")
+    ] = "soft_l1",
+    f_scale: Annotated[
+        float, typer.Option("--f-scale", help="robust loss: quadratic up to this (scaled units)")
+    ] = 0.1,
+    grid_step: Annotated[float, typer.Option("--grid-step", help="residual bin width [s]")] = 0.5,
+    pressure_scale: Annotated[
+        float, typer.Option("--pressure-scale", help="pressure residual scale [Pa]")
+    ] = 1000.0,
+    lever_scale: Annotated[
+        float, typer.Option("--lever-scale", help="lever residual scale [mm]; inf: no levers")
+    ] = 1.0,
+    end_window: Annotated[
+        float, typer.Option("--end-window", help="end window of the record analysis [s]")
+    ] = 10.0,
+    overwrite: OverwriteOpt = False,
+    pdf: PdfOpt = False,
+    svg: SvgOpt = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no progress, no summary")] = False,
+) -> None:
+    """Fit vehicle parameters to measured records by robust least squares.
+
+    Each record is simulated with its own measured force and the rod offsets
+    read from its levers at rest (e_i = -L * lambda_i: a longer rod, e > 0,
+    reads as a low corner); the residuals are the pressure changes and
+    lever displacements on a fixed grid. Writes DIR/fit_summary.json,
+    DIR/fitted_vehicle.toml, DIR/fit_channels.parquet, DIR/fit_overlay.png and
+    DIR/fit.html (--pdf: also DIR/fit.pdf; --svg: DIR/fit_overlay.svg).
+    """
+    from lvsim.measured import fit
+
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers = {workers}: must be >= 1")
+    _check_pdf(pdf)
+    names = fit.resolve_parameters(params)
+    veh = load_vehicle(vehicle)
+    fit.check_start_values(names, veh)
+    folder = OutputFolder(out, "fit", overwrite=overwrite)
+    out = folder.path
+    options = fit.FitOptions(
+        grid_step_s=grid_step,
+        pressure_scale_pa=pressure_scale,
+        lever_scale_mm=lever_scale,
+        diff_step=diff_step,
+        loss=loss,
+        f_scale=f_scale,
+        max_evaluations=max_evaluations,
+        end_window=end_window,
+        workers=workers,
+        stages=tuple(st.strip() for st in stages.split(",") if st.strip()),
+    )
+    if quiet:
+        result = fit.fit_records(records, names, veh, options, map_file)
+    else:
+        result = _fit_with_progress(fit, records, names, veh, options, map_file)
+    with folder.staging() as stage:
+        fit.write_fit(result, stage, svg=svg)
+        if pdf:
+            _write_pdf(stage, "fit.html")
+    for w in result.warnings:
+        _warn(w)
+    if not quiet:
+        _print_fit(result, out)
+        if pdf:
+            from rich.console import Console
+
+            Console().print(f"written: {out / 'fit.pdf'}", highlight=False)
+
+
+def _fit_with_progress(fit, records, names, veh, options, map_file):
+    from rich.console import Console
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    best = {"cost": math.inf, "stage": ""}
+    console = Console(stderr=True)
+    with Progress(
+        SpinnerColumn(),
+        TextColumn("fit {task.fields[stage]:>9}: {task.completed:>4.0f} evaluations"),
+        TextColumn("cost {task.fields[cost]:>10}, best {task.fields[best]:>10}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+        disable=not console.is_terminal,  # no stray progress lines in logs and pipes
+    ) as progress:
+        task = progress.add_task("fit", total=None, stage="setup", cost="-", best="-")
+
+        def report(stage: str, evaluations: int, cost: float) -> None:
+            if stage != best["stage"]:  # costs of different windows do not compare
+                best.update(cost=math.inf, stage=stage)
+            best["cost"] = min(best["cost"], cost)
+            progress.update(
+                task,
+                completed=evaluations,
+                stage=stage,
+                cost=f"{cost:.4g}",
+                best=f"{best['cost']:.4g}",
+            )
+
+        return fit.fit_records(records, names, veh, options, map_file, progress=report)
+
+
+def _print_fit(result, out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="lvsim fit", show_header=True)
+    for col in ("parameter", "start", "fitted", "std error", "change"):
+        table.add_column(col, justify="right")
+    for p in result.summary()["parameters"]:
+        rel = p["rel_std_error_pct"]
+        table.add_row(
+            p["alias"] or p["name"],
+            f"{p['start']:.5g}",
+            f"{p['fitted']:.5g}",
+            "n/a" if rel is None else f"{rel:.2g} %",
+            "n/a" if p["change_pct"] is None else f"{p['change_pct']:+.2f} %",
+        )
+    console = Console()
+    console.print(table)
+    for r in result.rms:
+        console.print(
+            f"{r['record']}: residual RMS pressure {r['start']['pressure_all_pa']:.0f} -> "
+            f"{r['fitted']['pressure_all_pa']:.0f} Pa, lever {r['start']['lever_all_mm']:.3f} "
+            f"-> {r['fitted']['lever_all_mm']:.3f} mm"
+        )
+    console.print(
+        f"{result.evaluations} evaluations ({result.model_runs} model runs) in "
+        f"{result.wall_s:.1f} s; {result.message}"
+    )
+    console.print(f"written: {out / 'fit_summary.json'}, {out / 'fitted_vehicle.toml'}, ...")

@@ -1,0 +1,201 @@
+"""The shared options of the commands and their checks.
+
+The ``Annotated`` option types (``--vehicle``, ``--rods``, ``--overwrite``,
+``--pdf``, ``--svg``), parsing of ``--rods`` and ``--vehicle``, the range and
+size checks run before any work, and the ``--pdf`` check and printing. Every
+check raises :class:`lvsim.errors.InputError` (exit code 2) with one line
+naming the option.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from lvsim import limits
+from lvsim.errors import InputError
+from lvsim.limits import plain
+from lvsim.model.params import BUILTIN_VEHICLES, Vehicle, VehicleError
+from lvsim.model.rods import validate_rods
+from lvsim.scenarios.lateral_test import ScenarioError
+
+
+def parse_rods(text: str) -> tuple[float, float, float, float]:
+    """Parse ``E1,E2,E3,E4`` [mm]."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != 4:
+        raise InputError(
+            f"--rods {text!r}: give four comma-separated offsets E1,E2,E3,E4 in mm, "
+            "e.g. 4.9,0,0,4.9"
+        )
+    values = []
+    for i, p in enumerate(parts, start=1):
+        try:
+            values.append(float(p))
+        except ValueError:
+            raise InputError(f"--rods: E{i} = {p!r} is not a number (mm)") from None
+    try:
+        return validate_rods(values)
+    except ScenarioError as exc:
+        raise InputError(f"--rods: {exc}") from None
+
+
+def load_vehicle(value: str | Path | None) -> Vehicle:
+    """The vehicle of a ``--vehicle`` option: a built-in name or a TOML file; None: default.
+
+    Raises
+    ------
+    InputError
+        The value is neither a built-in name nor an existing file, or the file
+        is not a valid vehicle; the message names the value and what is allowed.
+    """
+    if value is None:
+        return Vehicle.default()
+    return _load_named_vehicle("--vehicle", value)
+
+
+def _load_named_vehicle(option: str, value: str | Path | None) -> Vehicle | None:
+    """A vehicle option's vehicle (built-in name or TOML file); None stays None."""
+    if value is None:
+        return None
+    text = str(value).strip()
+    names = ", ".join(BUILTIN_VEHICLES)
+    if text.lower() not in BUILTIN_VEHICLES and not Path(text).exists():
+        what = "no such vehicle file" if text.lower().endswith(".toml") else "unknown vehicle"
+        raise InputError(
+            f"{option} {text!r}: {what}; give a built-in vehicle ({names}) or a vehicle "
+            ".toml file (`lvsim vehicle --list`, `lvsim vehicle --write FILE.toml`)"
+        )
+    try:
+        return Vehicle.load(text)
+    except VehicleError as exc:
+        raise InputError(f"{option} {text!r}: {exc}") from None
+
+
+def _check_finite(name: str, value: float | None) -> None:
+    if value is not None and not math.isfinite(value):
+        raise InputError(f"{name} = {value}: must be a finite number")
+
+
+def _positive(name: str, value: float | None) -> None:
+    _check_finite(name, value)
+    if value is not None and value <= 0.0:
+        raise InputError(f"{name} = {value:g}: must be > 0")
+
+
+def _check_load_rate(name: str, rate: float | None, pattern: Path | None) -> None:
+    """A loading rate [N/s]: finite, > 0, and not together with a force pattern file."""
+    if rate is None:
+        return
+    if not math.isfinite(rate) or rate <= 0.0:
+        raise InputError(f"{name} = {rate:g}: the loading rate must be a finite number > 0 N/s")
+    if pattern is not None:
+        raise InputError(
+            f"{name} and --pattern exclude each other: a constant-rate test builds its own "
+            "force pattern (ramp to the peak and back at that rate)"
+        )
+
+
+VehicleOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--vehicle",
+        metavar="NAME|FILE.toml",
+        help="built-in vehicle (" + ", ".join(BUILTIN_VEHICLES) + "; `lvsim vehicle --list`) "
+        "or a vehicle TOML file; default: default",
+    ),
+]
+RodsOpt = Annotated[
+    str,
+    typer.Option(
+        "--rods",
+        help="LV rod offsets E1,E2,E3,E4 at the lever tip [mm]; > 0: longer rod, holds its "
+        "corner higher",
+    ),
+]
+LoadRateHelp = (
+    "load to the peak force and back at this constant rate [N/s] (10 s rest, ramp, 75 s "
+    "hold, ramp, 85 s rest; the 20 kN default pattern is 1333.33 N/s); not with --pattern"
+)
+
+
+OverwriteOpt = Annotated[
+    bool,
+    typer.Option(
+        "--overwrite",
+        help="replace the results of an earlier run in --out (its files that this run does "
+        "not write are removed, other files are kept)",
+    ),
+]
+OverwriteFileOpt = Annotated[
+    bool, typer.Option("--overwrite", help="replace the output file if it exists")
+]
+PdfOpt = Annotated[
+    bool,
+    typer.Option(
+        "--pdf",
+        help="also print the report to PDF beside it (A4, page numbers; needs Chromium)",
+    ),
+]
+SvgOpt = Annotated[bool, typer.Option("--svg", help="also write each figure as SVG")]
+
+
+def _check_pdf(pdf: bool) -> None:
+    """Refuse --pdf before any work when no Chromium is installed (exit code 2)."""
+    if pdf:
+        from lvsim.output.report import CHROMIUM_MISSING, find_chromium
+
+        if find_chromium() is None:
+            raise InputError(CHROMIUM_MISSING)
+
+
+def _write_pdf(stage: Path, page: str) -> None:
+    """Print ``stage/page`` (a report page) to the PDF beside it."""
+    from lvsim.output.report import CHROMIUM_MISSING, PdfUnavailableError, write_pdf
+
+    try:
+        write_pdf(stage / page)
+    except PdfUnavailableError:
+        raise InputError(CHROMIUM_MISSING) from None
+
+
+def _in_range(
+    option: str,
+    value: float | None,
+    unit: str,
+    lower: float | None = None,
+    upper: float | None = None,
+    *,
+    lower_open: bool = False,
+) -> None:
+    """Check an option's value in the user's unit: ``--cant 1000 mm: at most 300 mm``."""
+    if value is None:
+        return
+    u = f" {unit}" if unit else ""
+    if not math.isfinite(value):
+        raise InputError(f"{option} {plain(value)}{u}: must be a finite number")
+    if lower is not None and (value <= lower if lower_open else value < lower):
+        bound = "more than" if lower_open else "at least"
+        raise InputError(f"{option} {plain(value)}{u}: {bound} {plain(lower)}{u}")
+    if upper is not None and value > upper:
+        raise InputError(f"{option} {plain(value)}{u}: at most {plain(upper)}{u}")
+
+
+def _check_run_size(duration: float, output_step: float, label: str | None = None) -> None:
+    """Bound the simulated time and the number of output rows before the run.
+
+    ``label`` is how the message names the duration (default ``--duration X s``).
+    """
+    label = label or f"--duration {plain(duration)} s"
+    if duration > limits.MAX_DURATION_S:
+        raise InputError(f"{label}: at most {plain(limits.MAX_DURATION_S)} s of simulated time")
+    rows = limits.output_rows(duration, output_step)
+    if rows > limits.MAX_OUTPUT_ROWS:
+        step = duration / (limits.MAX_OUTPUT_ROWS - 2)
+        raise InputError(
+            f"{label} at --output-step {plain(output_step)} s gives {rows} output rows; at "
+            f"most {limits.MAX_OUTPUT_ROWS} (use --output-step >= {step:.3g} s or a shorter run)"
+        )
