@@ -233,6 +233,21 @@ class LvsimSuspension(Fmi2Slave):
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=200.0, step_size=0.01)
         config = read_config(self.resources)
         self.version = str(config.get("lvsim_version", ""))
+        self._register_parameters(config)
+        self._register_inputs()
+        self._register_outputs()
+        self._time = 0.0
+        self._model = None
+        self._cache = None
+        self._cache_key = None
+        # pythonfmu's C++ wrapper passes its logger; its builder does not
+        self._in_wrapper = "logger" in kwargs
+        if self._in_wrapper:
+            fix_pythonfmu_exit(self.resources)
+
+    # ------------------------------------------------------------------ interface
+    def _register_parameters(self, config: dict) -> None:
+        """The vehicle, solver and corner parameters (start values from the build's config)."""
         vehicle = config["vehicle"]
         self._vehicle_data = vehicle
         # the list frozen at build time (the model description's); older FMUs have none
@@ -269,6 +284,9 @@ class LvsimSuspension(Fmi2Slave):
                 ),
                 nested=False,
             )
+
+    def _register_inputs(self) -> None:
+        """The corner heights and height rates (start: the reference height, at rest)."""
         # inputs: height (start: the reference height) and rate
         self._height_set = [self._reference_height(n) for n in CORNERS]
         self._rate_set = [0.0] * 4
@@ -298,6 +316,9 @@ class LvsimSuspension(Fmi2Slave):
                 ),
                 nested=False,
             )
+
+    def _register_outputs(self) -> None:
+        """The corner outputs, the valve states and the total air from the main tank."""
         # outputs
         for n in CORNERS:
             for suffix, (_, doc) in CORNER_OUTPUTS.items():
@@ -331,14 +352,6 @@ class LvsimSuspension(Fmi2Slave):
             ),
             nested=False,
         )
-        self._time = 0.0
-        self._model = None
-        self._cache = None
-        self._cache_key = None
-        # pythonfmu's C++ wrapper passes its logger; its builder does not
-        self._in_wrapper = "logger" in kwargs
-        if self._in_wrapper:
-            fix_pythonfmu_exit(self.resources)
 
     # ------------------------------------------------------------------ variables
     def _register_value(self, name, causality, variability, doc) -> None:
