@@ -16,11 +16,10 @@ from typing import Annotated
 import typer
 
 from lvsim import limits
-from lvsim.errors import InputError
+from lvsim.errors import InputError, RodError
 from lvsim.limits import plain
 from lvsim.model.params import BUILTIN_VEHICLES, Vehicle, VehicleError
 from lvsim.model.rods import validate_rods
-from lvsim.scenarios.lateral_test import ScenarioError
 
 
 def parse_rods(text: str) -> tuple[float, float, float, float]:
@@ -39,7 +38,7 @@ def parse_rods(text: str) -> tuple[float, float, float, float]:
             raise InputError(f"--rods: E{i} = {p!r} is not a number (mm)") from None
     try:
         return validate_rods(values)
-    except ScenarioError as exc:
+    except RodError as exc:
         raise InputError(f"--rods: {exc}") from None
 
 
