@@ -14,8 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lvsim.measured import daq
-from lvsim.measured.records import RecordError, read_record
+from lvsim.measured import RecordError, daq, read_record
 
 pytest.importorskip("nptdms")
 pytest.importorskip("asammdf")

@@ -314,7 +314,7 @@ def test_every_format_gives_the_csv_row(analysed, case, fmt):
 @pytest.mark.parametrize("case", CASES)
 @pytest.mark.parametrize("fmt", BINARY)
 def test_every_format_reads_like_the_csv(written, case, fmt):
-    from lvsim.measured.records import read_record
+    from lvsim.measured import read_record
 
     w = written[case]
     a = read_record(w["files"]["csv"])

@@ -26,7 +26,7 @@ from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
 import lvsim
-from lvsim.measured import records as measured
+from lvsim import measured
 from lvsim.measured.fit import plot_fit_overlay
 from lvsim.output import plots
 from lvsim.studies import paper

@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 from lvsim.analysis import rod_angles_deg, rod_indicators
-from lvsim.measured.records import (
+from lvsim.measured import (
     TABLE_COLUMNS,
     ColumnMapping,
     PhaseOptions,
@@ -632,7 +632,7 @@ def test_analyze_records_keeps_failures_and_correlates(tmp_path):
     assert np.allclose(ok["e_diag_deg"], [k["e_diag"] for k in known], atol=TOL_DEG)
     for k in range(4):
         assert np.allclose(ok[f"e{k + 1}_mm"], [kn["rods"][k] for kn in known], atol=TOL_MM)
-    from lvsim.measured.records import correlation_from_table
+    from lvsim.measured import correlation_from_table
 
     corr = correlation_from_table(table)
     # variation = +2000/-1800 Pa/deg * e_diag plus noise of a few Pa on

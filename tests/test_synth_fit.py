@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 
 import lvsim
 from lvsim.cli import app
+from lvsim.measured import analyze_record, read_record
 from lvsim.measured.fit import (
     FitError,
     FitOptions,
@@ -26,7 +27,6 @@ from lvsim.measured.fit import (
     force_pattern_from_record,
     resolve_parameters,
 )
-from lvsim.measured.records import analyze_record, read_record
 from lvsim.measured.synth import (
     HEADERS,
     SensorModel,

@@ -35,7 +35,7 @@ Every error lvsim raises on purpose is an :class:`LvsimError`. There are two kin
     +-- PdfUnavailableError (RuntimeError)        exit code 1
 
 The classes are importable from here and from the module that raises them
-(e.g. ``lvsim.measured.records.RecordError``).
+(e.g. ``lvsim.measured.RecordError``).
 """
 
 from __future__ import annotations

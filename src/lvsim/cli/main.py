@@ -953,7 +953,7 @@ def analyze_cmd(
     named on stderr; the exit code is then 2, after the good records are
     written.
     """
-    from lvsim.measured import records as measured
+    from lvsim import measured
 
     _positive("--end-window", end_window)
     _positive("--lever-length", lever_length)

@@ -3,7 +3,7 @@
 The format of a file is found from its content (:func:`sniff_format`, magic
 bytes), not from its suffix. :func:`read_channels` reads the signals of a file
 as :class:`Channel` objects (name, unit from the file's own metadata, time
-stamps [s] and samples); :func:`lvsim.measured.records.read_record` then maps them onto
+stamps [s] and samples); :func:`lvsim.measured.read_record` then maps them onto
 the canonical channels with the same mapping file, aliases, unit handling and
 checks as a CSV record.
 
@@ -89,7 +89,7 @@ _PACKAGE = {"nptdms": "nptdms", "asammdf": "asammdf", "h5py": "h5py"}
 
 
 def _error(message: str) -> Exception:
-    from lvsim.measured.records import RecordError
+    from lvsim.errors import RecordError
 
     return RecordError(message)
 
@@ -215,7 +215,7 @@ def _waveform_time(n: int, rate_hz: float | None, t0: float, source: str, name: 
 
 
 def _time_factor(unit: str | None, source: str, name: str) -> float:
-    from lvsim.measured.records import UNITS
+    from lvsim.measured.channels import UNITS
 
     if unit is None:
         return 1.0
@@ -229,7 +229,7 @@ def _time_factor(unit: str | None, source: str, name: str) -> float:
 
 
 def _is_time_name(name: str) -> bool:
-    from lvsim.measured.records import _recognise
+    from lvsim.measured.channels import _recognise
 
     hit = _recognise(name)
     return hit is not None and hit[0] == "time"
@@ -557,7 +557,7 @@ def read_channels(path: str | Path, fmt: str | None = None) -> list[Channel]:
         reader = _read_mat73 if head.startswith(b"MATLAB 7.3") else _read_mat5
     else:
         reader = readers[fmt]
-    from lvsim.measured.records import RecordError
+    from lvsim.errors import RecordError
 
     try:
         return reader(p, source)

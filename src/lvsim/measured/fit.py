@@ -14,7 +14,7 @@ lambda_i = (H_i - H_ref - e_i) / L_lever (MODEL.md 4; a reading > 0: corner
 high), so at rest, the corner at its reference height, a lever reads
 lambda_i = -e_i / L_lever, and the rod offset is minus the lever-tip reading,
 e_i = -L_lever * lambda_i (e_i > 0: longer rod, which holds its corner
-higher; :attr:`lvsim.measured.records.RecordAnalysis.rods_mm`). The model starts in
+higher; :attr:`lvsim.measured.RecordAnalysis.rods_mm`). The model starts in
 static equilibrium, as the car does before the test.
 
 Why the force is fitted and not copied: the lightly damped lateral/roll mode
@@ -129,7 +129,7 @@ import numpy as np
 from lvsim import limits
 from lvsim.errors import FitError
 from lvsim.limits import plain
-from lvsim.measured.records import ColumnMapping, RecordError, analyze_record, read_record
+from lvsim.measured import ColumnMapping, RecordError, analyze_record, read_record
 from lvsim.model.params import Vehicle, VehicleError
 from lvsim.scenarios.lateral_test import ForcePattern, LateralLoadTest, ScenarioError
 from lvsim.scenarios.simulation import SimulationError, SolverOptions, simulate
@@ -690,7 +690,7 @@ def prepare_target(
     Parameters
     ----------
     path : str or Path
-        Record file (see :func:`lvsim.measured.records.read_record`).
+        Record file (see :func:`lvsim.measured.read_record`).
     vehicle : Vehicle
         Its lever length converts lever angles to tip displacement.
     options : FitOptions, optional
@@ -704,7 +704,7 @@ def prepare_target(
     o = options or FitOptions()
     mp = mapping
     if isinstance(mapping, str | Path):
-        from lvsim.measured.records import read_mapping
+        from lvsim.measured import read_mapping
 
         mp = read_mapping(mapping)
     rec = read_record(path, mp)

@@ -6,7 +6,7 @@ would write it: a load cell on the winch wires, four pressure transducers and
 four lever displacement sensors, each with its own noise and zero offset,
 sampled at a nominal rate with timing jitter, optionally with a few dropped
 samples, in engineering units named in the header (``time [s]``,
-``force [kN]``, ``p1 [kPa]``, ``lever1 [mm]``). :func:`lvsim.measured.records.read_record`
+``force [kN]``, ``p1 [kPa]``, ``lever1 [mm]``). :func:`lvsim.measured.read_record`
 reads it back, so users and tests can run ``analyze`` and ``fit`` end to end
 against a known truth. :func:`write_record` writes the same numbers as CSV,
 TDMS, MDF4, MATLAB v5 or HDF5 (units in the channel metadata, the truth in
@@ -29,7 +29,7 @@ Sensor model (every value a parameter of :class:`SensorModel`):
   high; zero = centre of the dead zone; so at rest a lever with rod offset e,
   e > 0 a longer rod that holds its corner higher, reads -e) + offset
   ``lever_offset_mm`` (default 0: a lever zero error would go straight into
-  the rod offsets and e_diag that :mod:`lvsim.measured.records` reads back) + white
+  the rod offsets and e_diag that :mod:`lvsim.measured` reads back) + white
   noise ``noise_mm``;
 - ``dropouts`` isolated single samples are left empty (the reader
   interpolates them).
@@ -83,7 +83,7 @@ HEADERS: tuple[str, ...] = (
     "lever3 [mm]",
     "lever4 [mm]",
 )
-"""Column headers of a written record (units as :mod:`lvsim.measured.records` reads them)."""
+"""Column headers of a written record (units as :mod:`lvsim.measured.channels` reads them)."""
 
 
 @dataclass(frozen=True)
@@ -565,7 +565,7 @@ def write_record(record: SyntheticRecord, path: str | Path, fmt: str | None = No
     metadata. The layouts (docs/daq.md):
 
     - ``csv``: the truth as a ``# truth: {json}`` comment line on top (skipped
-      by :func:`lvsim.measured.records.read_record`); the header carries the units.
+      by :func:`lvsim.measured.read_record`); the header carries the units.
     - ``tdms`` (nptdms): group ``record``, one channel per signal, unit in
       ``unit_string``; a regular time axis as waveform properties
       ``wf_start_offset`` / ``wf_increment`` [s], an irregular one (jitter) as

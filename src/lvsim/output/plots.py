@@ -323,7 +323,7 @@ def plot_force_phases(
     force_n : array (n,)
         Lateral force [N].
     intervals : mapping phase name -> (t_start, t_stop) [s]
-        E.g. ``Phases.intervals()`` of :mod:`lvsim.measured.records`.
+        E.g. ``Phases.intervals()`` of :mod:`lvsim.measured.phases`.
     title : str, optional
     ax : Axes, optional
     """

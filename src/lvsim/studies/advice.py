@@ -260,12 +260,13 @@ def rests_from_records(
     Returns
     -------
     rests : list of RestObservation
-    analyses : list of lvsim.measured.records.RecordAnalysis
+    analyses : list of lvsim.measured.RecordAnalysis
     """
-    from lvsim.measured import records as measured
+    from lvsim import measured
+    from lvsim.measured.mapping import _as_mapping
 
     lever_length = vehicle.leveling_valve.lever_length
-    m = measured._as_mapping(mapping) if mapping is not None else None
+    m = _as_mapping(mapping) if mapping is not None else None
     rests: list[RestObservation] = []
     analyses = []
     for p in paths:

@@ -1,0 +1,573 @@
+"""Reading measured record files (CSV, .xlsx and the DAQ formats) onto the canonical channels.
+
+What is assumed about the data
+------------------------------
+- Irregular sampling is fine: every mean is a trapezoid time average on the
+  actual time stamps (``analysis.window_mean``).
+- Missing samples (empty cells, ``NaN``, ``inf``) are interpolated linearly
+  in time if every gap is short (``max_gap_samples``, default 3 consecutive
+  samples; at the ends the nearest value is repeated) and the channel misses at
+  most ``max_missing_fraction`` (1 %) of its samples; otherwise the record is
+  rejected, naming the channel, the count and the longest gap. A row without
+  a time stamp is rejected (a sample cannot be placed without its time); rows
+  that are entirely empty are dropped.
+- Time order: rows a little out of order are sorted. A step back in time by
+  more than ``max_back_step_fraction`` (10 %) of the record's time span is a
+  clock reset or two joined records and is rejected. Rows with the same time
+  stamp are averaged if every channel agrees within ``duplicate_tolerance``
+  (5 %) of that channel's range over the record; otherwise they conflict and
+  the record is rejected, naming the time, channel and values.
+- Zero offsets: a pressure sensor's zero offset cannot be known from the
+  record; it enters dP before/after but cancels in the variation (after -
+  before). Lever channels are taken as given: their zero is taken to be the
+  nominal lever position (the centre of the dead zone), so a lever sensor's
+  zero error goes straight into the rod offsets, e_LR and e_diag; correct it
+  with a mapping ``offset``. The force channel is re-zeroed on the rest before loading (its
+  mean there is subtracted and reported as ``force_offset_n``); this needs the
+  record to start at rest, i.e. the raw force there below ``rest_fraction`` of
+  the peak, otherwise the record is rejected (give an ``offset`` then).
+- Plausibility: converted values outside
+  :data:`lvsim.measured.channels.PLAUSIBLE_RANGES` (e.g. a gauge pressure below
+  vacuum or above 2 MPa) are rejected as a probable unit error.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Mapping
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from lvsim.errors import RecordError
+from lvsim.measured import daq
+from lvsim.measured.channels import (
+    _BASE_KIND,
+    _DISPLAY,
+    _KIND_LABEL,
+    _LENGTH_MM,
+    P_ATM_STANDARD,
+    PLAUSIBLE_RANGES,
+    _allowed_units,
+    _recognise,
+    _split_header,
+    _unit_table,
+)
+from lvsim.measured.mapping import ColumnMapping, ColumnSpec, ReadOptions, _as_mapping
+from lvsim.measured.records import Record
+
+_NA_STRINGS = {"", "nan", "na", "n/a", "null", "none", "-", "--", "#n/a", "inf", "-inf", "+inf"}
+
+
+def _decode(path: Path, encoding: str | None) -> str:
+    raw = path.read_bytes()
+    if encoding:
+        try:
+            return raw.decode(encoding)
+        except (UnicodeDecodeError, LookupError) as exc:
+            raise RecordError(f"{path}: cannot decode as {encoding}: {exc}") from None
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):  # UTF-16 with its byte order mark
+        try:
+            return raw.decode("utf-16")
+        except UnicodeDecodeError:
+            raise RecordError(
+                f"{path}: starts with a UTF-16 byte order mark but is not UTF-16 text; save it "
+                "as UTF-8 or give [record] encoding in a mapping file"
+            ) from None
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
+def _detect_delimiter(header_line: str) -> str:
+    counts = {d: header_line.count(d) for d in (",", ";", "\t", "|")}
+    best = max(counts, key=counts.get)
+    return best if counts[best] > 0 else r"\s+"
+
+
+def _read_table(path: Path, m: ColumnMapping) -> tuple[pd.DataFrame, list[int]]:
+    """Raw table as strings/objects and the file line (row) number of each row."""
+    suffix = path.suffix.lower()
+    if suffix in (".xlsx", ".xlsm"):
+        try:
+            import openpyxl  # noqa: F401
+        except ImportError:
+            raise RecordError(
+                f"{path}: reading .xlsx needs openpyxl (pip install 'lvsim[xlsx]'); "
+                "or save the sheet as CSV"
+            ) from None
+        try:
+            df = pd.read_excel(
+                path, sheet_name=m.sheet, header=m.skip_rows, dtype=object, engine="openpyxl"
+            )
+        except (ValueError, KeyError, OSError) as exc:
+            raise RecordError(f"{path}: cannot read sheet {m.sheet!r}: {exc}") from None
+        df = df.dropna(how="all")
+        rows = [int(i) + m.skip_rows + 2 for i in df.index]
+        return df.reset_index(drop=True), rows
+    if suffix == ".xls":
+        raise RecordError(f"{path}: old Excel .xls files are not read; save as .xlsx or CSV")
+    text = _decode(path, m.encoding)
+    lines = text.splitlines()
+    kept: list[str] = []
+    numbers: list[int] = []
+    for i, line in enumerate(lines[m.skip_rows :], start=m.skip_rows + 1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        kept.append(line)
+        numbers.append(i)
+    if len(kept) < 2:
+        raise RecordError(f"{path}: no data rows (need a header line and samples)")
+    sep = m.delimiter or _detect_delimiter(kept[0])
+    try:
+        df = pd.read_csv(
+            io.StringIO("\n".join(kept)),
+            sep=sep,
+            dtype=str,
+            keep_default_na=False,
+            skipinitialspace=True,
+            quoting=csv.QUOTE_MINIMAL,
+            engine="c" if len(sep) == 1 else "python",
+        )
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise RecordError(f"{path}: not a readable table (delimiter {sep!r}): {exc}") from None
+    return df, numbers[1 : 1 + len(df)]
+
+
+def _to_float(
+    series: pd.Series, decimal: str, source: str, column: str, rows: list[int]
+) -> np.ndarray:
+    s = series.astype(str).str.strip()  # xlsx numbers: repr round-trips exactly
+    if decimal != ".":
+        s = s.str.replace(decimal, ".", regex=False)
+    is_na = s.str.lower().isin(_NA_STRINGS)
+    num = pd.to_numeric(s.where(~is_na, "nan"), errors="coerce").astype(float)
+    bad = num.isna() & ~is_na
+    if bad.any():
+        i = int(np.flatnonzero(bad.to_numpy())[0])
+        raise RecordError(
+            f"{source}: column '{column}', line {rows[i]}: value {series.iloc[i]!r} is not a "
+            f"number ({int(bad.sum())} such value(s)); allowed: numbers with decimal mark "
+            f"{decimal!r}, or an empty cell / NaN for a missing sample"
+        )
+    out = num.to_numpy(float, copy=True)
+    out[~np.isfinite(out)] = np.nan
+    return out
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _apply_unit_row(
+    df: pd.DataFrame, rows: list[int], headers: list[str], source: str, notes: list[str]
+) -> tuple[pd.DataFrame, list[int], list[str]]:
+    """Move a units line under the header (``s, kN, kPa, ...``) into the headers."""
+    if df.empty:
+        return df, rows, headers
+    cells = [str(v).strip() for v in df.iloc[0]]
+    filled = [c for c in cells if c and c.lower() not in _NA_STRINGS]
+    if not filled or any(_is_number(c) for c in filled):
+        return df, rows, headers
+    new = []
+    for h, c in zip(headers, cells, strict=True):
+        unit = c.strip("[]() ")
+        name, own = _split_header(h)
+        if not unit or unit.lower() in _NA_STRINGS:
+            new.append(h)
+        elif own is None:
+            new.append(f"{h} [{unit}]")
+        elif own.strip().lower() != unit.lower():
+            raise RecordError(
+                f"{source}: column '{h}' says unit {own!r} but the units line {rows[0]} says "
+                f"{unit!r}; remove one of them"
+            )
+        else:
+            new.append(h)
+    notes.append(f"units taken from line {rows[0]}")
+    out = df.iloc[1:].reset_index(drop=True)
+    out.columns = new
+    return out, rows[1:], new
+
+
+def _resolve_columns(
+    headers: list[str], m: ColumnMapping, source: str
+) -> tuple[dict[str, tuple[str, ColumnSpec]], list[str]]:
+    """Canonical base -> (source header, spec); plus the ignored headers."""
+    chosen: dict[str, tuple[str, ColumnSpec]] = {}
+    used: set[str] = set()
+    for key, spec in m.columns.items():
+        hits = [h for h in headers if h.strip() == key.strip()]
+        if not hits:
+            hits = [h for h in headers if _split_header(h)[0] == key.strip()]
+        if not hits:
+            raise RecordError(
+                f"{source}: the mapping {m.source} names column '{key}', which the file does "
+                f"not have; its columns: {', '.join(repr(h) for h in headers)}"
+            )
+        if len(hits) > 1:
+            raise RecordError(f"{source}: mapping key '{key}' matches several columns: {hits}")
+        h = hits[0]
+        unit = spec.unit if spec.unit is not None else _split_header(h)[1]
+        chosen[spec.name] = (h, replace(spec, unit=unit))
+        used.add(h)
+    mapped = set(chosen)
+    ignored = []
+    for h in headers:
+        if h in used:
+            continue
+        hit = _recognise(h) if m.aliases else None
+        if hit is None:
+            ignored.append(h)
+            continue
+        base, unit = hit
+        if base in chosen:
+            if base in mapped:
+                ignored.append(h)  # the mapping decided; an alias does not compete with it
+                continue
+            raise RecordError(
+                f"{source}: columns '{chosen[base][0]}' and '{h}' both look like {base}; "
+                "rename one or map them in a mapping file"
+            )
+        chosen[base] = (h, ColumnSpec(name=base, unit=unit))
+    return chosen, ignored
+
+
+def _missing_message(chosen: Mapping[str, Any], headers: list[str], source: str) -> str | None:
+    missing = []
+    for base in _BASE_KIND:
+        if base in chosen:
+            continue
+        if base.startswith("lever"):
+            missing.append(f"{base}_mm (or {base}_deg)")
+        elif base == "time":
+            missing.append("time_s")
+        elif base == "lateral_force":
+            missing.append("lateral_force_n")
+        else:
+            missing.append(f"{base}_pa")
+    if not missing:
+        return None
+    return (
+        f"{source}: missing channel(s): {', '.join(missing)}; the file's columns: "
+        f"{', '.join(repr(h) for h in headers)}. Name them by the default aliases with a unit "
+        "(e.g. 'p3 [kPa]', 'lever2 [mm]', 'force [kN]', 'time [s]') or map them in a "
+        "mapping file [columns] table"
+    )
+
+
+def _convert(raw: np.ndarray, header: str, spec: ColumnSpec, source: str) -> tuple[str, np.ndarray]:
+    kind = _BASE_KIND[spec.name]
+    if spec.unit is None:
+        raise RecordError(
+            f"{source}: column '{header}' ({spec.name}) has no unit; write it in the header, "
+            f"e.g. '{spec.name} [{_DISPLAY[next(iter(_unit_table(kind)))]}]', or give it in a "
+            f"mapping file; allowed: {_allowed_units(kind)}"
+        )
+    u = spec.unit.strip().lower()
+    table = _unit_table(kind)
+    if u not in table:
+        hint = (
+            "; for absolute pressures use absolute = true in a mapping file"
+            if kind == "pressure"
+            else ""
+        )
+        raise RecordError(
+            f"{source}: column '{header}': unit {spec.unit!r} is not a {_KIND_LABEL[kind]} "
+            f"unit; allowed: {_allowed_units(kind)}{hint}"
+        )
+    values = (raw - spec.offset) * spec.scale * table[u]
+    if spec.absolute:
+        values = values - P_ATM_STANDARD
+    if spec.name == "time":
+        canon, rng_kind = "time_s", "time"
+    elif spec.name == "lateral_force":
+        canon, rng_kind = "lateral_force_n", "force"
+    elif kind == "pressure":
+        canon, rng_kind = f"{spec.name}_pa", "pressure"
+    elif u in _LENGTH_MM:
+        canon, rng_kind = f"{spec.name}_mm", "lever_length"
+    else:
+        canon, rng_kind = f"{spec.name}_deg", "lever_angle"
+    lo, hi = PLAUSIBLE_RANGES[rng_kind]
+    finite = values[np.isfinite(values)]
+    if finite.size and (finite.min() < lo or finite.max() > hi):
+        worst = finite.min() if finite.min() < lo else finite.max()
+        unit_c = {
+            "time": "s",
+            "force": "N",
+            "pressure": "Pa",
+            "lever_length": "mm",
+            "lever_angle": "deg",
+        }[rng_kind]
+        raise RecordError(
+            f"{source}: column '{header}': value {worst:.6g} {unit_c} (after conversion from "
+            f"{spec.unit}) is outside the plausible range [{lo:g}, {hi:g}] {unit_c}; "
+            "is the unit right?"
+        )
+    return canon, values
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index pairs (stop exclusive) of the True runs of ``mask``."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True))
+
+
+def _order_and_merge(
+    t: np.ndarray, values: dict[str, np.ndarray], opts: ReadOptions, source: str, notes: list[str]
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    span = float(np.max(t) - np.min(t))
+    if span <= 0.0:
+        raise RecordError(f"{source}: time stamps do not advance (all {t[0]:g} s)")
+    steps = np.diff(t)
+    if (steps < 0).any():
+        i = int(np.argmin(steps))
+        if -steps[i] > opts.max_back_step_fraction * span:
+            raise RecordError(
+                f"{source}: time goes back by {-steps[i]:.6g} s at sample {i + 2} (from "
+                f"{t[i]:.6g} s to {t[i + 1]:.6g} s), more than "
+                f"{100 * opts.max_back_step_fraction:g} % of the record's span {span:.6g} s: a "
+                "clock reset or two joined records; split the file"
+            )
+        notes.append(f"sorted {int((steps < 0).sum())} step(s) back in time")
+    order = np.argsort(t, kind="stable")
+    t = t[order]
+    values = {k: v[order] for k, v in values.items()}
+    starts = np.flatnonzero(np.concatenate([[True], np.diff(t) > 0]))
+    if starts.size == t.size:
+        return t, values
+    counts = np.diff(np.concatenate([starts, [t.size]]))
+    dup_groups = np.flatnonzero(counts > 1)
+    merged: dict[str, np.ndarray] = {}
+    for k, v in values.items():
+        with np.errstate(invalid="ignore"):
+            vmax = np.fmax.reduceat(v, starts)
+            vmin = np.fmin.reduceat(v, starts)
+        finite = v[np.isfinite(v)]
+        rng = float(np.ptp(finite)) if finite.size else 0.0
+        tol = opts.duplicate_tolerance * rng
+        spread = vmax - vmin
+        conflict = np.flatnonzero(np.isfinite(spread) & (spread > tol))
+        if conflict.size:
+            g = conflict[0]
+            vals = v[starts[g] : starts[g] + counts[g]]
+            raise RecordError(
+                f"{source}: {counts[g]} samples at the same time {t[starts[g]]:.6g} s disagree "
+                f"on {k}: {', '.join(f'{x:.6g}' for x in vals)} (spread {spread[g]:.6g}, allowed "
+                f"{100 * opts.duplicate_tolerance:g} % of the channel's range = {tol:.6g}); "
+                f"{conflict.size} such time stamp(s)"
+            )
+        ok = np.isfinite(v)
+        sums = np.add.reduceat(np.where(ok, v, 0.0), starts)
+        n = np.add.reduceat(ok.astype(float), starts)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            merged[k] = np.where(n > 0, sums / np.maximum(n, 1.0), np.nan)
+    notes.append(f"averaged the samples of {dup_groups.size} duplicated time stamp(s)")
+    return t[starts], merged
+
+
+def _fill_gaps(
+    t: np.ndarray,
+    v: np.ndarray,
+    channel: str,
+    header: str,
+    opts: ReadOptions,
+    source: str,
+    notes: list[str],
+) -> np.ndarray:
+    bad = ~np.isfinite(v)
+    n_bad = int(bad.sum())
+    if n_bad == 0:
+        return v
+    if n_bad == v.size:
+        raise RecordError(f"{source}: channel {channel} (column '{header}') has no values")
+    runs = _runs(bad)
+    lengths = [b - a for a, b in runs]
+    j = int(np.argmax(lengths))
+    a, b = runs[j]
+    too_many = n_bad > opts.max_missing_fraction * v.size
+    if lengths[j] > opts.max_gap_samples or too_many:
+        raise RecordError(
+            f"{source}: channel {channel} (column '{header}') misses {n_bad} of {v.size} "
+            f"samples ({100 * n_bad / v.size:.3g} %), the longest gap {lengths[j]} samples "
+            f"from t = {t[a]:.6g} s to {t[b - 1]:.6g} s; allowed: gaps of at most "
+            f"{opts.max_gap_samples} samples and {100 * opts.max_missing_fraction:g} % in all"
+        )
+    out = v.copy()
+    out[bad] = np.interp(t[bad], t[~bad], v[~bad])
+    notes.append(f"{channel}: interpolated {n_bad} missing sample(s) in {len(runs)} gap(s)")
+    return out
+
+
+def _without_time_mapping(m: ColumnMapping) -> ColumnMapping:
+    """For DAQ files the time is the file's own time stamps [s]: drop time mappings."""
+    cols = {k: v for k, v in m.columns.items() if v.name != "time"}
+    return m if len(cols) == len(m.columns) else replace(m, columns=cols)
+
+
+_DAQ_TIME_HEADER = "time [s]"
+
+
+def _read_binary_table(
+    path: Path, fmt: str, m: ColumnMapping, opts: ReadOptions, source: str
+) -> tuple[pd.DataFrame, list[int], list[str]]:
+    """Raw table of a DAQ file on one time base: headers ``name [unit]`` or ``name``.
+
+    Only the channels that map onto canonical channels are put on the time base
+    (the slowest of them sets it); the others are kept as empty-valued columns
+    so that the usual column resolution lists them as ignored. Missing samples
+    of a channel that is resampled are checked and filled on its own time
+    stamps first (same limits as for a CSV column).
+    """
+    channels = daq.read_channels(path, fmt)
+    notes = [f"format {fmt}"]
+    timeish = [c for c in channels if (_recognise(c.name) or ("",))[0] == "time"]
+    if timeish and not any(c.name in m.columns for c in timeish):
+        channels = [c for c in channels if c not in timeish]
+        notes.append(
+            f"time from the file's time stamps; channel(s) {', '.join(c.name for c in timeish)} "
+            "not used"
+        )
+    header_of = {c.name: c.name if c.unit is None else f"{c.name} [{c.unit}]" for c in channels}
+    headers = [header_of[c.name] for c in channels]
+    if len(set(headers)) != len(headers):
+        dup = sorted({h for h in headers if headers.count(h) > 1})
+        raise RecordError(f"{source}: repeated channel name(s) {dup}")
+    chosen, _ = _resolve_columns([_DAQ_TIME_HEADER, *headers], m, source)
+    used = {h for h, _ in chosen.values()}
+    picked = [c for c in channels if header_of[c.name] in used]
+    prepared = []
+    for c in picked:
+        t = np.asarray(c.time_s, dtype=float)
+        v = daq._numeric(c, source)
+        if t.size > 1 and np.isfinite(t).all() and (np.diff(t) > 0).all():
+            base = (_recognise(header_of[c.name]) or (c.name,))[0]
+            v = _fill_gaps(t, v, base, header_of[c.name], opts, source, notes)
+        prepared.append(daq.Channel(c.name, c.unit, t, v))
+    if not prepared:
+        t = np.zeros(0)
+        values: dict[str, np.ndarray] = {}
+    else:
+        t, values, note = daq.to_common_time_base(prepared, source=source)
+        if note:
+            notes.append(note)
+    table = {_DAQ_TIME_HEADER: t}
+    for c in channels:
+        table[header_of[c.name]] = values.get(c.name, np.full(t.size, np.nan))
+    df = pd.DataFrame(table)
+    return df, list(range(1, t.size + 1)), notes
+
+
+def read_record(
+    path: str | Path,
+    mapping: ColumnMapping | str | Path | Mapping | None = None,
+    options: ReadOptions | None = None,
+) -> Record:
+    """Read a measured record (CSV, .xlsx, TDMS, MDF4, .mat, HDF5) onto the canonical channels.
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.csv`` / ``.txt`` / ``.tsv`` / ``.dat`` (delimited text), ``.xlsx``, or a
+        TDMS, MDF4, MATLAB (v5, v7.3) or HDF5 file; the format is found from the
+        content (:func:`lvsim.measured.daq.sniff_format`). For the DAQ formats the units
+        come from the channels' metadata and channels at different sampling
+        rates are put on one time base (:mod:`lvsim.measured.daq`); then the same checks
+        apply as for a CSV file.
+    mapping : ColumnMapping, path of a TOML mapping file, dict or None
+        Column names, units and reader settings (:mod:`lvsim.measured.mapping`); None uses
+        the default aliases and units in the header.
+    options : ReadOptions, optional
+        Reader tolerances; default those of the mapping (or the defaults).
+
+    Returns
+    -------
+    Record
+
+    Raises
+    ------
+    RecordError
+        The message names the file, the column or channel, the value and what
+        is allowed: unreadable file, missing channels, unknown or missing units,
+        non-numeric values, implausible values, too many missing samples,
+        conflicting duplicated time stamps, a clock reset.
+    """
+    p = Path(path)
+    m = _as_mapping(mapping)
+    opts = options if options is not None else m.read
+    source = str(p)
+    try:
+        fmt = daq.sniff_format(p)
+    except OSError as exc:
+        raise RecordError(f"{source}: cannot read the file: {exc.strerror or exc}") from None
+    binary = fmt in daq.BINARY_FORMATS
+    if binary:
+        m = _without_time_mapping(m)
+        df, rows, notes = _read_binary_table(p, fmt, m, opts, source)
+        headers = list(df.columns)
+    else:
+        try:
+            df, rows = _read_table(p, m)
+        except OSError as exc:
+            raise RecordError(f"{source}: cannot read the file: {exc.strerror or exc}") from None
+        headers = [str(c).strip() for c in df.columns]
+        df.columns = headers
+        notes = []
+        df, rows, headers = _apply_unit_row(df, rows, headers, source, notes)
+    if len(set(headers)) != len(headers):
+        dup = sorted({h for h in headers if headers.count(h) > 1})
+        raise RecordError(f"{source}: repeated column name(s) {dup}")
+    chosen, ignored = _resolve_columns(headers, m, source)
+    msg = _missing_message(chosen, headers, source)
+    if msg:
+        raise RecordError(msg)
+    if ignored:
+        notes.append(f"ignored column(s): {', '.join(ignored)}")
+    converted: dict[str, np.ndarray] = {}
+    origin: dict[str, str] = {}
+    for base in _BASE_KIND:
+        header, spec = chosen[base]
+        if binary:
+            raw = df[header].to_numpy(float)
+        else:
+            raw = _to_float(df[header], m.decimal, source, header, rows)
+        canon, vals = _convert(raw, header, spec, source)
+        converted[canon] = vals
+        origin[canon] = header
+    t = converted.pop("time_s")
+    no_time = ~np.isfinite(t)
+    if no_time.any():
+        lines = [rows[i] for i in np.flatnonzero(no_time)[:5]]
+        raise RecordError(
+            f"{source}: column '{origin['time_s']}' has {int(no_time.sum())} row(s) without a "
+            f"time stamp (line(s) {', '.join(map(str, lines))}); a sample cannot be placed "
+            "without its time: fill or delete those rows"
+        )
+    if t.size < 10:
+        raise RecordError(f"{source}: only {t.size} samples; a test record needs many more")
+    t, converted = _order_and_merge(t, converted, opts, source, notes)
+    for canon in list(converted):
+        converted[canon] = _fill_gaps(
+            t, converted[canon], canon, origin[canon], opts, source, notes
+        )
+    dts = np.diff(t)
+    med = float(np.median(dts))
+    if dts.max() > 10.0 * med:
+        i = int(np.argmax(dts))
+        notes.append(
+            f"longest sampling interval {dts[i]:.3g} s at t = {t[i]:.6g} s (median {med:.3g} s)"
+        )
+    data = pd.DataFrame({"time_s": t, **converted})
+    columns = {c: origin[c] for c in data.columns}
+    return Record(name=p.stem, source=source, data=data, columns=columns, notes=notes)

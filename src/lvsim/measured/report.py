@@ -1,0 +1,248 @@
+"""Files and HTML report of an analysis of measured records (:func:`write_analysis`),
+and the figure of one analysed record (:func:`plot_record`)."""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from lvsim.measured.analysis import RecordAnalysis, analyze_records, correlation_from_table
+from lvsim.measured.mapping import ColumnMapping
+
+
+def _safe_filename(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "record"
+
+
+def write_analysis(
+    paths: Iterable[str | Path],
+    out_dir: str | Path,
+    mapping: ColumnMapping | str | Path | Mapping | None = None,
+    end_window: float = 10.0,
+    lever_length: float = 0.150,
+) -> tuple[pd.DataFrame, dict]:
+    """Analyse records and write the results to a directory.
+
+    Writes ``records.parquet`` (the table), ``correlation.json``
+    (``analysis.correlation_summary`` schema, ok records only), the figures
+    ``variation_vs_indicators.png`` (seed Fig. 7), ``variation_vs_peak_force.png``
+    (Fig. 8), ``loops/<record>.png`` (force with phases, dP vs force loop per
+    record) and ``analysis.html`` embedding all of them and the table.
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+        Record files.
+    out_dir : str or Path
+        Output directory (created).
+    mapping : ColumnMapping, mapping file path, dict or None
+    end_window : float, default 10.0
+        [s]
+    lever_length : float, default 0.150
+        [m]
+
+    Returns
+    -------
+    table : DataFrame
+    correlation : dict
+    """
+    table, analyses = analyze_records(paths, mapping, end_window, lever_length)
+    return table, write_analysis_files(table, analyses, out_dir, end_window, lever_length)
+
+
+def write_analysis_files(
+    table: pd.DataFrame,
+    analyses: Sequence[Any],
+    out_dir: str | Path,
+    end_window: float = 10.0,
+    lever_length: float = 0.150,
+    *,
+    svg: bool = False,
+) -> dict:
+    """Write the files of :func:`write_analysis` from an :func:`analyze_records` result.
+
+    ``end_window`` [s] and ``lever_length`` [m] are the analysis settings the
+    report states. The figures are PNG at :data:`lvsim.output.report.PRINT_DPI`;
+    with ``svg`` each is also written as SVG beside its PNG. Returns the
+    correlation summary (``correlation.json``).
+    """
+    from lvsim.output import plots
+    from lvsim.output.report import ReportFigure, render_report, save_figure
+
+    out = Path(out_dir)
+    corr = correlation_from_table(table)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "loops").mkdir(exist_ok=True)
+    table.to_parquet(out / "records.parquet", index=False)
+    (out / "correlation.json").write_text(json.dumps(corr, indent=2) + "\n", encoding="utf-8")
+
+    def save(fig: Any, rel: str) -> bytes:
+        return save_figure(fig, out / rel, svg=svg)
+
+    fig7 = save(plots.plot_variation_vs_indicators(table, corr), "variation_vs_indicators.png")
+    fig8 = save(plots.plot_variation_vs_peak_force(table), "variation_vs_peak_force.png")
+    loops = []
+    for res in analyses:
+        fig = plot_record(res)
+        loops.append((res.name, save(fig, f"loops/{_safe_filename(res.name)}.png")))
+
+    n_ok = int((table["status"] == "ok").sum())
+    failed = table[table["status"] != "ok"]
+    corr_rows = pd.DataFrame(
+        [{"bogie": b, **{k: v for k, v in corr[f"bogie_{b}"].items()}} for b in (1, 2)]
+    )
+    summary = [
+        f"{len(table)} record(s): {n_ok} analysed, {len(failed)} failed. End window "
+        f"{end_window:g} s, lever length {lever_length:g} m.",
+        "Variation = dP after unloading (mean over the last end window of the final rest) "
+        "minus dP before loading (mean over the rest before loading), dP_1 = p1 - p2, "
+        "dP_2 = p3 - p4; rod offsets e_i = -L_lever * lambda_i from the lever angles "
+        "lambda_i at rest before loading (e > 0: longer rod, holds its corner higher; a "
+        "lever reading > 0: corner high), and e_LR, e_diag from the rod offsets (seed "
+        "Eq. 5, 6).",
+    ]
+    sections: list[tuple[str, list[Any]]] = [
+        ("Method", summary),
+        ("Correlation of the variation with the rod indicators", [corr_rows]),
+        ("Records", [table.drop(columns=["notes"])]),
+    ]
+    if len(failed):
+        sections.append(("Failed records", [failed[["record", "message"]]]))
+    notes = table.loc[table["notes"].fillna("") != "", ["record", "notes"]]
+    if len(notes):
+        sections.append(("Reader notes", [notes]))
+    sections.append(
+        (
+            "dP vs lateral force per record",
+            [
+                ReportFigure(
+                    png, caption=f"{n}: lateral force with the test phases; dP against the "
+                    "lateral force", alt=n,
+                )
+                for n, png in loops
+            ],
+        )
+    )  # fmt: skip
+    names = ", ".join(str(r) for r in table["record"])
+    page = render_report(
+        "lvsim: measured records",
+        what=f"lvsim analyze: {len(table)} record(s) ({_shorten(names)})",
+        meta=[("settings", f"end window {end_window:g} s, lever length {lever_length:g} m")],
+        summary=_analysis_summary_rows(table, corr),
+        summary_notes=[summary[0]],
+        figures=[
+            ReportFigure(
+                fig7, "Variation vs e_LR and e_diag (Fig. 7)", id="variation_vs_indicators"
+            ),
+            ReportFigure(
+                fig8, "Variation vs peak lateral force (Fig. 8)", id="variation_vs_peak_force"
+            ),
+        ],
+        sections=sections,
+        parameters=[
+            pd.DataFrame(
+                [
+                    {
+                        "setting": "end_window",
+                        "value": end_window,
+                        "unit": "s",
+                        "description": "'after' dP: mean over the last ... of the final rest",
+                    },
+                    {
+                        "setting": "lever_length",
+                        "value": lever_length,
+                        "unit": "m",
+                        "description": "LV lever length: lever-tip mm to lever angle",
+                    },
+                ]
+            )
+        ],
+        parameters_heading="Analysis settings",
+    )
+    (out / "analysis.html").write_text(page, encoding="utf-8")
+    return corr
+
+
+def plot_record(res: RecordAnalysis):
+    """The figure of one analysed record: force with the test phases, and the dP-force loop.
+
+    Parameters
+    ----------
+    res : RecordAnalysis
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure
+
+    from lvsim.output import plots
+
+    fig = Figure(figsize=(13.0, 4.0), layout="constrained")
+    ax_t, ax_l = fig.subplots(1, 2)
+    plots.plot_force_phases(
+        res.time_s, res.force_n, res.phases.intervals(), ax=ax_t, title=res.name
+    )
+    plots.plot_dp_force_loop(
+        res.force_n,
+        res.dp_pa,
+        dp_before_pa=res.dp_before_pa,
+        dp_after_pa=res.dp_after_pa,
+        ax=ax_l,
+        title=res.name,
+    )
+    return fig
+
+
+def _shorten(text: str, limit: int = 120) -> str:
+    return text if len(text) <= limit else text[: limit - 3].rstrip(", ") + "..."
+
+
+def _analysis_summary_rows(table: pd.DataFrame, corr: Mapping) -> list[dict[str, str]]:
+    """Key numbers of an analysis: records, correlations, slopes, ranges (bogie 1 / 2)."""
+
+    def pair(key: str, scale: float = 1.0, spec: str = "+.3f") -> str:
+        vals = [corr[f"bogie_{b}"].get(key) for b in (1, 2)]
+        return " / ".join("n/a" if v is None else format(v * scale, spec) for v in vals)
+
+    ok = table[table["status"] == "ok"]
+    n_failed = len(table) - len(ok)
+    rows = [
+        {
+            "quantity": "records analysed",
+            "value": f"{len(ok)} of {len(table)}",
+            "verdict": "OK" if n_failed == 0 else f"{n_failed} failed",
+        },
+        {"quantity": "r(variation, e_diag), bogie 1 / 2", "value": pair("r_e_diag"), "verdict": ""},
+        {"quantity": "r(variation, e_LR), bogie 1 / 2", "value": pair("r_e_lr"), "verdict": ""},
+        {
+            "quantity": "slope against e_diag, bogie 1 / 2 [kPa/deg]",
+            "value": pair("slope_pa_per_deg", 1e-3, "+.2f"),
+            "verdict": "",
+        },
+    ]
+    if len(ok):
+        for b in (1, 2):
+            v = ok[f"variation_pa_{b}"].to_numpy(float) * 1e-3
+            rows.append(
+                {
+                    "quantity": f"variation, bogie {b} [kPa]",
+                    "value": f"{np.nanmin(v):+.2f} .. {np.nanmax(v):+.2f}",
+                    "verdict": "",
+                }
+            )
+        f_kn = ok["peak_force_abs_n"].to_numpy(float) * 1e-3
+        rows.append(
+            {
+                "quantity": "peak lateral force [kN]",
+                "value": f"{np.nanmin(f_kn):.2f} .. {np.nanmax(f_kn):.2f}",
+                "verdict": "",
+            }
+        )
+    return rows
