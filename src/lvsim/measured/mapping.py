@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -196,117 +196,142 @@ class ColumnMapping:
         unknown = set(data) - {"columns", "record", "phases"}
         if unknown:
             raise bad(f"unknown table(s) {sorted(unknown)}; allowed: columns, record, phases")
-        cols: dict[str, ColumnSpec] = {}
-        raw_cols = data.get("columns", {})
-        if not isinstance(raw_cols, Mapping):
-            raise bad("[columns] must be a table of source column = { name = ..., unit = ... }")
-        spec_keys = {f.name for f in fields(ColumnSpec)}
-        for src, entry in raw_cols.items():
-            if isinstance(entry, str):
-                entry = {"name": entry}
-            if not isinstance(entry, Mapping):
-                raise bad(
-                    f"[columns] '{src}': expected a table like {{ name = \"p1\", "
-                    f'unit = "kPa" }}, got {entry!r}'
-                )
-            extra = set(entry) - spec_keys
-            if extra:
-                raise bad(
-                    f"[columns] '{src}': unknown key(s) {sorted(extra)}; "
-                    f"allowed: {', '.join(sorted(spec_keys))}"
-                )
-            if "name" not in entry:
-                raise bad(f"[columns] '{src}': missing 'name' (a canonical channel)")
-            canon = _canonical_from_base(str(entry["name"]))
-            if canon is None:
-                raise bad(
-                    f"[columns] '{src}': unknown channel name {entry['name']!r}; "
-                    f"allowed: {', '.join(_BASE_KIND)} or a full canonical name such "
-                    "as p1_pa, lever1_mm, lever1_deg"
-                )
-            base, default_unit = canon
-            kind = _BASE_KIND[base]
-            unit = entry.get("unit", default_unit)
-            if unit is not None:
-                if not isinstance(unit, str) or unit.strip().lower() not in _unit_table(kind):
-                    raise bad(
-                        f"[columns] '{src}': unit {unit!r} is not a {_KIND_LABEL[kind]} "
-                        f"unit; allowed: {_allowed_units(kind)}"
-                    )
-                u = unit.strip().lower()
-                if (default_unit == "mm" and u in _ANGLE_DEG) or (
-                    default_unit == "deg" and u in _LENGTH_MM
-                ):
-                    raise bad(
-                        f"[columns] '{src}': unit {unit!r} contradicts the channel "
-                        f"name {entry['name']!r}"
-                    )
-            for key in ("offset", "scale"):
-                v = entry.get(key, 0.0 if key == "offset" else 1.0)
-                if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                    raise bad(f"[columns] '{src}': {key} must be a finite number, got {v!r}")
-            if entry.get("scale", 1.0) == 0:
-                raise bad(f"[columns] '{src}': scale must not be 0")
-            absolute = entry.get("absolute", False)
-            if not isinstance(absolute, bool):
-                raise bad(f"[columns] '{src}': absolute must be true or false, got {absolute!r}")
-            if absolute and kind != "pressure":
-                raise bad(f"[columns] '{src}': absolute applies to pressures only, not {base}")
-            cols[str(src)] = ColumnSpec(
-                name=base,
-                unit=None if unit is None else unit.strip(),
-                offset=float(entry.get("offset", 0.0)),
-                scale=float(entry.get("scale", 1.0)),
-                absolute=absolute,
-            )
-        targets: dict[str, str] = {}
-        for src, spec in cols.items():
-            if spec.name in targets:
-                raise bad(f"[columns] '{targets[spec.name]}' and '{src}' both map to {spec.name}")
-            targets[spec.name] = src
-
+        cols = _parse_columns(data.get("columns", {}), bad)
         for table in ("record", "phases"):
             if not isinstance(data.get(table, {}), Mapping):
                 raise bad(f"[{table}] must be a table of settings, got {data[table]!r}")
         rec = dict(data.get("record", {}))
-        read_keys = {f.name for f in fields(ReadOptions)}
-        extra = set(rec) - _READER_KEYS - read_keys
-        if extra:
-            raise bad(
-                f"[record]: unknown key(s) {sorted(extra)}; allowed: "
-                f"{', '.join(sorted(_READER_KEYS | read_keys))}"
-            )
-        kw: dict[str, Any] = {}
-        for key in ("delimiter", "decimal", "encoding"):
-            if key in rec:
-                if not isinstance(rec[key], str) or not rec[key]:
-                    raise bad(f"[record]: {key} must be a non-empty string, got {rec[key]!r}")
-                kw[key] = rec[key]
-        if "sheet" in rec:
-            if not isinstance(rec["sheet"], str | int) or isinstance(rec["sheet"], bool):
-                raise bad(f"[record]: sheet must be a name or an index, got {rec['sheet']!r}")
-            kw["sheet"] = rec["sheet"]
-        if "skip_rows" in rec:
-            if not isinstance(rec["skip_rows"], int) or rec["skip_rows"] < 0:
-                raise bad(f"[record]: skip_rows must be an int >= 0, got {rec['skip_rows']!r}")
-            kw["skip_rows"] = rec["skip_rows"]
-        if "aliases" in rec:
-            if not isinstance(rec["aliases"], bool):
-                raise bad(f"[record]: aliases must be true or false, got {rec['aliases']!r}")
-            kw["aliases"] = rec["aliases"]
-        try:
-            read = ReadOptions(**{k: rec[k] for k in read_keys if k in rec})
-            ph = dict(data.get("phases", {}))
-            ph_keys = {f.name for f in fields(PhaseOptions)}
-            if set(ph) - ph_keys:
-                raise ValueError(
-                    f"[phases]: unknown key(s) {sorted(set(ph) - ph_keys)}; "
-                    f"allowed: {', '.join(sorted(ph_keys))}"
-                )
-            phases = PhaseOptions(**ph)
-        except (TypeError, ValueError) as exc:
-            raise bad(str(exc)) from None
+        kw = _parse_reader_settings(rec, bad)
+        read, phases = _parse_options(rec, dict(data.get("phases", {})), bad)
         return cls(columns=cols, read=read, phases=phases, source=source, **kw)
+
+
+def _parse_columns(raw_cols: Any, bad: Callable[[str], RecordError]) -> dict[str, ColumnSpec]:
+    """The ``[columns]`` table: source column -> ColumnSpec; one source per channel."""
+    cols: dict[str, ColumnSpec] = {}
+    if not isinstance(raw_cols, Mapping):
+        raise bad("[columns] must be a table of source column = { name = ..., unit = ... }")
+    for src, entry in raw_cols.items():
+        cols[str(src)] = _parse_column(src, entry, bad)
+    targets: dict[str, str] = {}
+    for src, spec in cols.items():
+        if spec.name in targets:
+            raise bad(f"[columns] '{targets[spec.name]}' and '{src}' both map to {spec.name}")
+        targets[spec.name] = src
+    return cols
+
+
+def _parse_column(src: Any, entry: Any, bad: Callable[[str], RecordError]) -> ColumnSpec:
+    """One ``[columns]`` entry: a channel name or a table of ColumnSpec fields."""
+    spec_keys = {f.name for f in fields(ColumnSpec)}
+    if isinstance(entry, str):
+        entry = {"name": entry}
+    if not isinstance(entry, Mapping):
+        raise bad(
+            f"[columns] '{src}': expected a table like {{ name = \"p1\", "
+            f'unit = "kPa" }}, got {entry!r}'
+        )
+    extra = set(entry) - spec_keys
+    if extra:
+        raise bad(
+            f"[columns] '{src}': unknown key(s) {sorted(extra)}; "
+            f"allowed: {', '.join(sorted(spec_keys))}"
+        )
+    if "name" not in entry:
+        raise bad(f"[columns] '{src}': missing 'name' (a canonical channel)")
+    canon = _canonical_from_base(str(entry["name"]))
+    if canon is None:
+        raise bad(
+            f"[columns] '{src}': unknown channel name {entry['name']!r}; "
+            f"allowed: {', '.join(_BASE_KIND)} or a full canonical name such "
+            "as p1_pa, lever1_mm, lever1_deg"
+        )
+    base, default_unit = canon
+    kind = _BASE_KIND[base]
+    unit = entry.get("unit", default_unit)
+    if unit is not None:
+        if not isinstance(unit, str) or unit.strip().lower() not in _unit_table(kind):
+            raise bad(
+                f"[columns] '{src}': unit {unit!r} is not a {_KIND_LABEL[kind]} "
+                f"unit; allowed: {_allowed_units(kind)}"
+            )
+        u = unit.strip().lower()
+        if (default_unit == "mm" and u in _ANGLE_DEG) or (
+            default_unit == "deg" and u in _LENGTH_MM
+        ):
+            raise bad(
+                f"[columns] '{src}': unit {unit!r} contradicts the channel name {entry['name']!r}"
+            )
+    for key in ("offset", "scale"):
+        v = entry.get(key, 0.0 if key == "offset" else 1.0)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise bad(f"[columns] '{src}': {key} must be a finite number, got {v!r}")
+    if entry.get("scale", 1.0) == 0:
+        raise bad(f"[columns] '{src}': scale must not be 0")
+    absolute = entry.get("absolute", False)
+    if not isinstance(absolute, bool):
+        raise bad(f"[columns] '{src}': absolute must be true or false, got {absolute!r}")
+    if absolute and kind != "pressure":
+        raise bad(f"[columns] '{src}': absolute applies to pressures only, not {base}")
+    return ColumnSpec(
+        name=base,
+        unit=None if unit is None else unit.strip(),
+        offset=float(entry.get("offset", 0.0)),
+        scale=float(entry.get("scale", 1.0)),
+        absolute=absolute,
+    )
+
+
+def _parse_reader_settings(
+    rec: dict[str, Any], bad: Callable[[str], RecordError]
+) -> dict[str, Any]:
+    """The file settings of the ``[record]`` table (delimiter, decimal, ...) as ColumnMapping
+    keywords; an unknown key of the table is an error."""
+    read_keys = {f.name for f in fields(ReadOptions)}
+    extra = set(rec) - _READER_KEYS - read_keys
+    if extra:
+        raise bad(
+            f"[record]: unknown key(s) {sorted(extra)}; allowed: "
+            f"{', '.join(sorted(_READER_KEYS | read_keys))}"
+        )
+    kw: dict[str, Any] = {}
+    for key in ("delimiter", "decimal", "encoding"):
+        if key in rec:
+            if not isinstance(rec[key], str) or not rec[key]:
+                raise bad(f"[record]: {key} must be a non-empty string, got {rec[key]!r}")
+            kw[key] = rec[key]
+    if "sheet" in rec:
+        if not isinstance(rec["sheet"], str | int) or isinstance(rec["sheet"], bool):
+            raise bad(f"[record]: sheet must be a name or an index, got {rec['sheet']!r}")
+        kw["sheet"] = rec["sheet"]
+    if "skip_rows" in rec:
+        if not isinstance(rec["skip_rows"], int) or rec["skip_rows"] < 0:
+            raise bad(f"[record]: skip_rows must be an int >= 0, got {rec['skip_rows']!r}")
+        kw["skip_rows"] = rec["skip_rows"]
+    if "aliases" in rec:
+        if not isinstance(rec["aliases"], bool):
+            raise bad(f"[record]: aliases must be true or false, got {rec['aliases']!r}")
+        kw["aliases"] = rec["aliases"]
+    return kw
+
+
+def _parse_options(
+    rec: dict[str, Any], ph: dict[str, Any], bad: Callable[[str], RecordError]
+) -> tuple[ReadOptions, PhaseOptions]:
+    """ReadOptions from the ``[record]`` table and PhaseOptions from ``[phases]``."""
+    read_keys = {f.name for f in fields(ReadOptions)}
+    try:
+        read = ReadOptions(**{k: rec[k] for k in read_keys if k in rec})
+        ph_keys = {f.name for f in fields(PhaseOptions)}
+        if set(ph) - ph_keys:
+            raise ValueError(
+                f"[phases]: unknown key(s) {sorted(set(ph) - ph_keys)}; "
+                f"allowed: {', '.join(sorted(ph_keys))}"
+            )
+        phases = PhaseOptions(**ph)
+    except (TypeError, ValueError) as exc:
+        raise bad(str(exc)) from None
+    return read, phases
 
 
 def read_mapping(path: str | Path) -> ColumnMapping:

@@ -73,7 +73,7 @@ def write_analysis_files(
     correlation summary (``correlation.json``).
     """
     from lvsim.output import plots
-    from lvsim.output.report import ReportFigure, render_report, save_figure
+    from lvsim.output.report import save_figure
 
     out = Path(out_dir)
     corr = correlation_from_table(table)
@@ -91,13 +91,16 @@ def write_analysis_files(
     for res in analyses:
         fig = plot_record(res)
         loops.append((res.name, save(fig, f"loops/{_safe_filename(res.name)}.png")))
+    page = _analysis_page(table, corr, (fig7, fig8), loops, end_window, lever_length)
+    (out / "analysis.html").write_text(page, encoding="utf-8")
+    return corr
 
+
+def _method_text(table: pd.DataFrame, end_window: float, lever_length: float) -> list[str]:
+    """The report's count of records and settings, and its method paragraph."""
     n_ok = int((table["status"] == "ok").sum())
     failed = table[table["status"] != "ok"]
-    corr_rows = pd.DataFrame(
-        [{"bogie": b, **{k: v for k, v in corr[f"bogie_{b}"].items()}} for b in (1, 2)]
-    )
-    summary = [
+    return [
         f"{len(table)} record(s): {n_ok} analysed, {len(failed)} failed. End window "
         f"{end_window:g} s, lever length {lever_length:g} m.",
         "Variation = dP after unloading (mean over the last end window of the final rest) "
@@ -107,6 +110,18 @@ def write_analysis_files(
         "lever reading > 0: corner high), and e_LR, e_diag from the rod offsets (seed "
         "Eq. 5, 6).",
     ]
+
+
+def _analysis_sections(
+    table: pd.DataFrame, corr: Mapping, summary: list[str], loops: list[tuple[str, bytes]]
+) -> list[tuple[str, list[Any]]]:
+    """The report's sections: method, correlation, records, failures, notes, loops."""
+    from lvsim.output.report import ReportFigure
+
+    failed = table[table["status"] != "ok"]
+    corr_rows = pd.DataFrame(
+        [{"bogie": b, **{k: v for k, v in corr[f"bogie_{b}"].items()}} for b in (1, 2)]
+    )
     sections: list[tuple[str, list[Any]]] = [
         ("Method", summary),
         ("Correlation of the variation with the rod indicators", [corr_rows]),
@@ -129,8 +144,44 @@ def write_analysis_files(
             ],
         )
     )  # fmt: skip
+    return sections
+
+
+def _settings_table(end_window: float, lever_length: float) -> pd.DataFrame:
+    """The analysis settings with their units and meaning."""
+    return pd.DataFrame(
+        [
+            {
+                "setting": "end_window",
+                "value": end_window,
+                "unit": "s",
+                "description": "'after' dP: mean over the last ... of the final rest",
+            },
+            {
+                "setting": "lever_length",
+                "value": lever_length,
+                "unit": "m",
+                "description": "LV lever length: lever-tip mm to lever angle",
+            },
+        ]
+    )
+
+
+def _analysis_page(
+    table: pd.DataFrame,
+    corr: Mapping,
+    figures: tuple[bytes, bytes],
+    loops: list[tuple[str, bytes]],
+    end_window: float,
+    lever_length: float,
+) -> str:
+    """The HTML page ``analysis.html``; ``figures`` are the PNGs of seed Fig. 7 and 8."""
+    from lvsim.output.report import ReportFigure, render_report
+
+    fig7, fig8 = figures
+    summary = _method_text(table, end_window, lever_length)
     names = ", ".join(str(r) for r in table["record"])
-    page = render_report(
+    return render_report(
         "lvsim: measured records",
         what=f"lvsim analyze: {len(table)} record(s) ({_shorten(names)})",
         meta=[("settings", f"end window {end_window:g} s, lever length {lever_length:g} m")],
@@ -144,29 +195,10 @@ def write_analysis_files(
                 fig8, "Variation vs peak lateral force (Fig. 8)", id="variation_vs_peak_force"
             ),
         ],
-        sections=sections,
-        parameters=[
-            pd.DataFrame(
-                [
-                    {
-                        "setting": "end_window",
-                        "value": end_window,
-                        "unit": "s",
-                        "description": "'after' dP: mean over the last ... of the final rest",
-                    },
-                    {
-                        "setting": "lever_length",
-                        "value": lever_length,
-                        "unit": "m",
-                        "description": "LV lever length: lever-tip mm to lever angle",
-                    },
-                ]
-            )
-        ],
+        sections=_analysis_sections(table, corr, summary, loops),
+        parameters=[_settings_table(end_window, lever_length)],
         parameters_heading="Analysis settings",
     )
-    (out / "analysis.html").write_text(page, encoding="utf-8")
-    return corr
 
 
 def plot_record(res: RecordAnalysis):
