@@ -1,0 +1,184 @@
+"""Files and HTML report of a fit (:func:`write_fit`) and its overlay figure
+(:func:`plot_fit_overlay`)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from lvsim.measured.fit.result import FitResult
+
+
+def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> dict[str, Any]:
+    """Write the calibration report to a folder.
+
+    Files: ``fit_summary.json`` (:meth:`FitResult.summary`),
+    ``fitted_vehicle.toml`` (``Vehicle.to_toml``), ``fit_channels.parquet``
+    (measured, start and fitted channels on the grid, per record),
+    ``fit_overlay.png`` (measured and simulated channels, at
+    :data:`lvsim.output.report.PRINT_DPI`; with ``svg`` also ``fit_overlay.svg``) and
+    ``fit.html``.
+
+    Parameters
+    ----------
+    result : FitResult
+    out_dir : str or Path
+        Created if missing.
+    svg : bool, default False
+        Also write the figure as SVG.
+
+    Returns
+    -------
+    dict
+        The summary.
+    """
+    import dataclasses
+
+    import pandas as pd
+
+    from lvsim.output.report import ReportFigure, render_report, save_figure, summary_table
+    from lvsim.output.report import vehicle_parameter_table as vehicle_table
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = result.summary()
+    (out / "fit_summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    result.vehicle.to_toml(out / "fitted_vehicle.toml")
+    frames = []
+    for t, (p, lv), (p0, lv0) in zip(
+        result.targets, result.simulated, result.simulated_start, strict=True
+    ):
+        cols: dict[str, Any] = {"record": t.name, "time_s": t.grid_s}
+        for k in range(4):
+            cols[f"p{k + 1}_change_measured_pa"] = t.pressure_change_pa[:, k]
+            cols[f"p{k + 1}_change_fitted_pa"] = p[:, k]
+            cols[f"p{k + 1}_change_start_pa"] = p0[:, k]
+        for k in range(4):
+            cols[f"lever{k + 1}_measured_mm"] = t.lever_mm[:, k]
+            cols[f"lever{k + 1}_fitted_mm"] = lv[:, k]
+            cols[f"lever{k + 1}_start_mm"] = lv0[:, k]
+        frames.append(pd.DataFrame(cols))
+    pd.concat(frames, ignore_index=True).to_parquet(out / "fit_channels.parquet", index=False)
+    fig = plot_fit_overlay(result)
+    png = save_figure(fig, out / "fit_overlay.png", svg=svg)
+    params = pd.DataFrame(summary["parameters"]).drop(columns=["log_scaled"])
+    rms_rows = []
+    for r in result.rms:
+        for stage in ("start", "fitted"):
+            rms_rows.append(
+                {
+                    "record": r["record"],
+                    "vehicle": stage,
+                    **{f"p{k + 1} [Pa]": v for k, v in enumerate(r[stage]["pressure_pa"])},
+                    **{f"lever{k + 1} [mm]": v for k, v in enumerate(r[stage]["lever_mm"])},
+                }
+            )
+    text = [
+        f"{len(result.targets)} record(s), {len(result.parameters)} parameter(s); "
+        f"{result.evaluations} evaluations ({result.model_runs} model runs, "
+        f"{result.failed_runs} failed) in {result.wall_s:.1f} s; cost "
+        f"{result.cost_start:.4g} -> {result.cost:.4g}; optimizer: {result.message}",
+        "Residuals: pressure changes from the rest before loading and lever-tip "
+        "displacements, bin means on a fixed grid; standard errors from the "
+        "finite-difference Jacobian at the optimum (lower bounds: the residuals of "
+        "neighbouring bins are correlated).",
+    ]
+    key_rows = []
+    for p in summary["parameters"]:
+        rel = p["rel_std_error_pct"]
+        key_rows.append(
+            {
+                "parameter": p["alias"] or p["name"],
+                "start": p["start"],
+                "fitted": p["fitted"],
+                "std error": "n/a" if rel is None else f"{rel:.2g} %",
+                "change": "n/a" if p["change_pct"] is None else f"{p['change_pct']:+.2f} %",
+            }
+        )
+    rms_summary = [
+        {
+            "record": r["record"],
+            "pressure RMS [Pa]": f"{r['start']['pressure_all_pa']:.0f} -> "
+            f"{r['fitted']['pressure_all_pa']:.0f}",
+            "lever RMS [mm]": f"{r['start']['lever_all_mm']:.3f} -> "
+            f"{r['fitted']['lever_all_mm']:.3f}",
+        }
+        for r in result.rms
+    ]
+    options = dataclasses.asdict(result.options) if dataclasses.is_dataclass(result.options) else {}
+    names = ", ".join(t.name for t in result.targets)
+    page = render_report(
+        "lvsim: calibration",
+        what=f"lvsim fit of {', '.join(key['parameter'] for key in key_rows)} to "
+        f"{len(result.targets)} record(s) ({names})",
+        vehicle=result.vehicle.name,
+        summary=key_rows,
+        summary_notes=[text[0], summary_table(rms_summary)],
+        figures=[
+            ReportFigure(
+                png,
+                "Every record's channels: measured (dots), simulated with the fitted values "
+                "(lines) and with the start values (dotted)",
+                alt="overlay",
+                id="fit_overlay",
+            )
+        ],
+        sections=[
+            ("Method", text[1:]),
+            ("Fitted parameters", [params]),
+            ("Residual RMS per channel", [pd.DataFrame(rms_rows)]),
+        ],
+        parameters=[
+            pd.DataFrame(
+                [{"option": k, "value": str(v)} for k, v in options.items()],
+                columns=["option", "value"],
+            ),
+            "The fitted vehicle (SI units):",
+            vehicle_table(result.vehicle),
+        ],
+        parameters_heading="Fit options and the fitted vehicle",
+    )
+    (out / "fit.html").write_text(page, encoding="utf-8")
+    return summary
+
+
+def plot_fit_overlay(result: FitResult):
+    """Measured, start and fitted channels of every record (one row per record).
+
+    Left: pressure changes from the rest before loading [kPa]; right: lever-tip
+    displacement [mm] (:func:`lvsim.output.plots.plot_channel_overlay`). Returns a
+    matplotlib Figure.
+    """
+    from matplotlib.figure import Figure
+
+    from lvsim.output.plots import plot_channel_overlay
+
+    n = len(result.targets)
+    fig = Figure(figsize=(15.0, 3.8 * n), layout="constrained")
+    axes = fig.subplots(n, 2, squeeze=False)
+    for i, (t, (p, lv), (p0, lv0)) in enumerate(
+        zip(result.targets, result.simulated, result.simulated_start, strict=True)
+    ):
+        plot_channel_overlay(
+            t.grid_s,
+            t.pressure_change_pa,
+            p,
+            start=p0,
+            scale=1e-3,
+            ylabel="p - p(rest) [kPa]",
+            labels=[f"p{k} (spring {k})" for k in range(1, 5)],
+            title=f"{t.name}: air spring pressures",
+            ax=axes[i, 0],
+        )
+        plot_channel_overlay(
+            t.grid_s,
+            t.lever_mm,
+            lv,
+            start=lv0,
+            ylabel="lever tip [mm]",
+            labels=[f"LV {k} lever" for k in range(1, 5)],
+            title=f"{t.name}: LV levers",
+            ax=axes[i, 1],
+        )
+    return fig
