@@ -17,14 +17,14 @@ from lvsim.measured import ColumnMapping
 from lvsim.measured.fit.evaluator import Evaluator
 from lvsim.measured.fit.options import ALIAS_OF, FitOptions
 from lvsim.measured.fit.parameters import (
-    _search_bounds,
+    ParameterSpace,
     check_start_values,
     insensitive_parameters,
     resolve_parameters,
 )
 from lvsim.measured.fit.residuals import _rms, _robust_cost, simulate_target
 from lvsim.measured.fit.result import FitResult
-from lvsim.measured.fit.targets import prepare_target
+from lvsim.measured.fit.targets import FitTarget, prepare_target
 from lvsim.model.params import Vehicle
 
 ProgressCallback = Callable[[str, int, float], None]
@@ -66,8 +66,6 @@ def fit_records(
     RecordError
         A record cannot be read or analysed.
     """
-    from scipy.optimize import least_squares
-
     t_wall = time.perf_counter()
     o = options or FitOptions()
     veh = vehicle if vehicle is not None else Vehicle.default()
@@ -77,130 +75,185 @@ def fit_records(
         raise FitError("no record to fit; give one or more record files")
     check_start_values(names, veh)
     targets = [prepare_target(p, veh, o, mapping) for p in plist]
-    x0 = np.array([veh.value(n) for n in names])
-    lower, upper, log_scaled, unit = {}, {}, {}, np.empty(len(names))
-    u_lo, u_hi = np.empty(len(names)), np.empty(len(names))
-    for j, n in enumerate(names):
-        a, b, log = _search_bounds(n, x0[j], o.search_factor)
-        lower[n], upper[n], log_scaled[n] = a, b, log
-        if log:
-            unit[j] = math.nan
-            u_lo[j], u_hi[j] = math.log(a / x0[j]), math.log(b / x0[j])
-        else:
-            unit[j] = abs(x0[j]) if x0[j] != 0.0 else 1.0
-            u_lo[j], u_hi[j] = (a - x0[j]) / unit[j], (b - x0[j]) / unit[j]
-    is_log = np.array([log_scaled[n] for n in names])
-
-    def to_x(u: np.ndarray) -> np.ndarray:
-        return np.where(is_log, x0 * np.exp(np.where(is_log, u, 0.0)), x0 + u * unit)
-
-    def values(u: np.ndarray) -> dict[str, float]:
-        return {n: float(v) for n, v in zip(names, to_x(u), strict=True)}
-
+    space = ParameterSpace.build(names, veh, o.search_factor)
     workers = o.workers
     if workers is None:
         workers = max(1, min(os.cpu_count() or 1, len(names) * len(targets)))
-    cache: dict[tuple[str, bytes], np.ndarray] = {}
-    counter = {"evaluations": 0}
-    stages_log: list[dict[str, Any]] = []
-
     with Evaluator(veh, targets, o, workers) as ev:
-
-        def evaluate(us: list[np.ndarray], stage: str) -> list[np.ndarray]:
-            todo, seen = [], set()
-            for u in us:
-                key = (stage, u.tobytes())
-                if key not in cache and key not in seen:
-                    todo.append(u)
-                    seen.add(key)
-            if todo:
-                for u, r in zip(todo, ev.evaluate([values(u) for u in todo], stage), strict=True):
-                    cache[(stage, u.tobytes())] = r
-                    counter["evaluations"] += 1
-                    if progress is not None:
-                        progress(stage, counter["evaluations"], _robust_cost(r, o.loss, o.f_scale))
-            return [cache[(stage, u.tobytes())] for u in us]
-
-        def steps(u: np.ndarray) -> np.ndarray:
-            h = np.where(is_log, math.log1p(o.diff_step), o.diff_step)
-            return np.where(u + h > u_hi, -h, h)  # step away from a bound that is too close
-
-        def jacobian(u: np.ndarray, stage: str) -> np.ndarray:
-            u = np.asarray(u, dtype=float)
-            h = steps(u)
-            pts = [u.copy() for _ in names]
-            for j in range(len(names)):
-                pts[j][j] += h[j]
-            f0, *fs = evaluate([u, *pts], stage)
-            return np.column_stack([(f - f0) / h[j] for j, f in enumerate(fs)])
-
-        u = np.clip(np.zeros(len(names)), u_lo, u_hi)  # x_start on a closed bound
-        r0 = evaluate([u], "all")[0]
-        if ev.failed_runs:
-            raise FitError(f"the model fails with the start vehicle: {ev.first_failure}")
-
-        def scan(u: np.ndarray, stage: str) -> np.ndarray:
-            """Best of u and its moves along each parameter by ``scan_factors``."""
-            cands = [u]
-            for j in range(len(names)):
-                for f in o.scan_factors:
-                    v = u.copy()
-                    v[j] += math.log(f) if is_log[j] else f - 1.0
-                    if u_lo[j] <= v[j] <= u_hi[j]:
-                        cands.append(v)
-            costs = [_robust_cost(r, o.loss, o.f_scale) for r in evaluate(cands, stage)]
-            return cands[int(np.argmin(costs))]
-
-        sol = None
-        for i_stage, stage in enumerate(o.stages):
-            n_before = counter["evaluations"]
-            if o.scan_factors:
-                u = scan(u, stage)
-            # a weak pull back to the stage's start values, in every stage but the last
-            last = i_stage == len(o.stages) - 1
-            w = 0.0 if last or o.stage_prior is None else 1.0 / o.stage_prior
-            u_ref = u.copy()
-
-            def fun(v: np.ndarray, st: str = stage, w: float = w, u_ref=u_ref) -> np.ndarray:
-                r = evaluate([np.asarray(v, dtype=float)], st)[0]
-                return r if w == 0.0 else np.concatenate([r, w * (v - u_ref)])
-
-            def jac(v: np.ndarray, st: str = stage, w: float = w) -> np.ndarray:
-                j = jacobian(v, st)
-                return j if w == 0.0 else np.vstack([j, w * np.eye(len(names))])
-
-            sol = least_squares(
-                fun,
-                u,
-                jac=jac,
-                bounds=(u_lo, u_hi),
-                method="trf",
-                loss=o.loss,
-                f_scale=o.f_scale,
-                x_scale=1.0,
-                xtol=o.x_tol,
-                ftol=o.f_tol,
-                gtol=1e-10,
-                max_nfev=o.max_evaluations,
-            )
-            u = np.asarray(sol.x, dtype=float)
-            stages_log.append(
-                {
-                    "stage": stage,
-                    "values": values(u),
-                    "cost": float(sol.cost),
-                    "evaluations": counter["evaluations"] - n_before,
-                    "message": str(sol.message),
-                }
-            )
-        r_opt = evaluate([u], "all")[0]
-        j_opt = jacobian(u, "all")
+        fit = _StagedFit(space, ev, o, progress)
+        u, r0, r_opt, j_opt = fit.run()
     warnings = [
         f"parameter {ALIAS_OF.get(n) or n} does not affect the model (zero sensitivity of "
         "the residuals): it is not identified, its fitted value is its start value"
         for n in insensitive_parameters(names, j_opt)
     ]
-    n_par = len(names)
+    se_u, corr = _uncertainty(r_opt, j_opt, len(names))
+    x_opt = space.to_x(u)
+    fitted = {n: float(v) for n, v in zip(names, x_opt, strict=True)}
+    std_error = space.std_errors(x_opt, se_u)
+    fitted_vehicle = _fitted_vehicle(veh, names, fitted, targets)
+    sim = [simulate_target(fitted_vehicle, t, o) for t in targets]
+    sim0 = [simulate_target(veh, t, o) for t in targets]
+    rms = []
+    for t, (p, lv), (p0, lv0) in zip(targets, sim, sim0, strict=True):
+        rms.append({"record": t.name, "start": _rms(p0, lv0, t), "fitted": _rms(p, lv, t)})
+    sol = fit.sol
+    assert sol is not None
+    return FitResult(
+        parameters=names,
+        start={n: float(v) for n, v in zip(names, space.x0, strict=True)},
+        fitted=fitted,
+        std_error=std_error,
+        lower=space.lower,
+        upper=space.upper,
+        log_scaled=space.log_scaled,
+        vehicle=fitted_vehicle,
+        cost_start=_robust_cost(r0, o.loss, o.f_scale),
+        cost=_robust_cost(r_opt, o.loss, o.f_scale),
+        rms=rms,
+        evaluations=fit.evaluations,
+        model_runs=ev.runs,
+        failed_runs=ev.failed_runs,
+        wall_s=time.perf_counter() - t_wall,
+        success=bool(sol.success),
+        message=str(sol.message),
+        correlation=corr,
+        stages=fit.stages_log,
+        targets=targets,
+        simulated=sim,
+        simulated_start=sim0,
+        options=o,
+        warnings=warnings,
+    )
+
+
+class _StagedFit:
+    """The state of one staged fit (module docstring of :mod:`lvsim.measured.fit`).
+
+    Holds the parameter space, the evaluator, the residual vectors evaluated so
+    far (by stage and point, so that no point is run twice), the count of
+    evaluations, the log of the stages and the optimizer's last solution.
+    """
+
+    def __init__(
+        self,
+        space: ParameterSpace,
+        evaluator: Evaluator,
+        options: FitOptions,
+        progress: ProgressCallback | None,
+    ) -> None:
+        self.space = space
+        self.ev = evaluator
+        self.o = options
+        self.progress = progress
+        self.cache: dict[tuple[str, bytes], np.ndarray] = {}
+        self.evaluations = 0
+        self.stages_log: list[dict[str, Any]] = []
+        self.sol: Any = None
+
+    def evaluate(self, us: list[np.ndarray], stage: str) -> list[np.ndarray]:
+        """Residual vectors at the points ``us`` in a stage; new points run in parallel."""
+        o, cache = self.o, self.cache
+        todo, seen = [], set()
+        for u in us:
+            key = (stage, u.tobytes())
+            if key not in cache and key not in seen:
+                todo.append(u)
+                seen.add(key)
+        if todo:
+            points = [self.space.values(u) for u in todo]
+            for u, r in zip(todo, self.ev.evaluate(points, stage), strict=True):
+                cache[(stage, u.tobytes())] = r
+                self.evaluations += 1
+                if self.progress is not None:
+                    self.progress(stage, self.evaluations, _robust_cost(r, o.loss, o.f_scale))
+        return [cache[(stage, u.tobytes())] for u in us]
+
+    def jacobian(self, u: np.ndarray, stage: str) -> np.ndarray:
+        """Forward-difference Jacobian of the residuals at ``u`` (relative step ``diff_step``)."""
+        u = np.asarray(u, dtype=float)
+        h = self.space.steps(u, self.o.diff_step)
+        n = len(self.space.names)
+        pts = [u.copy() for _ in range(n)]
+        for j in range(n):
+            pts[j][j] += h[j]
+        f0, *fs = self.evaluate([u, *pts], stage)
+        return np.column_stack([(f - f0) / h[j] for j, f in enumerate(fs)])
+
+    def scan(self, u: np.ndarray, stage: str) -> np.ndarray:
+        """Best of u and its moves along each parameter by ``scan_factors``."""
+        o = self.o
+        cands = self.space.scan_points(u, o.scan_factors)
+        costs = [_robust_cost(r, o.loss, o.f_scale) for r in self.evaluate(cands, stage)]
+        return cands[int(np.argmin(costs))]
+
+    def stage_residuals(self, v: np.ndarray, stage: str, w: float, u_ref: np.ndarray) -> np.ndarray:
+        """A stage's residuals, with the pull ``w (v - u_ref)`` to its start unless w is 0."""
+        r = self.evaluate([np.asarray(v, dtype=float)], stage)[0]
+        return r if w == 0.0 else np.concatenate([r, w * (v - u_ref)])
+
+    def stage_jacobian(self, v: np.ndarray, stage: str, w: float, u_ref: np.ndarray) -> np.ndarray:
+        """Jacobian of :meth:`stage_residuals` (``u_ref`` only for the same signature)."""
+        j = self.jacobian(v, stage)
+        return j if w == 0.0 else np.vstack([j, w * np.eye(len(self.space.names))])
+
+    def run_stage(self, u: np.ndarray, i_stage: int, stage: str) -> np.ndarray:
+        """Scan, then robust least squares on one stage's window from ``u``; its optimum."""
+        from scipy.optimize import least_squares
+
+        o = self.o
+        n_before = self.evaluations
+        if o.scan_factors:
+            u = self.scan(u, stage)
+        # a weak pull back to the stage's start values, in every stage but the last
+        last = i_stage == len(o.stages) - 1
+        w = 0.0 if last or o.stage_prior is None else 1.0 / o.stage_prior
+        u_ref = u.copy()
+        sol = least_squares(
+            self.stage_residuals,
+            u,
+            jac=self.stage_jacobian,
+            bounds=(self.space.u_lo, self.space.u_hi),
+            method="trf",
+            loss=o.loss,
+            f_scale=o.f_scale,
+            x_scale=1.0,
+            xtol=o.x_tol,
+            ftol=o.f_tol,
+            gtol=1e-10,
+            max_nfev=o.max_evaluations,
+            args=(stage, w, u_ref),
+        )
+        u = np.asarray(sol.x, dtype=float)
+        self.stages_log.append(
+            {
+                "stage": stage,
+                "values": self.space.values(u),
+                "cost": float(sol.cost),
+                "evaluations": self.evaluations - n_before,
+                "message": str(sol.message),
+            }
+        )
+        self.sol = sol
+        return u
+
+    def run(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """All stages from the start values: the optimum ``u``, the residuals at the start
+        and at the optimum and the Jacobian there (whole record)."""
+        space = self.space
+        u = np.clip(np.zeros(len(space.names)), space.u_lo, space.u_hi)  # x_start on a bound
+        r0 = self.evaluate([u], "all")[0]
+        if self.ev.failed_runs:
+            raise FitError(f"the model fails with the start vehicle: {self.ev.first_failure}")
+        for i_stage, stage in enumerate(self.o.stages):
+            u = self.run_stage(u, i_stage, stage)
+        r_opt = self.evaluate([u], "all")[0]
+        j_opt = self.jacobian(u, "all")
+        return u, r0, r_opt, j_opt
+
+
+def _uncertainty(r_opt: np.ndarray, j_opt: np.ndarray, n_par: int) -> tuple[np.ndarray, np.ndarray]:
+    """Standard errors of ``u`` from ``s^2 (J^T J)^-1`` and the correlation matrix."""
     dof = max(r_opt.size - n_par, 1)
     s2 = float(r_opt @ r_opt) / dof
     jtj = j_opt.T @ j_opt
@@ -210,48 +263,17 @@ def fit_records(
     se_u[np.diag(jtj) <= 1e-300] = math.inf
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov_u / np.outer(se_u, se_u)
-    x_opt = to_x(u)
-    fitted = {n: float(v) for n, v in zip(names, x_opt, strict=True)}
-    std_error = {
-        n: float(x_opt[j] * se_u[j] if is_log[j] else unit[j] * se_u[j])
-        for j, n in enumerate(names)
-    }
+    return se_u, corr
+
+
+def _fitted_vehicle(
+    veh: Vehicle, names: list[str], fitted: dict[str, float], targets: list[FitTarget]
+) -> Vehicle:
+    """``veh`` with the fitted values, named after them and the records."""
     label = ", ".join(ALIAS_OF.get(n, n) for n in names)
-    fitted_vehicle = Vehicle.from_dict(
+    return Vehicle.from_dict(
         {
             **veh.with_values(fitted).to_dict(),
             "name": f"{veh.name}; {label} fitted to {', '.join(t.name for t in targets)}",
         }
-    )
-    sim = [simulate_target(fitted_vehicle, t, o) for t in targets]
-    sim0 = [simulate_target(veh, t, o) for t in targets]
-    rms = []
-    for t, (p, lv), (p0, lv0) in zip(targets, sim, sim0, strict=True):
-        rms.append({"record": t.name, "start": _rms(p0, lv0, t), "fitted": _rms(p, lv, t)})
-    assert sol is not None
-    return FitResult(
-        parameters=names,
-        start={n: float(v) for n, v in zip(names, x0, strict=True)},
-        fitted=fitted,
-        std_error=std_error,
-        lower=lower,
-        upper=upper,
-        log_scaled=log_scaled,
-        vehicle=fitted_vehicle,
-        cost_start=_robust_cost(r0, o.loss, o.f_scale),
-        cost=_robust_cost(r_opt, o.loss, o.f_scale),
-        rms=rms,
-        evaluations=counter["evaluations"],
-        model_runs=ev.runs,
-        failed_runs=ev.failed_runs,
-        wall_s=time.perf_counter() - t_wall,
-        success=bool(sol.success),
-        message=str(sol.message),
-        correlation=corr,
-        stages=stages_log,
-        targets=targets,
-        simulated=sim,
-        simulated_start=sim0,
-        options=o,
-        warnings=warnings,
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -98,3 +99,91 @@ def _search_bounds(name: str, x0: float, factor: float) -> tuple[float, float, b
     if a <= lo:  # a strict lower bound (gt) must not be reached
         a = lo + 1e-9 * max(abs(lo), abs(x0), 1e-300)
     return a, b, log
+
+
+@dataclass(frozen=True)
+class ParameterSpace:
+    """The fitted parameters in the optimizer's scaled units ``u``.
+
+    ``u = ln(x / x_start)`` for a log-scaled parameter, else ``(x - x_start) /
+    unit`` with ``unit = |x_start|`` (or 1); the bounds of ``u`` come from the
+    search bounds (:func:`_search_bounds`; module docstring of
+    :mod:`lvsim.measured.fit`).
+
+    Attributes
+    ----------
+    names : list of str
+        Dotted names.
+    x0 : ndarray
+        Start values [SI].
+    lower, upper : dict
+        Search bounds by name [SI].
+    log_scaled : dict
+        Whether each parameter is fitted in log space.
+    unit : ndarray
+        Scale of the linearly scaled parameters (NaN for log-scaled ones) [SI].
+    u_lo, u_hi : ndarray
+        Bounds of ``u`` [-].
+    is_log : ndarray of bool
+        ``log_scaled`` in the order of ``names``.
+    """
+
+    names: list[str]
+    x0: np.ndarray
+    lower: dict[str, float]
+    upper: dict[str, float]
+    log_scaled: dict[str, bool]
+    unit: np.ndarray
+    u_lo: np.ndarray
+    u_hi: np.ndarray
+    is_log: np.ndarray
+
+    @classmethod
+    def build(cls, names: list[str], vehicle: Vehicle, search_factor: float) -> ParameterSpace:
+        """Start values from ``vehicle`` and bounds ``[x / f, x * f]`` within the allowed range."""
+        x0 = np.array([vehicle.value(n) for n in names])
+        lower, upper, log_scaled, unit = {}, {}, {}, np.empty(len(names))
+        u_lo, u_hi = np.empty(len(names)), np.empty(len(names))
+        for j, n in enumerate(names):
+            a, b, log = _search_bounds(n, x0[j], search_factor)
+            lower[n], upper[n], log_scaled[n] = a, b, log
+            if log:
+                unit[j] = math.nan
+                u_lo[j], u_hi[j] = math.log(a / x0[j]), math.log(b / x0[j])
+            else:
+                unit[j] = abs(x0[j]) if x0[j] != 0.0 else 1.0
+                u_lo[j], u_hi[j] = (a - x0[j]) / unit[j], (b - x0[j]) / unit[j]
+        is_log = np.array([log_scaled[n] for n in names])
+        return cls(names, x0, lower, upper, log_scaled, unit, u_lo, u_hi, is_log)
+
+    def to_x(self, u: np.ndarray) -> np.ndarray:
+        """Parameter values [SI] at ``u``."""
+        is_log, x0 = self.is_log, self.x0
+        return np.where(is_log, x0 * np.exp(np.where(is_log, u, 0.0)), x0 + u * self.unit)
+
+    def values(self, u: np.ndarray) -> dict[str, float]:
+        """Dotted name -> value [SI] at ``u``."""
+        return {n: float(v) for n, v in zip(self.names, self.to_x(u), strict=True)}
+
+    def steps(self, u: np.ndarray, diff_step: float) -> np.ndarray:
+        """Finite-difference steps of ``u`` for a relative step ``diff_step``."""
+        h = np.where(self.is_log, math.log1p(diff_step), diff_step)
+        return np.where(u + h > self.u_hi, -h, h)  # step away from a bound that is too close
+
+    def scan_points(self, u: np.ndarray, factors: Sequence[float]) -> list[np.ndarray]:
+        """``u`` and its moves along each parameter by ``factors`` that stay in bounds."""
+        cands = [u]
+        for j in range(len(self.names)):
+            for f in factors:
+                v = u.copy()
+                v[j] += math.log(f) if self.is_log[j] else f - 1.0
+                if self.u_lo[j] <= v[j] <= self.u_hi[j]:
+                    cands.append(v)
+        return cands
+
+    def std_errors(self, x: np.ndarray, se_u: np.ndarray) -> dict[str, float]:
+        """Standard errors [SI] at the values ``x`` from those of ``u``."""
+        return {
+            n: float(x[j] * se_u[j] if self.is_log[j] else self.unit[j] * se_u[j])
+            for j, n in enumerate(self.names)
+        }

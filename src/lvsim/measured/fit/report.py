@@ -33,18 +33,28 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
     dict
         The summary.
     """
-    import dataclasses
-
     import pandas as pd
 
-    from lvsim.output.report import ReportFigure, render_report, save_figure, summary_table
-    from lvsim.output.report import vehicle_parameter_table as vehicle_table
+    from lvsim.output.report import save_figure
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     summary = result.summary()
     (out / "fit_summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     result.vehicle.to_toml(out / "fitted_vehicle.toml")
+    pd.concat(_channel_frames(result), ignore_index=True).to_parquet(
+        out / "fit_channels.parquet", index=False
+    )
+    fig = plot_fit_overlay(result)
+    png = save_figure(fig, out / "fit_overlay.png", svg=svg)
+    (out / "fit.html").write_text(_fit_page(result, summary, png), encoding="utf-8")
+    return summary
+
+
+def _channel_frames(result: FitResult) -> list[Any]:
+    """Per record: measured, fitted and start channels on the grid (``fit_channels.parquet``)."""
+    import pandas as pd
+
     frames = []
     for t, (p, lv), (p0, lv0) in zip(
         result.targets, result.simulated, result.simulated_start, strict=True
@@ -59,10 +69,11 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
             cols[f"lever{k + 1}_fitted_mm"] = lv[:, k]
             cols[f"lever{k + 1}_start_mm"] = lv0[:, k]
         frames.append(pd.DataFrame(cols))
-    pd.concat(frames, ignore_index=True).to_parquet(out / "fit_channels.parquet", index=False)
-    fig = plot_fit_overlay(result)
-    png = save_figure(fig, out / "fit_overlay.png", svg=svg)
-    params = pd.DataFrame(summary["parameters"]).drop(columns=["log_scaled"])
+    return frames
+
+
+def _rms_rows(result: FitResult) -> list[dict[str, Any]]:
+    """Residual RMS per record, vehicle (start, fitted) and channel."""
     rms_rows = []
     for r in result.rms:
         for stage in ("start", "fitted"):
@@ -74,7 +85,12 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
                     **{f"lever{k + 1} [mm]": v for k, v in enumerate(r[stage]["lever_mm"])},
                 }
             )
-    text = [
+    return rms_rows
+
+
+def _method_text(result: FitResult) -> list[str]:
+    """The report's one-line outcome and its method paragraph."""
+    return [
         f"{len(result.targets)} record(s), {len(result.parameters)} parameter(s); "
         f"{result.evaluations} evaluations ({result.model_runs} model runs, "
         f"{result.failed_runs} failed) in {result.wall_s:.1f} s; cost "
@@ -84,6 +100,10 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
         "finite-difference Jacobian at the optimum (lower bounds: the residuals of "
         "neighbouring bins are correlated).",
     ]
+
+
+def _key_rows(summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """Key numbers per fitted parameter: start, fitted, standard error, change."""
     key_rows = []
     for p in summary["parameters"]:
         rel = p["rel_std_error_pct"]
@@ -96,7 +116,12 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
                 "change": "n/a" if p["change_pct"] is None else f"{p['change_pct']:+.2f} %",
             }
         )
-    rms_summary = [
+    return key_rows
+
+
+def _rms_summary(result: FitResult) -> list[dict[str, str]]:
+    """Pressure and lever residual RMS per record, start -> fitted."""
+    return [
         {
             "record": r["record"],
             "pressure RMS [Pa]": f"{r['start']['pressure_all_pa']:.0f} -> "
@@ -106,15 +131,29 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
         }
         for r in result.rms
     ]
+
+
+def _fit_page(result: FitResult, summary: dict[str, Any], png: bytes) -> str:
+    """The HTML page ``fit.html``; ``png`` is the overlay figure."""
+    import dataclasses
+
+    import pandas as pd
+
+    from lvsim.output.report import ReportFigure, render_report, summary_table
+    from lvsim.output.report import vehicle_parameter_table as vehicle_table
+
+    params = pd.DataFrame(summary["parameters"]).drop(columns=["log_scaled"])
+    text = _method_text(result)
+    key_rows = _key_rows(summary)
     options = dataclasses.asdict(result.options) if dataclasses.is_dataclass(result.options) else {}
     names = ", ".join(t.name for t in result.targets)
-    page = render_report(
+    return render_report(
         "lvsim: calibration",
         what=f"lvsim fit of {', '.join(key['parameter'] for key in key_rows)} to "
         f"{len(result.targets)} record(s) ({names})",
         vehicle=result.vehicle.name,
         summary=key_rows,
-        summary_notes=[text[0], summary_table(rms_summary)],
+        summary_notes=[text[0], summary_table(_rms_summary(result))],
         figures=[
             ReportFigure(
                 png,
@@ -127,7 +166,7 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
         sections=[
             ("Method", text[1:]),
             ("Fitted parameters", [params]),
-            ("Residual RMS per channel", [pd.DataFrame(rms_rows)]),
+            ("Residual RMS per channel", [pd.DataFrame(_rms_rows(result))]),
         ],
         parameters=[
             pd.DataFrame(
@@ -139,8 +178,6 @@ def write_fit(result: FitResult, out_dir: str | Path, *, svg: bool = False) -> d
         ],
         parameters_heading="Fit options and the fitted vehicle",
     )
-    (out / "fit.html").write_text(page, encoding="utf-8")
-    return summary
 
 
 def plot_fit_overlay(result: FitResult):
