@@ -57,6 +57,7 @@ from lvsim.measured.channels import (
     _split_header,
     _unit_table,
 )
+from lvsim.measured.daq.signals import _numeric
 from lvsim.measured.mapping import ColumnMapping, ColumnSpec, ReadOptions, _as_mapping
 from lvsim.measured.records import Record
 
@@ -450,7 +451,7 @@ def _read_binary_table(
     prepared = []
     for c in picked:
         t = np.asarray(c.time_s, dtype=float)
-        v = daq._numeric(c, source)
+        v = _numeric(c, source)
         if t.size > 1 and np.isfinite(t).all() and (np.diff(t) > 0).all():
             base = (_recognise(header_of[c.name]) or (c.name,))[0]
             v = _fill_gaps(t, v, base, header_of[c.name], opts, source, notes)
