@@ -103,8 +103,8 @@ def test_format_names_and_suffixes():
 
 
 def test_regular_and_irregular_time_axes_are_told_apart(written):
-    assert synth._regular(written["regular"]["csv"]["time"].to_numpy()) == (0.0, 0.02)
-    assert synth._regular(written["jitter"]["csv"]["time"].to_numpy()) is None
+    assert synth.files._regular(written["regular"]["csv"]["time"].to_numpy()) == (0.0, 0.02)
+    assert synth.files._regular(written["jitter"]["csv"]["time"].to_numpy()) is None
 
 
 def test_csv_output_is_unchanged_by_the_format_option(written, tmp_path):
