@@ -103,8 +103,8 @@ def test_format_names_and_suffixes():
 
 
 def test_regular_and_irregular_time_axes_are_told_apart(written):
-    assert synth._regular(written["regular"]["csv"]["time"].to_numpy()) == (0.0, 0.02)
-    assert synth._regular(written["jitter"]["csv"]["time"].to_numpy()) is None
+    assert synth.files._regular(written["regular"]["csv"]["time"].to_numpy()) == (0.0, 0.02)
+    assert synth.files._regular(written["jitter"]["csv"]["time"].to_numpy()) is None
 
 
 def test_csv_output_is_unchanged_by_the_format_option(written, tmp_path):
@@ -314,7 +314,7 @@ def test_every_format_gives_the_csv_row(analysed, case, fmt):
 @pytest.mark.parametrize("case", CASES)
 @pytest.mark.parametrize("fmt", BINARY)
 def test_every_format_reads_like_the_csv(written, case, fmt):
-    from lvsim.measured.records import read_record
+    from lvsim.measured import read_record
 
     w = written[case]
     a = read_record(w["files"]["csv"])
