@@ -6,9 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from lvsim.errors import FitError
+from lvsim.errors import FitError, SolverOptionsError
 from lvsim.limits import plain
-from lvsim.scenarios.lateral_test import ScenarioError
 from lvsim.scenarios.simulation import SolverOptions
 
 ALIASES: dict[str, str] = {
@@ -188,7 +187,7 @@ class FitOptions:
             raise FitError(f"fit option stage_prior = {p!r}: must be a number > 0 or None")
         try:
             SolverOptions(rtol=self.rtol, output_step=self.grid_step_s / 5.0)
-        except ScenarioError as exc:
+        except SolverOptionsError as exc:
             raise FitError(
                 f"{_option('rtol')} = {plain(self.rtol)} or {_option('grid_step_s')} = "
                 f"{plain(self.grid_step_s)} s (5 model samples per bin): {exc}"

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from lvsim.errors import RodError, SolverOptionsError
 from lvsim.measured.fit.force import bin_means
 from lvsim.measured.fit.options import FitOptions
 from lvsim.measured.fit.targets import FitTarget
@@ -69,7 +70,7 @@ def _residual_block(
     run failed, why (else "")."""
     try:
         p, lv = simulate_target(vehicle, target, options, stage)
-    except (SimulationError, ScenarioError) as exc:
+    except (SimulationError, ScenarioError, SolverOptionsError, RodError) as exc:
         failed = np.full(_block_size(target, options, stage), _FAILED_RESIDUAL)
         return failed, f"{target.name}: {exc}"
     n = p.shape[0]
