@@ -260,7 +260,7 @@ def test_output_folder_api_refuses_a_file_and_names_the_option(tmp_path):
 
 
 def test_sweep_disk_full_is_exit_1_naming_the_file(tmp_path, monkeypatch):
-    import lvsim.studies.sweep as sweep
+    import lvsim.studies.sweep.store as sweep
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")

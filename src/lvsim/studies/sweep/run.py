@@ -1,0 +1,250 @@
+"""The sweep itself: :func:`run_sweep` checks its arguments, splits the cases into
+chunks, runs them (:mod:`lvsim.studies.sweep.workers`), writes the parts
+(:mod:`lvsim.studies.sweep.store`) and assembles the table."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from lvsim.errors import SweepError
+from lvsim.model.params import Vehicle
+from lvsim.studies.sweep.case import SweepSettings, _frame, _normalise
+from lvsim.studies.sweep.cases import _override_columns, validate_cases
+from lvsim.studies.sweep.result import SweepResult, correlation_of
+from lvsim.studies.sweep.store import (
+    _PARTS,
+    _atomic_write_json,
+    _atomic_write_parquet,
+    _manifest,
+    _part_name,
+    _prepare_out,
+)
+from lvsim.studies.sweep.workers import (
+    _chunks,
+    _connect,
+    _default_chunk_size,
+    _lost_chunk,
+    _Progress,
+    _run_dask,
+    _run_local,
+    _warm_up,
+    available_cores,
+)
+
+
+def run_sweep(
+    cases: pd.DataFrame,
+    out_dir: str | Path | None = None,
+    *,
+    vehicle: Vehicle | None = None,
+    settings: SweepSettings | None = None,
+    workers: int | None = None,
+    scheduler: Any = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    chunk_size: int | None = None,
+    progress: bool = False,
+    description: str = "sweep",
+) -> SweepResult:
+    """Simulate every case of a case table, in parallel, resumably.
+
+    Parameters
+    ----------
+    cases : DataFrame
+        Case table (:func:`table3_cases`, :func:`random_cases`,
+        :func:`read_cases_csv` or any table that :func:`validate_cases` accepts).
+    out_dir : str or Path, optional
+        Folder for ``cases.parquet``, ``correlation.json``, ``sweep.json``
+        (what was run, checked on resume) and ``parts/`` (one Parquet file per
+        finished chunk). Without it nothing is written and nothing can be resumed.
+    vehicle : Vehicle, optional
+        Base vehicle (default: the built-in ``default``); override columns
+        change it per case. Its name is recorded in ``sweep.json``
+        (``vehicle_name``, beside the full ``vehicle``).
+    settings : SweepSettings, optional
+        Default peak force [N], loading rate [N/s] (``rate``: every case loads
+        to its peak and back at that rate), duration [s], end window [s],
+        solver options; recorded in ``sweep.json`` (``settings``).
+    workers : int, optional
+        Local worker processes; default all cores this process may use. 1
+        runs in this process.
+    scheduler : str or distributed.Client, optional
+        Address ``tcp://host:port`` of a running Dask scheduler (or a client):
+        run the chunks there instead. Its workers need lvsim installed.
+    resume : bool, default False
+        Keep the parts already in ``out_dir`` (which must come from the same
+        cases, vehicle and settings) and compute only the missing cases.
+    overwrite : bool, default False
+        Discard an earlier sweep in ``out_dir``.
+    chunk_size : int, optional
+        Cases per task; default ``ceil(cases / (4 workers))``, at most 50.
+    progress : bool, default False
+        Show a progress bar (cases done, rate, time left) on stderr.
+    description : str
+        Label of the progress bar.
+
+    Returns
+    -------
+    SweepResult
+        ``.table`` (DataFrame, one row per case) and ``.correlation`` (dict).
+    """
+    t_start = time.perf_counter()
+    vehicle = vehicle if vehicle is not None else Vehicle.default()
+    settings = settings if settings is not None else SweepSettings()
+    cases = validate_cases(cases, vehicle)
+    if workers is not None and scheduler is not None:
+        raise SweepError("give either workers (local processes) or scheduler (Dask), not both")
+    if workers is not None and (
+        isinstance(workers, bool) or int(workers) != workers or workers < 1
+    ):
+        raise SweepError(f"workers = {workers!r}: must be an integer >= 1")
+    if chunk_size is not None and (
+        isinstance(chunk_size, bool) or int(chunk_size) != chunk_size or chunk_size < 1
+    ):
+        raise SweepError(f"chunk_size = {chunk_size!r}: must be an integer >= 1")
+    if resume and out_dir is None:
+        raise SweepError("resume needs an output folder")
+    client, own_client = _connect(scheduler) if scheduler is not None else (None, False)
+    try:
+        return _sweep(
+            cases,
+            out_dir,
+            vehicle,
+            settings,
+            workers,
+            client,
+            resume,
+            overwrite,
+            chunk_size,
+            progress,
+            description,
+            t_start,
+        )
+    finally:
+        if own_client:
+            client.close()
+
+
+def _sweep(
+    cases,
+    out_dir,
+    vehicle,
+    settings,
+    workers,
+    client,
+    resume,
+    overwrite,
+    chunk_size,
+    progress,
+    description,
+    t_start,
+) -> SweepResult:
+    if client is not None:
+        n_workers = max(1, sum(client.nthreads().values()))
+    else:
+        n_workers = int(workers or available_cores())
+    input_columns = [*cases.columns]
+    if "peak_force_n" not in input_columns:
+        input_columns.insert(input_columns.index("e4_mm") + 1, "peak_force_n")
+    overrides = _override_columns(cases.columns)
+
+    out = Path(out_dir) if out_dir is not None else None
+    finished: dict[str, pd.DataFrame] = {}
+    if out is not None:
+        finished = _prepare_out(out, _manifest(cases, vehicle, settings), resume, overwrite)
+    done_ids: set = set()
+    for part in finished.values():
+        done_ids.update(part["case"].tolist())
+    todo_rows = [i for i, c in enumerate(cases["case"]) if c not in done_ids]
+
+    size = int(chunk_size) if chunk_size else _default_chunk_size(len(todo_rows), n_workers)
+    vehicle_dict = vehicle.to_dict()
+    settings_dict = settings.to_dict()
+    records = cases.to_dict(orient="records")
+    tasks = [
+        {
+            "first_row": rows[0],
+            "vehicle": vehicle_dict,
+            "settings": settings_dict,
+            "overrides": overrides,
+            "input_columns": input_columns,
+            "cases": [_plain(records[r]) for r in rows],
+        }
+        for rows in _chunks(todo_rows, size)
+    ]
+
+    computed: list[pd.DataFrame] = []
+    lost: list[pd.DataFrame] = []
+    bar = _Progress(progress, len(cases), len(cases) - len(todo_rows), description)
+
+    def on_done(task: Mapping[str, Any], table: pd.DataFrame) -> None:
+        if out is not None:
+            _atomic_write_parquet(
+                out / _PARTS / _part_name(task["first_row"], len(task["cases"])), table
+            )
+        computed.append(table)
+        bar.advance(len(task["cases"]))
+
+    def on_lost(task: Mapping[str, Any], exc: BaseException) -> None:
+        lost.append(_lost_chunk(task, exc, settings, vehicle))
+        bar.advance(len(task["cases"]))
+
+    try:
+        if tasks:
+            if client is not None:
+                _run_dask(tasks, client, on_done, on_lost)
+            else:
+                _warm_up()
+                _run_local(tasks, n_workers, on_done, on_lost)
+    finally:
+        bar.close()
+
+    if out is not None:
+        # Assemble from the files, so that a resumed and a fresh sweep give the same table.
+        pieces = [pd.read_parquet(p) for p in sorted((out / _PARTS).glob("part-*.parquet"))]
+    else:
+        pieces = computed
+    table = _assemble([*pieces, *lost], cases, input_columns)
+    correlation = correlation_of(table)
+    if out is not None:
+        _atomic_write_parquet(out / "cases.parquet", table)
+        _atomic_write_json(out / "correlation.json", correlation)
+    return SweepResult(
+        table=table,
+        correlation=correlation,
+        out_dir=out,
+        n_computed=sum(len(t["cases"]) for t in tasks),
+        wall_time_s=time.perf_counter() - t_start,
+    )
+
+
+def _plain(record: Mapping[str, Any]) -> dict[str, Any]:
+    """A case record with plain Python scalars (cheap to pickle, JSON-able)."""
+    out = {}
+    for k, v in record.items():
+        if isinstance(v, np.integer):
+            v = int(v)
+        elif isinstance(v, np.floating):
+            v = float(v)
+        out[k] = v
+    return out
+
+
+def _assemble(
+    pieces: Sequence[pd.DataFrame], cases: pd.DataFrame, input_columns: Sequence[str]
+) -> pd.DataFrame:
+    if pieces:
+        table = pd.concat([_normalise(p, input_columns) for p in pieces], ignore_index=True)
+    else:
+        table = _frame([], input_columns)
+    order = {c: i for i, c in enumerate(cases["case"])}
+    table = table[table["case"].isin(order.keys())]
+    table = table.drop_duplicates(subset="case", keep="first")
+    table = table.iloc[np.argsort([order[c] for c in table["case"]], kind="stable")]
+    return _normalise(table, input_columns)
