@@ -96,7 +96,7 @@ def test_run_duration_and_output_rows_are_bounded(args, fragments, tmp_path):
 def test_paper_needs_enough_cases_for_a_correlation_verdict(tmp_path):
     res = invoke("paper", "--quick", "--mc-cases", 2, "--out", tmp_path / "p")
     one_line_error(res, 2, "--mc-cases 2", str(limits.MIN_CORRELATION_CASES))
-    from lvsim.studies import paper
+    from lvsim.studies.paper import findings as paper
 
     two = {f"bogie_{b}": {"r_e_diag": 1.0, "r_e_lr": 0.0, "n_cases": 2} for b in (1, 2)}
     finding = paper._finding_correlation("montecarlo", "2 random rod settings", two)

@@ -30,6 +30,7 @@ from lvsim.measured import records as measured
 from lvsim.measured.fit import plot_fit_overlay
 from lvsim.output import plots
 from lvsim.studies import paper
+from lvsim.studies.paper import outputs as paper_outputs
 
 UNIT = re.compile(r"\[[^\[\]]+\]")
 # A point on a legend's edge is not covered; the frame is 1 px wide.
@@ -78,7 +79,7 @@ def all_figures(study, result, analysis) -> dict[str, Figure]:
     """Every figure of the reports and the notebook, by where it appears."""
     table, analyses = analysis
     corr = measured.correlation_from_table(table)
-    figs = {f"paper/{name}": fig for name, fig in paper._figures(study).items()}
+    figs = {f"paper/{name}": fig for name, fig in paper_outputs._figures(study).items()}
     figs["analyze/variation_vs_indicators"] = plots.plot_variation_vs_indicators(table, corr)
     figs["analyze/variation_vs_peak_force"] = plots.plot_variation_vs_peak_force(table)
     figs["analyze/loops"] = measured.plot_record(analyses[0])
