@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from lvsim.errors import SweepError
+from lvsim.errors import RodError, SweepError
 from lvsim.limits import MAX_CASES, check_file_size, plain
 from lvsim.model.params import Vehicle, VehicleError
 from lvsim.model.rods import validate_rods
-from lvsim.scenarios.lateral_test import ScenarioError
 
 ROD_COLUMNS = ("e1_mm", "e2_mm", "e3_mm", "e4_mm")
 """Rod offset columns of a case table: e_1..e_4 at the lever tip [mm]."""
@@ -192,7 +191,7 @@ def validate_cases(cases: pd.DataFrame, vehicle: Vehicle | None = None) -> pd.Da
     if bad.size:
         try:
             validate_rods(rods[bad[0]])
-        except ScenarioError as exc:
+        except RodError as exc:
             raise SweepError(f"case {plain(out['case'].iloc[bad[0]])}: {exc}") from None
     if "peak_force_n" in columns:
         out["peak_force_n"] = _numbers(cases["peak_force_n"], "peak_force_n", out["case"])
