@@ -434,19 +434,12 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
         verdict = "not reproduced"
     offset = float(series["rod_offset_mm"].iloc[0])
     rate = _main_rate(peak)
-    rates = sorted(set(peak["rate_n_per_s"])) if "rate_n_per_s" in peak else []
-    knees = {r: _knee(_main_series(peak, r)) for r in rates}
+    knees, beside = _knees_at_other_rates(peak, rate)
     loading = f" at {rate / 1e3:.2g} kN/s" if rate is not None else ""
-    beside = "".join(
-        f" At {r / 1e3:.3g} kN/s the knee falls at "
-        + (f"{k / 1e3:g} kN." if math.isfinite(k) else "no force of the range (no plateau).")
-        for r, k in knees.items()
-        if r != rate
-    )
+    lead = f"With rods 2 and 3 longer by {offset:g} mm, loaded{loading}, the mean "
     if not saturates:
         text = (
-            f"With rods 2 and 3 longer by {offset:g} mm, loaded{loading}, the mean "
-            f"|variation| of the two bogies still grows at the largest force studied "
+            f"{lead}|variation| of the two bogies still grows at the largest force studied "
             f"({f[-1] / 1e3:g} kN, {mag[-1] / 1e3:.1f} kPa): no saturation in the range (the "
             f"paper: about {PAPER['saturation_force_n'] / 1e3:g} kN); r with the force "
             f"{_fmt(r_lin)}.{beside}"
@@ -464,6 +457,48 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
                 "knees_n": {str(r): (k if math.isfinite(k) else None) for r, k in knees.items()},
             },
         )
+    text = lead + _saturation_text(f, f_sat, vmax, r_lin, linear, plateau, last_share, f_max_var)
+    return Finding(
+        "saturation",
+        _SAT_PAPER,
+        text + beside,
+        verdict,
+        {
+            "saturation_force_n": f_sat,
+            "max_variation_pa": vmax,
+            "force_at_max_n": f_max_var,
+            "r_below": r_lin,
+            "last_share": last_share,
+            "rate_n_per_s": rate,
+            "knees_n": {str(r): (k if math.isfinite(k) else None) for r, k in knees.items()},
+        },
+    )
+
+
+def _knees_at_other_rates(peak: pd.DataFrame, rate: float | None) -> tuple[dict, str]:
+    """The knee of the largest offset at every rate [N], and a sentence per rate but ``rate``."""
+    rates = sorted(set(peak["rate_n_per_s"])) if "rate_n_per_s" in peak else []
+    knees = {r: _knee(_main_series(peak, r)) for r in rates}
+    beside = "".join(
+        f" At {r / 1e3:.3g} kN/s the knee falls at "
+        + (f"{k / 1e3:g} kN." if math.isfinite(k) else "no force of the range (no plateau).")
+        for r, k in knees.items()
+        if r != rate
+    )
+    return knees, beside
+
+
+def _saturation_text(
+    f: np.ndarray,
+    f_sat: float,
+    vmax: float,
+    r_lin: float,
+    linear: bool,
+    plateau: bool,
+    last_share: float,
+    f_max_var: float,
+) -> str:
+    """What the main series does at and above its saturation force (after "... the mean ")."""
     if plateau:
         after = (
             f"above it the variation stays on a plateau (at {f[-1] / 1e3:g} kN still "
@@ -475,9 +510,8 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
             f"largest at {f_max_var / 1e3:g} kN and falls to {last_share:.0%} of that at "
             f"{f[-1] / 1e3:g} kN."
         )
-    text = (
-        f"With rods 2 and 3 longer by {offset:g} mm, loaded{loading}, the mean |variation| "
-        f"of the two bogies reaches {SATURATION_FRACTION:.0%} of its largest value "
+    return (
+        f"|variation| of the two bogies reaches {SATURATION_FRACTION:.0%} of its largest value "
         f"({vmax / 1e3:.1f} kPa) at "
         f"{f_sat / 1e3:g} kN (the saturation force; the paper: about "
         f"{PAPER['saturation_force_n'] / 1e3:g} kN). Below it the variation grows "
@@ -486,22 +520,7 @@ def _finding_peak_force(peak: pd.DataFrame) -> Finding:
             if linear
             else f"with r = {_fmt(r_lin)} against the force (not almost linear);"
         )
-        + f" {after}{beside}"
-    )
-    return Finding(
-        "saturation",
-        _SAT_PAPER,
-        text,
-        verdict,
-        {
-            "saturation_force_n": f_sat,
-            "max_variation_pa": vmax,
-            "force_at_max_n": f_max_var,
-            "r_below": r_lin,
-            "last_share": last_share,
-            "rate_n_per_s": rate,
-            "knees_n": {str(r): (k if math.isfinite(k) else None) for r, k in knees.items()},
-        },
+        + f" {after}"
     )
 
 

@@ -284,31 +284,40 @@ _REPORT_ORDER = (
 )
 
 
-def _report_html(
-    study: PaperStudy,
-    pngs: Mapping[str, bytes],
-    correlations: pd.DataFrame,
-    findings: pd.DataFrame,
-    compute_time_s: float | None,
-) -> str:
-    from lvsim._version import __version__
+# Columns of the report's tables: Table 3 and the peak-force study.
+_TABLE3_COLUMNS = (
+    "case",
+    "label",
+    *ROD_COLUMNS,
+    "e_lr_deg",
+    "e_diag_deg",
+    "dp_start_pa_1",
+    "dp_start_pa_2",
+    "dp_peak_pa_1",
+    "dp_peak_pa_2",
+    "dp_end_pa_1",
+    "dp_end_pa_2",
+    "variation_pa_1",
+    "variation_pa_2",
+    "hysteresis_index",
+    "valve_openings",
+    "status",
+)
+_PEAK_FORCE_COLUMNS = (
+    "rate_n_per_s",
+    "rod_offset_mm",
+    "peak_force_abs_n",
+    "e_diag_deg",
+    "variation_pa_1",
+    "variation_pa_2",
+    "variation_per_e_diag_pa_per_deg_1",
+    "variation_per_e_diag_pa_per_deg_2",
+    "status",
+)
 
-    figures = [
-        report.ReportFigure(pngs[name], caption=_FIGURES[name], id=Path(name).stem)
-        for name in _REPORT_ORDER
-        if name in pngs
-    ]
-    not_drawn = [
-        f"{_FIGURES[name]}: not drawn (no successful case)."
-        for name in _REPORT_ORDER
-        if name not in pngs
-    ]
-    counts = {v: int((findings["verdict"] == v).sum()) for v in findings["verdict"].unique()}
-    overview = (
-        f"{len(study.findings)} findings of the paper checked: "
-        + ", ".join(f"{n} {v}" for v, n in counts.items())
-        + "; every verdict computed from this run's numbers (in full below)."
-    )
+
+def _comparison_paragraphs(study: PaperStudy) -> list[Any]:
+    """The findings in full (paper, lvsim, verdict) and the thresholds of the comparison."""
     plain: list[Any] = []
     for f in study.findings:
         plain.append(
@@ -328,24 +337,31 @@ def _report_html(
         f"{SATURATION_BAND_N[1] / 1e3:g} kN, almost linear below it for r >= {LINEAR_R}, a "
         f"plateau if the last force keeps {PLATEAU_SHARE:.0%} of the maximum."
     )
-    t3_cols = [
-        "case",
-        "label",
-        *ROD_COLUMNS,
-        "e_lr_deg",
-        "e_diag_deg",
-        "dp_start_pa_1",
-        "dp_start_pa_2",
-        "dp_peak_pa_1",
-        "dp_peak_pa_2",
-        "dp_end_pa_1",
-        "dp_end_pa_2",
-        "variation_pa_1",
-        "variation_pa_2",
-        "hysteresis_index",
-        "valve_openings",
-        "status",
-    ]
+    return plain
+
+
+def _vehicles_section(study: PaperStudy) -> tuple[str, list[Any]]:
+    """Which vehicle ran which part, and the loading of each part."""
+    return (
+        "Vehicles",
+        [
+            f"Table 3, Fig. 4 and Fig. 5 (the paper's simulation): "
+            f"{study.table3_vehicle.name}. Monte Carlo and peak-force study (the paper's "
+            f"experiment): {study.vehicle.name}. The paper's Tables 1 and 2 are not "
+            "available; the built-in vehicles are assumed ones (MODEL.md sections 8 and "
+            "12). Stationary lateral-force test; Table 3 and the Monte Carlo with the "
+            "force pattern 0 N to 10 s, ramp to the peak by 25 s, hold to 100 s, ramp to 0 "
+            "by 115 s, 200 s in all; the peak-force study at constant loading rates "
+            f"({', '.join(f'{r:.0f}' for r in study.plan.peak_force_rates_n_per_s)} N/s; "
+            "10 s at rest, ramp, 75 s hold, ramp, 85 s at rest). The dP end value is the "
+            f"mean of the last {SweepSettings().end_window:g} s. SI units. Every parameter "
+            "of both vehicles is in the table at the end of this page.",
+        ],
+    )
+
+
+def _montecarlo_section(study: PaperStudy) -> tuple[str, list[Any]]:
+    """The Monte Carlo's counts and ranges, the link to every case, the first failure."""
     mc = study.montecarlo
     mc_ok = _ok(mc)
     mc_stats = pd.DataFrame(
@@ -366,20 +382,69 @@ def _report_html(
         ]
     )
     failed = mc[mc["status"] != "ok"]
-    pf_cols = [
-        "rate_n_per_s",
-        "rod_offset_mm",
-        "peak_force_abs_n",
-        "e_diag_deg",
-        "variation_pa_1",
-        "variation_pa_2",
-        "variation_per_e_diag_pa_per_deg_1",
-        "variation_per_e_diag_pa_per_deg_2",
-        "status",
-    ]
+    return (
+        f"Monte Carlo: {len(mc)} random rod settings",
+        [
+            mc_stats,
+            report.RawHtml('<p>Every case: <a href="montecarlo.csv">montecarlo.csv</a>.</p>'),
+            *(
+                [
+                    f"{len(failed)} failed; first: case {failed.iloc[0]['case']}: "
+                    f"{failed.iloc[0]['message']}"
+                ]
+                if len(failed)
+                else []
+            ),
+        ],
+    )
+
+
+def _run_section(study: PaperStudy, compute_time_s: float | None) -> tuple[str, list[Any]]:
+    """Version, sizes and wall times of the run, and the files beside the page."""
+    from lvsim._version import __version__
+
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in study.timings_s.items())
     if compute_time_s is not None:
         timing += f"; whole study {compute_time_s:.1f} s"
+    return (
+        "Run",
+        [
+            f"lvsim {__version__}; {'quick' if study.quick else 'full'} study; "
+            f"Monte Carlo {study.plan.montecarlo_cases} cases, seed {study.plan.seed}; "
+            f"peak forces {', '.join(f'{x / 1e3:g}' for x in study.plan.peak_forces_n)} "
+            f"kN; offsets {', '.join(f'{x:g}' for x in study.plan.peak_force_rods_mm)} mm. "
+            f"Wall time: {timing}.",
+            "Files next to this page: the figures (PNG), table3.csv, montecarlo.csv, "
+            "peak_force.csv, correlations.csv, findings.csv/json, vehicle_parameters.csv, "
+            "vehicle.toml (Monte Carlo, peak force), vehicle_table3.toml (Table 3), and "
+            "the sweeps (sweeps/*/cases.parquet, correlation.json).",
+        ],
+    )
+
+
+def _report_html(
+    study: PaperStudy,
+    pngs: Mapping[str, bytes],
+    correlations: pd.DataFrame,
+    findings: pd.DataFrame,
+    compute_time_s: float | None,
+) -> str:
+    figures = [
+        report.ReportFigure(pngs[name], caption=_FIGURES[name], id=Path(name).stem)
+        for name in _REPORT_ORDER
+        if name in pngs
+    ]
+    not_drawn = [
+        f"{_FIGURES[name]}: not drawn (no successful case)."
+        for name in _REPORT_ORDER
+        if name not in pngs
+    ]
+    counts = {v: int((findings["verdict"] == v).sum()) for v in findings["verdict"].unique()}
+    overview = (
+        f"{len(study.findings)} findings of the paper checked: "
+        + ", ".join(f"{n} {v}" for v, n in counts.items())
+        + "; every verdict computed from this run's numbers (in full below)."
+    )
     plan = study.plan
     what = (
         f"lvsim paper, {'quick' if study.quick else 'full'} study: the 11 Table 3 conditions, "
@@ -394,28 +459,13 @@ def _report_html(
         else study.vehicle.name
     )
     sections = [
-        ("Comparison with the paper", plain),
-        (
-            "Vehicles",
-            [
-                f"Table 3, Fig. 4 and Fig. 5 (the paper's simulation): "
-                f"{study.table3_vehicle.name}. Monte Carlo and peak-force study (the paper's "
-                f"experiment): {study.vehicle.name}. The paper's Tables 1 and 2 are not "
-                "available; the built-in vehicles are assumed ones (MODEL.md sections 8 and "
-                "12). Stationary lateral-force test; Table 3 and the Monte Carlo with the "
-                "force pattern 0 N to 10 s, ramp to the peak by 25 s, hold to 100 s, ramp to 0 "
-                "by 115 s, 200 s in all; the peak-force study at constant loading rates "
-                f"({', '.join(f'{r:.0f}' for r in study.plan.peak_force_rates_n_per_s)} N/s; "
-                "10 s at rest, ramp, 75 s hold, ramp, 85 s at rest). The dP end value is the "
-                f"mean of the last {SweepSettings().end_window:g} s. SI units. Every parameter "
-                "of both vehicles is in the table at the end of this page.",
-            ],
-        ),
+        ("Comparison with the paper", _comparison_paragraphs(study)),
+        _vehicles_section(study),
         (
             "Table 3: the 11 rod conditions (Fig. 4, Fig. 5)",
             [
                 "Results per case (pressures in kPa; e > 0 is a longer rod, MODEL.md section 4):",
-                _kpa_table(study.table3, t3_cols),
+                _kpa_table(study.table3, _TABLE3_COLUMNS),
             ],
         ),
         (
@@ -426,39 +476,12 @@ def _report_html(
                 correlations,
             ],
         ),
-        (
-            f"Monte Carlo: {len(mc)} random rod settings",
-            [
-                mc_stats,
-                report.RawHtml('<p>Every case: <a href="montecarlo.csv">montecarlo.csv</a>.</p>'),
-                *(
-                    [
-                        f"{len(failed)} failed; first: case {failed.iloc[0]['case']}: "
-                        f"{failed.iloc[0]['message']}"
-                    ]
-                    if len(failed)
-                    else []
-                ),
-            ],
-        ),
+        _montecarlo_section(study),
         (
             "Peak-force study (Fig. 8): rods 2 and 3 longer, constant loading rate",
-            [_kpa_table(study.peak_force, pf_cols)],
+            [_kpa_table(study.peak_force, _PEAK_FORCE_COLUMNS)],
         ),
-        (
-            "Run",
-            [
-                f"lvsim {__version__}; {'quick' if study.quick else 'full'} study; "
-                f"Monte Carlo {study.plan.montecarlo_cases} cases, seed {study.plan.seed}; "
-                f"peak forces {', '.join(f'{x / 1e3:g}' for x in study.plan.peak_forces_n)} "
-                f"kN; offsets {', '.join(f'{x:g}' for x in study.plan.peak_force_rods_mm)} mm. "
-                f"Wall time: {timing}.",
-                "Files next to this page: the figures (PNG), table3.csv, montecarlo.csv, "
-                "peak_force.csv, correlations.csv, findings.csv/json, vehicle_parameters.csv, "
-                "vehicle.toml (Monte Carlo, peak force), vehicle_table3.toml (Table 3), and "
-                "the sweeps (sweeps/*/cases.parquet, correlation.json).",
-            ],
-        ),
+        _run_section(study, compute_time_s),
     ]
     return report.render_report(
         "lvsim: the paper's study of LV rod settings",
