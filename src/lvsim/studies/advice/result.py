@@ -1,0 +1,169 @@
+"""The outcome of the advice: :class:`Advice` (notebook view, ``advice.json``,
+``advice.html``)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lvsim.model.params import Vehicle
+from lvsim.studies.advice.records import RecordCheck
+from lvsim.studies.advice.settings import AdviceSettings
+from lvsim.studies.rod_estimate import (
+    RodEstimate,
+    dead_zone_mm,
+)
+
+
+@dataclass
+class Advice:
+    """Outcome of :func:`advise` (``advice.json``: :meth:`to_dict`).
+
+    Attributes
+    ----------
+    vehicle : Vehicle
+    settings : AdviceSettings
+    estimate : RodEstimate
+    change_mm : ndarray (4,)
+        Recommended rod changes dE [mm] (> 0 lengthen), whole steps of
+        ``settings.step_mm``; zeros for ``none``.
+    recommendation : str
+        ``"adjust"`` or ``"none"``.
+    reason : str
+    prediction : dict
+        Before/after quantities with 90 % bands (``advice.json`` ``prediction``).
+    levers_after_mm : list of ndarray
+        Lever readings at each rest state after the change, l - dE [mm].
+    record_checks : list of RecordCheck
+    notes : list of str
+    inputs : dict
+    """
+
+    vehicle: Vehicle
+    settings: AdviceSettings
+    estimate: RodEstimate
+    change_mm: np.ndarray
+    recommendation: str
+    reason: str
+    prediction: dict[str, Any]
+    levers_after_mm: list[np.ndarray]
+    record_checks: list[RecordCheck]
+    notes: list[str]
+    inputs: dict[str, Any]
+
+    def _repr_html_(self) -> str:
+        """Notebook view: the per-rod changes and the before/after prediction (nothing rerun)."""
+        from lvsim.output.report import repr_html
+
+        rows: list[dict[str, Any]] = [
+            {
+                "quantity": f"rod {r['rod']}",
+                "value": f"{r['direction']} {abs(r['change_mm']):.3f} mm "
+                f"({abs(r['turns']):.2f} turns)",
+            }
+            for r in self.rods()
+        ]
+        labels = (
+            ("e_diag_deg", "e_diag [deg]", 1.0, "+.3f"),
+            ("warp_variation_pa", "warp variation [kPa]", 1e-3, "+.2f"),
+            ("worst_imbalance", "worst axle imbalance [%]", 100.0, "+.2f"),
+        )
+        pred = self.prediction
+        force = pred.get("reference_force_n", float("nan")) / 1e3
+        for key, label, scale, spec in labels:
+            before = pred["before"][key]["value"] * scale
+            after = pred["after"][key]["value"] * scale
+            rows.append(
+                {
+                    "quantity": f"{label} at {force:g} kN",
+                    "value": f"{before:{spec}} -> {after:{spec}}",
+                }
+            )
+        return repr_html(f"lvsim advice: {self.recommendation}", rows, self.reason)
+
+    @property
+    def rods_after_mm(self) -> np.ndarray:
+        """Estimated rod offsets after the change [mm]."""
+        return self.estimate.rods_mm + self.change_mm
+
+    def rods(self) -> list[dict[str, Any]]:
+        """Per rod: ``rod``, ``change_mm``, ``turns`` (= change_mm / pitch), ``direction``."""
+        out = []
+        for k, dv in enumerate(self.change_mm, start=1):
+            d = float(dv)
+            direction = "none" if d == 0.0 else ("lengthen" if d > 0 else "shorten")
+            out.append(
+                {
+                    "rod": k,
+                    "change_mm": d,
+                    "turns": d / self.settings.pitch_mm,
+                    "direction": direction,
+                }
+            )
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``advice.json`` content (mm, deg, Pa, N; imbalance as a fraction)."""
+        from lvsim._version import __version__
+
+        lever = self.vehicle.leveling_valve.lever_length
+        dz = dead_zone_mm(self.vehicle)
+        return {
+            "lvsim_version": __version__,
+            "vehicle": self.vehicle.name,
+            "recommendation": self.recommendation,
+            "reason": self.reason,
+            "rods": self.rods(),
+            "pitch_mm_per_turn": self.settings.pitch_mm,
+            "turn_resolution": self.settings.turn_resolution,
+            "ride_height_change_mm": float(np.mean(self.change_mm)),
+            "estimate": self.estimate.to_dict(lever),
+            "prediction": self.prediction,
+            "levers_at_rest": {
+                "dead_zone_mm": dz,
+                "margin_mm": self.settings.margin_mm,
+                "states": [
+                    {
+                        "rest": label,
+                        "settled": settled,
+                        "measured": measured,
+                        "before_mm": [float(x) for x in before],
+                        "after_mm": [float(x) for x in after],
+                        "inside_dead_zone_after": bool(np.all(np.abs(after) <= dz)),
+                    }
+                    for label, settled, measured, before, after in zip(
+                        self.estimate.rest_labels,
+                        self.estimate.rest_settled,
+                        self.estimate.lever_measured,
+                        self.estimate.rest_levers_mm,
+                        self.levers_after_mm,
+                        strict=True,
+                    )
+                ],
+            },
+            "record_checks": [
+                {
+                    "record": c.name,
+                    "peak_force_n": c.peak_force_n,
+                    "measured_warp_variation_pa": c.measured_warp_pa,
+                    "predicted_warp_variation_pa": c.predicted_warp_pa,
+                }
+                for c in self.record_checks
+            ],
+            "inputs": self.inputs,
+            "notes": list(self.notes),
+        }
+
+    def write(self, out_dir: str | Path) -> None:
+        """Write ``advice.json`` and ``advice.html`` into ``out_dir`` (which must exist)."""
+        from lvsim.output.advice_report import advice_html
+
+        out = Path(out_dir)
+        (out / "advice.json").write_text(
+            json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8"
+        )
+        (out / "advice.html").write_text(advice_html(self), encoding="utf-8")

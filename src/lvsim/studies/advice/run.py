@@ -1,0 +1,323 @@
+"""The advice itself: :func:`advise` (estimate, candidate changes, model check,
+uncertainty) and the simulations it runs through the sweep machinery."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from lvsim.errors import AdviceError
+from lvsim.model.params import Vehicle
+from lvsim.studies.advice.change import _D, _bounds, _round_change, _solve_change
+from lvsim.studies.advice.records import RecordCheck, rests_from_records
+from lvsim.studies.advice.result import Advice
+from lvsim.studies.advice.settings import AdviceSettings, check_heights, check_levers
+from lvsim.studies.rod_estimate import (
+    COMBINATIONS,
+    RestObservation,
+    dead_zone_mm,
+    estimate_rods,
+)
+
+
+def advise(
+    vehicle: Vehicle | None = None,
+    *,
+    records: Sequence[str | Path] = (),
+    mapping: Any = None,
+    levers_mm: Sequence[float] | None = None,
+    heights_mm: Sequence[float] | None = None,
+    rods_mm: Sequence[float] | None = None,
+    settings: AdviceSettings | None = None,
+    end_window: float = 10.0,
+    workers: int | None = 1,
+) -> Advice:
+    """Estimate the rod offsets and recommend a change per rod (module docstring).
+
+    Parameters
+    ----------
+    vehicle : Vehicle, optional
+        Default: the built-in ``default``.
+    records : paths
+        Stationary-test records (the ``analyze`` reader and checks).
+    mapping : mapping file or ColumnMapping, optional
+        For the records.
+    levers_mm : 4 floats, optional
+        Lever-tip readings at rest [mm] (> 0: corner high).
+    heights_mm : 4 floats, optional
+        Body corner heights above the rail against nominal at that rest [mm].
+    rods_mm : 4 floats, optional
+        Known rod offsets e_1..e_4 [mm] (> 0: longer rod, holds its corner higher).
+    settings : AdviceSettings, optional
+    end_window : float
+        Final end window of the records [s].
+    workers : int, optional
+        Local processes for the simulations (1: this process; None: all cores).
+
+    Returns
+    -------
+    Advice
+    """
+    vehicle = vehicle if vehicle is not None else Vehicle.default()
+    settings = settings if settings is not None else AdviceSettings()
+    lever = vehicle.leveling_valve.lever_length
+    dz = dead_zone_mm(vehicle)
+    rests: list[RestObservation] = []
+    analyses = []
+    if records:
+        rests, analyses = rests_from_records(list(records), vehicle, mapping, end_window)
+    if heights_mm is not None:
+        check_heights(heights_mm)
+        if levers_mm is None and rods_mm is None:
+            raise AdviceError(
+                "--heights alone do not tell the rod lengths: give --levers (the lever readings "
+                "at the same rest) or --rods as well"
+            )
+    if levers_mm is not None:
+        check_levers(vehicle, levers_mm)
+    if levers_mm is not None or heights_mm is not None:
+        rests.append(
+            RestObservation(
+                label="--levers/--heights",
+                levers_mm=None if levers_mm is None else np.asarray(levers_mm, float),
+                heights_mm=None if heights_mm is None else np.asarray(heights_mm, float),
+            )
+        )
+    if rods_mm is not None:
+        r = np.asarray(rods_mm, float)
+        if not np.all(np.isfinite(r)):
+            raise AdviceError("--rods: every offset must be a finite number (mm)")
+    estimate = estimate_rods(vehicle, rests, rods_mm)
+    e = estimate.rods_mm
+    notes: list[str] = []
+    settled = [
+        lv for lv, ok in zip(estimate.rest_levers_mm, estimate.rest_settled, strict=True) if ok
+    ]
+    lo, hi, bound_notes = _bounds(settled or estimate.rest_levers_mm, dz, settings)
+    notes.extend(bound_notes)
+
+    # candidates: warp only; warp + left/right + front/rear where identified
+    candidates: list[tuple[str, list[np.ndarray]]] = [("warp", [_D / 4.0])]
+    if estimate.identified["left_right"] and estimate.identified["front_rear"]:
+        candidates.append(
+            (
+                "warp, left/right and front/rear",
+                [_D / 4.0, *(COMBINATIONS[k][0] for k in ("left_right", "front_rear"))],
+            )
+        )
+    changes = []
+    for name, targets in candidates:
+        exact = _solve_change(e, targets, lo, hi)
+        changes.append(
+            (
+                name,
+                _round_change(exact, e, targets, lo, hi, settings.step_mm, settings.max_change_mm),
+                exact,
+            )
+        )
+    forces = np.array([*settings.design_forces_n, settings.reference_force_n])
+    rod_sets = [e] + [e + c for _, c, _ in changes]
+    table = _run_cases(
+        vehicle,
+        np.repeat(np.array(rod_sets), forces.size, axis=0),
+        np.tile(forces, len(rod_sets)),
+        settings,
+        workers,
+    )
+    warp = table["variation_warp_pa"].to_numpy(float).reshape(len(rod_sets), forces.size)
+    imb = table["imbalance_end_max"].to_numpy(float).reshape(len(rod_sets), forces.size)
+    e_diag_sets, _ = _indicators(np.array(rod_sets), lever)
+
+    def score(i: int) -> float:
+        return max(
+            abs(e_diag_sets[i]) / settings.target_e_diag_deg,
+            float(np.nanmax(np.abs(warp[i]))) / settings.target_warp_pa,
+        )
+
+    before_ok = score(0) <= 1.0
+    mean_abs = np.nanmean(np.abs(warp), axis=1)
+    best = 1 + int(np.argmin(mean_abs[1:])) if changes else None
+    if before_ok:
+        change = np.zeros(4)
+        recommendation = "none"
+        reason = (
+            f"already within the targets: |e_diag| = {abs(e_diag_sets[0]):.3f} deg <= "
+            f"{settings.target_e_diag_deg:g} deg and |warp variation| <= "
+            f"{settings.target_warp_pa / 1e3:g} kPa at every evaluated force "
+            f"({', '.join(f'{f / 1e3:g}' for f in forces)} kN)"
+        )
+        chosen = 0
+    elif best is None or not np.any(changes[best - 1][1]) or score(best) >= score(0):
+        change = np.zeros(4)
+        recommendation = "none"
+        reason = "no rod change within the constraints improves the car (see notes)"
+        chosen = 0
+        notes.append(
+            "outside the targets, but the lever margins and --max-change leave no change that "
+            "improves it; consider a larger --max-change or recentring the levers"
+        )
+    else:
+        chosen = best
+        change = changes[best - 1][1]
+        recommendation = "adjust"
+        reason = (
+            f"reduce the diagonal (warp) rod difference: e_diag {e_diag_sets[0]:+.3f} -> "
+            f"{e_diag_sets[best]:+.3f} deg, mean |warp variation| over "
+            f"{', '.join(f'{f / 1e3:g}' for f in forces)} kN {mean_abs[0] / 1e3:.2f} -> "
+            f"{mean_abs[best] / 1e3:.2f} kPa (candidate: {changes[best - 1][0]})"
+        )
+        if abs(e_diag_sets[best]) > settings.target_e_diag_deg:
+            notes.append(
+                f"e_diag after the change {e_diag_sets[best]:+.3f} deg is still above the "
+                f"target {settings.target_e_diag_deg:g} deg: limited by --max-change or the "
+                "lever margins"
+            )
+    if not estimate.identified["common"] or not estimate.identified["left_right"]:
+        notes.append(
+            "the inputs do not identify every rod: the change acts on the identified warp "
+            "combination; its other parts only keep the levers inside the dead zone"
+        )
+
+    prediction = _predict(vehicle, estimate, change, settings, workers, forces, warp, imb, chosen)
+    levers_after = [lv - change for lv in estimate.rest_levers_mm]
+    for label, ok, lv in zip(
+        estimate.rest_labels, estimate.rest_settled, levers_after, strict=True
+    ):
+        if not ok and np.any(np.abs(lv) > dz):
+            notes.append(
+                f"{label}: after the change a lever would read outside the dead zone in that "
+                "(unsettled) state; its LV re-levels that corner to the new setting"
+            )
+    checks = _record_checks(vehicle, analyses, e, settings, workers)
+    inputs = {
+        "records": [str(p) for p in records],
+        "levers_mm": None if levers_mm is None else [float(x) for x in levers_mm],
+        "heights_mm": None if heights_mm is None else [float(x) for x in heights_mm],
+        "rods_mm": None if rods_mm is None else [float(x) for x in rods_mm],
+        "max_change_mm": settings.max_change_mm,
+        "margin_mm": settings.margin_mm,
+        "targets": {
+            "e_diag_deg": settings.target_e_diag_deg,
+            "warp_variation_pa": settings.target_warp_pa,
+        },
+        "n_samples": settings.n_samples,
+        "seed": settings.seed,
+    }
+    return Advice(
+        vehicle=vehicle,
+        settings=settings,
+        estimate=estimate,
+        change_mm=np.asarray(change, float),
+        recommendation=recommendation,
+        reason=reason,
+        prediction=prediction,
+        levers_after_mm=levers_after,
+        record_checks=checks,
+        notes=notes,
+        inputs=inputs,
+    )
+
+
+def _predict(vehicle, estimate, change, settings, workers, forces, warp, imb, chosen) -> dict:
+    """Point values at every force and the Monte Carlo bands at the reference force."""
+    lever = vehicle.leveling_valve.lever_length
+    samples = estimate.sample(settings.n_samples, settings.seed)
+    n = samples.shape[0]
+    table = _run_cases(
+        vehicle,
+        np.vstack([samples, samples + change]),
+        np.full(2 * n, settings.reference_force_n),
+        settings,
+        workers,
+    )
+    mc_warp = table["variation_warp_pa"].to_numpy(float)
+    mc_imb = table["imbalance_end_max"].to_numpy(float)
+    diag_s, lr_s = _indicators(samples, lever)
+    diag_a, lr_a = _indicators(samples + change, lever)
+    e = estimate.rods_mm
+    d0, l0 = _indicators(e, lever)
+    d1, l1 = _indicators(e + change, lever)
+    ref = forces.size - 1
+
+    def state(i, diag, lr, sd, sl, sw, si) -> dict:
+        return {
+            "e_diag_deg": {"value": float(diag), "band_90": _band(sd)},
+            "e_lr_deg": {"value": float(lr), "band_90": _band(sl)},
+            "warp_variation_pa": {"value": float(warp[i, ref]), "band_90": _band(sw)},
+            "worst_imbalance": {"value": float(imb[i, ref]), "band_90": _band(si)},
+        }
+
+    return {
+        "reference_force_n": settings.reference_force_n,
+        "before": state(0, d0, l0, diag_s, lr_s, mc_warp[:n], mc_imb[:n]),
+        "after": state(chosen, d1, l1, diag_a, lr_a, mc_warp[n:], mc_imb[n:]),
+        "forces_n": [float(f) for f in forces],
+        "warp_variation_by_force_pa": {
+            "before": [float(x) for x in warp[0]],
+            "after": [float(x) for x in warp[chosen]],
+        },
+        "worst_imbalance_by_force": {
+            "before": [float(x) for x in imb[0]],
+            "after": [float(x) for x in imb[chosen]],
+        },
+        "monte_carlo": {"samples": n, "seed": settings.seed, "band": "5 % .. 95 %"},
+    }
+
+
+def _record_checks(vehicle, analyses, rods, settings, workers) -> list[RecordCheck]:
+    if not analyses:
+        return []
+    peaks = np.array([a.phases.peak_force_n for a in analyses])
+    table = _run_cases(
+        vehicle, np.tile(rods, (len(analyses), 1)), peaks, replace(settings), workers
+    )
+    out = []
+    for a, pred in zip(analyses, table["variation_warp_pa"].to_numpy(float), strict=True):
+        out.append(
+            RecordCheck(
+                name=a.name,
+                peak_force_n=float(a.phases.peak_force_n),
+                measured_warp_pa=float(0.5 * (a.variation_pa[0] - a.variation_pa[1])),
+                predicted_warp_pa=float(pred),
+                time_s=a.time_s,
+                force_n=a.force_n,
+                dp_pa=a.dp_pa,
+            )
+        )
+    return out
+
+
+def _run_cases(
+    vehicle: Vehicle, rods: np.ndarray, forces: np.ndarray, settings: AdviceSettings, workers
+) -> pd.DataFrame:
+    """Simulate rod sets (n, 4) at forces (n,) through the sweep machinery."""
+    from lvsim.studies.sweep import ROD_COLUMNS, run_sweep
+
+    table = pd.DataFrame(np.asarray(rods, float), columns=list(ROD_COLUMNS))
+    table.insert(0, "case", np.arange(1, len(table) + 1, dtype=np.int64))
+    table["peak_force_n"] = np.asarray(forces, float)
+    res = run_sweep(
+        table, None, vehicle=vehicle, settings=settings.sweep_settings(), workers=workers
+    )
+    return res.table
+
+
+def _indicators(rods: np.ndarray, lever_length: float) -> tuple[np.ndarray, np.ndarray]:
+    """e_diag and e_LR [deg] of rod sets (..., 4): 2 (c . e) / L."""
+    k = math.degrees(2e-3 / lever_length)
+    r = np.asarray(rods, float)
+    return k * (r @ COMBINATIONS["warp"][0]), k * (r @ COMBINATIONS["left_right"][0])
+
+
+def _band(values: np.ndarray) -> list[float | None]:
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return [None, None]
+    return [float(np.quantile(v, 0.05)), float(np.quantile(v, 0.95))]
