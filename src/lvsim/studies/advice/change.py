@@ -55,7 +55,7 @@ def _objective(
 def _solve_change(
     rods: np.ndarray, targets: Sequence[np.ndarray], lo: np.ndarray, hi: np.ndarray
 ) -> np.ndarray:
-    """The quadratic programme of the module docstring (SLSQP; 4 unknowns)."""
+    """The quadratic programme of :mod:`lvsim.studies.advice` (SLSQP; 4 unknowns)."""
     from scipy.optimize import minimize
 
     x0 = np.clip(np.zeros(4), lo, hi)

@@ -21,6 +21,7 @@ from lvsim.studies.advice.settings import AdviceSettings, check_heights, check_l
 from lvsim.studies.rod_estimate import (
     COMBINATIONS,
     RestObservation,
+    RodEstimate,
     dead_zone_mm,
     estimate_rods,
 )
@@ -38,7 +39,7 @@ def advise(
     end_window: float = 10.0,
     workers: int | None = 1,
 ) -> Advice:
-    """Estimate the rod offsets and recommend a change per rod (module docstring).
+    """Estimate the rod offsets and recommend a change per rod (:mod:`lvsim.studies.advice`).
 
     Parameters
     ----------
@@ -68,6 +69,78 @@ def advise(
     settings = settings if settings is not None else AdviceSettings()
     lever = vehicle.leveling_valve.lever_length
     dz = dead_zone_mm(vehicle)
+    rests, analyses = _rest_states(
+        vehicle, records, mapping, levers_mm, heights_mm, rods_mm, end_window
+    )
+    estimate = estimate_rods(vehicle, rests, rods_mm)
+    e = estimate.rods_mm
+    notes: list[str] = []
+    settled = [
+        lv for lv, ok in zip(estimate.rest_levers_mm, estimate.rest_settled, strict=True) if ok
+    ]
+    lo, hi, bound_notes = _bounds(settled or estimate.rest_levers_mm, dz, settings)
+    notes.extend(bound_notes)
+
+    changes = _candidate_changes(estimate, lo, hi, settings)
+    forces = np.array([*settings.design_forces_n, settings.reference_force_n])
+    rod_sets = [e] + [e + c for _, c, _ in changes]
+    table = _run_cases(
+        vehicle,
+        np.repeat(np.array(rod_sets), forces.size, axis=0),
+        np.tile(forces, len(rod_sets)),
+        settings,
+        workers,
+    )
+    warp = table["variation_warp_pa"].to_numpy(float).reshape(len(rod_sets), forces.size)
+    imb = table["imbalance_end_max"].to_numpy(float).reshape(len(rod_sets), forces.size)
+    e_diag_sets, _ = _indicators(np.array(rod_sets), lever)
+
+    change, recommendation, reason, chosen = _choose(
+        changes, e_diag_sets, warp, forces, settings, notes
+    )
+    if not estimate.identified["common"] or not estimate.identified["left_right"]:
+        notes.append(
+            "the inputs do not identify every rod: the change acts on the identified warp "
+            "combination; its other parts only keep the levers inside the dead zone"
+        )
+
+    prediction = _predict(vehicle, estimate, change, settings, workers, forces, warp, imb, chosen)
+    levers_after = [lv - change for lv in estimate.rest_levers_mm]
+    for label, ok, lv in zip(
+        estimate.rest_labels, estimate.rest_settled, levers_after, strict=True
+    ):
+        if not ok and np.any(np.abs(lv) > dz):
+            notes.append(
+                f"{label}: after the change a lever would read outside the dead zone in that "
+                "(unsettled) state; its LV re-levels that corner to the new setting"
+            )
+    checks = _record_checks(vehicle, analyses, e, settings, workers)
+    inputs = _inputs(records, levers_mm, heights_mm, rods_mm, settings)
+    return Advice(
+        vehicle=vehicle,
+        settings=settings,
+        estimate=estimate,
+        change_mm=np.asarray(change, float),
+        recommendation=recommendation,
+        reason=reason,
+        prediction=prediction,
+        levers_after_mm=levers_after,
+        record_checks=checks,
+        notes=notes,
+        inputs=inputs,
+    )
+
+
+def _rest_states(
+    vehicle: Vehicle,
+    records: Sequence[str | Path],
+    mapping: Any,
+    levers_mm: Sequence[float] | None,
+    heights_mm: Sequence[float] | None,
+    rods_mm: Sequence[float] | None,
+    end_window: float,
+) -> tuple[list[RestObservation], list[Any]]:
+    """The inputs checked, as rest states (the records' and ``--levers/--heights``)."""
     rests: list[RestObservation] = []
     analyses = []
     if records:
@@ -93,15 +166,14 @@ def advise(
         r = np.asarray(rods_mm, float)
         if not np.all(np.isfinite(r)):
             raise AdviceError("--rods: every offset must be a finite number (mm)")
-    estimate = estimate_rods(vehicle, rests, rods_mm)
-    e = estimate.rods_mm
-    notes: list[str] = []
-    settled = [
-        lv for lv, ok in zip(estimate.rest_levers_mm, estimate.rest_settled, strict=True) if ok
-    ]
-    lo, hi, bound_notes = _bounds(settled or estimate.rest_levers_mm, dz, settings)
-    notes.extend(bound_notes)
+    return rests, analyses
 
+
+def _candidate_changes(
+    estimate: RodEstimate, lo: np.ndarray, hi: np.ndarray, settings: AdviceSettings
+) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """``(name, rounded change, exact change)`` per candidate (step 2 of the advice)."""
+    e = estimate.rods_mm
     # candidates: warp only; warp + left/right + front/rear where identified
     candidates: list[tuple[str, list[np.ndarray]]] = [("warp", [_D / 4.0])]
     if estimate.identified["left_right"] and estimate.identified["front_rear"]:
@@ -121,18 +193,22 @@ def advise(
                 exact,
             )
         )
-    forces = np.array([*settings.design_forces_n, settings.reference_force_n])
-    rod_sets = [e] + [e + c for _, c, _ in changes]
-    table = _run_cases(
-        vehicle,
-        np.repeat(np.array(rod_sets), forces.size, axis=0),
-        np.tile(forces, len(rod_sets)),
-        settings,
-        workers,
-    )
-    warp = table["variation_warp_pa"].to_numpy(float).reshape(len(rod_sets), forces.size)
-    imb = table["imbalance_end_max"].to_numpy(float).reshape(len(rod_sets), forces.size)
-    e_diag_sets, _ = _indicators(np.array(rod_sets), lever)
+    return changes
+
+
+def _choose(
+    changes: list[tuple[str, np.ndarray, np.ndarray]],
+    e_diag_sets: np.ndarray,
+    warp: np.ndarray,
+    forces: np.ndarray,
+    settings: AdviceSettings,
+    notes: list[str],
+) -> tuple[np.ndarray, str, str, int]:
+    """The change to recommend (never one that makes the car worse), appending to ``notes``.
+
+    Returns ``(change, recommendation, reason, chosen)``, ``chosen`` the row of
+    ``warp`` (0: the car as it is, i: candidate i).
+    """
 
     def score(i: int) -> float:
         return max(
@@ -178,24 +254,18 @@ def advise(
                 f"target {settings.target_e_diag_deg:g} deg: limited by --max-change or the "
                 "lever margins"
             )
-    if not estimate.identified["common"] or not estimate.identified["left_right"]:
-        notes.append(
-            "the inputs do not identify every rod: the change acts on the identified warp "
-            "combination; its other parts only keep the levers inside the dead zone"
-        )
+    return change, recommendation, reason, chosen
 
-    prediction = _predict(vehicle, estimate, change, settings, workers, forces, warp, imb, chosen)
-    levers_after = [lv - change for lv in estimate.rest_levers_mm]
-    for label, ok, lv in zip(
-        estimate.rest_labels, estimate.rest_settled, levers_after, strict=True
-    ):
-        if not ok and np.any(np.abs(lv) > dz):
-            notes.append(
-                f"{label}: after the change a lever would read outside the dead zone in that "
-                "(unsettled) state; its LV re-levels that corner to the new setting"
-            )
-    checks = _record_checks(vehicle, analyses, e, settings, workers)
-    inputs = {
+
+def _inputs(
+    records: Sequence[str | Path],
+    levers_mm: Sequence[float] | None,
+    heights_mm: Sequence[float] | None,
+    rods_mm: Sequence[float] | None,
+    settings: AdviceSettings,
+) -> dict[str, Any]:
+    """The ``inputs`` of ``advice.json``."""
+    return {
         "records": [str(p) for p in records],
         "levers_mm": None if levers_mm is None else [float(x) for x in levers_mm],
         "heights_mm": None if heights_mm is None else [float(x) for x in heights_mm],
@@ -209,19 +279,6 @@ def advise(
         "n_samples": settings.n_samples,
         "seed": settings.seed,
     }
-    return Advice(
-        vehicle=vehicle,
-        settings=settings,
-        estimate=estimate,
-        change_mm=np.asarray(change, float),
-        recommendation=recommendation,
-        reason=reason,
-        prediction=prediction,
-        levers_after_mm=levers_after,
-        record_checks=checks,
-        notes=notes,
-        inputs=inputs,
-    )
 
 
 def _predict(vehicle, estimate, change, settings, workers, forces, warp, imb, chosen) -> dict:
