@@ -369,6 +369,29 @@ def estimate_rods(
         else:
             levers_rest.append(_B @ x[4 + 3 * k : 7 + 3 * k] - s - x[:4])
             measured.append(False)
+    assumptions = _assumptions(vehicle, rests, identified)
+    if not rests:
+        levers_rest.append(-x[:4])
+        measured.append(False)
+        labels.append("rods at the reference pose (assumed)")
+        settled.append(True)
+        assumptions.append("no lever readings: the car taken at its reference pose, l = -e")
+    return RodEstimate(
+        rods_mm=x[:4].copy(),
+        covariance_mm2=cov[:4, :4].copy(),
+        identified=identified,
+        rest_levers_mm=levers_rest,
+        rest_labels=labels,
+        lever_measured=measured,
+        assumptions=assumptions,
+        rest_settled=settled,
+    )
+
+
+def _assumptions(
+    vehicle: Vehicle, rests: Sequence[RestObservation], identified: dict[str, bool]
+) -> list[str]:
+    """What the estimate assumes: rigid body, the frames' deflection, what is not identified."""
     assumptions = [
         "car body rigid (body torsion not included); heights are the body corners above the "
         "rail against nominal; lever readings > 0 mean corner high"
@@ -390,22 +413,7 @@ def estimate_rods(
             "'body at its reference pose' and their spread the +-dead-zone band a car at rest "
             "sits in (give --heights, or --rods, to identify them)"
         )
-    if not rests:
-        levers_rest.append(-x[:4])
-        measured.append(False)
-        labels.append("rods at the reference pose (assumed)")
-        settled.append(True)
-        assumptions.append("no lever readings: the car taken at its reference pose, l = -e")
-    return RodEstimate(
-        rods_mm=x[:4].copy(),
-        covariance_mm2=cov[:4, :4].copy(),
-        identified=identified,
-        rest_levers_mm=levers_rest,
-        rest_labels=labels,
-        lever_measured=measured,
-        assumptions=assumptions,
-        rest_settled=settled,
-    )
+    return assumptions
 
 
 def _identified(a: np.ndarray, n_x: int) -> dict[str, bool]:

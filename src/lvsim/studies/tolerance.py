@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -275,72 +276,92 @@ def run_tolerance(
     }
     search = None
     if find:
-        limit = vehicle.wheel_load_limits.imbalance
-        tried: dict[float, tuple[float, int]] = {}
-
-        def share(t: float) -> float:
-            t = round(float(t), 4)
-            if t not in tried:
-                if math.isclose(t, rod_tolerance_mm):
-                    tab = table
-                else:
-                    folder = None if out is None else out / "find" / f"tol_{t:.4f}mm"
-                    tab = sweep(
-                        tolerance_cases(t, n_cases, seed, distribution), folder, f"+-{t:g} mm"
-                    )
-                ok = tab[tab["status"] == "ok"]
-                k = int(np.sum(ok["imbalance_end_max"].to_numpy(float) > limit))
-                tried[t] = (k / max(len(ok), 1), len(ok))
-            return tried[t][0]
-
-        t0 = float(rod_tolerance_mm)
-        lo = hi = None
-        if share(t0) <= _TARGET:
-            lo, t = t0, t0
-            while hi is None and t < MAX_SEARCH_MM:
-                t = round(min(2.0 * t, MAX_SEARCH_MM), 4)
-                if share(t) <= _TARGET:
-                    lo = t
-                else:
-                    hi = t
-        else:
-            hi, t = t0, t0
-            while lo is None and t > 0.05:
-                t = round(0.5 * t, 4)
-                if share(t) <= _TARGET:
-                    lo = t
-                else:
-                    hi = t
-        if lo is not None and hi is not None:
-            for _ in range(12):
-                if hi - lo <= max(0.05, 0.02 * lo):
-                    break
-                mid = round(0.5 * (lo + hi), 4)
-                if share(mid) <= _TARGET:
-                    lo = mid
-                else:
-                    hi = mid
-        search = pd.DataFrame(
-            [{"tolerance_mm": t, "p_exceed_imbalance": p, "n_ok": n} for t, (p, n) in tried.items()]
-        ).sort_values("tolerance_mm", ignore_index=True)
-        summary["tolerance_99_mm"] = None if (lo is None or hi is None) else float(lo)
-        if lo is not None and hi is None:
-            summary["tolerance_99_note"] = (
-                f"the imbalance stays below its limit in >= 99 % of the cases up to "
-                f"+-{MAX_SEARCH_MM:g} mm, the largest tolerance searched"
-            )
-        elif lo is None:
-            summary["tolerance_99_note"] = "even +-0.05 mm exceeds the limit in > 1 % of the cases"
-        else:
-            summary["tolerance_99_note"] = (
-                f"largest tolerance tried with <= 1 % of the cases above the imbalance limit; "
-                f"+-{hi:.3f} mm exceeds it (n = {n_cases}: at most {int(n_cases * _TARGET)} cases)"
-            )
-        summary["search"] = search.to_dict(orient="records")
+        search = _find_tolerance_99(
+            summary, table, sweep, rod_tolerance_mm, n_cases, seed, distribution, vehicle, out
+        )
     if out is not None:
         (out / "tolerance.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
         _figure(table, vehicle, search).savefig(out / "tolerance.png", dpi=100)
     return ToleranceResult(table=table, summary=summary, search=search, out_dir=out)
+
+
+def _find_tolerance_99(
+    summary: dict[str, Any],
+    table: pd.DataFrame,
+    sweep: Callable[[pd.DataFrame, Path | None, str], pd.DataFrame],
+    rod_tolerance_mm: float,
+    n_cases: int,
+    seed: int,
+    distribution: str,
+    vehicle: Vehicle,
+    out: Path | None,
+) -> pd.DataFrame:
+    """The search for T_99 (module docstring): its tries, and ``tolerance_99_*`` in ``summary``.
+
+    ``table`` is the sweep at ``rod_tolerance_mm`` (reused), ``sweep`` runs
+    the cases of another tolerance into a folder.
+    """
+    limit = vehicle.wheel_load_limits.imbalance
+    tried: dict[float, tuple[float, int]] = {}
+
+    def share(t: float) -> float:
+        t = round(float(t), 4)
+        if t not in tried:
+            if math.isclose(t, rod_tolerance_mm):
+                tab = table
+            else:
+                folder = None if out is None else out / "find" / f"tol_{t:.4f}mm"
+                tab = sweep(tolerance_cases(t, n_cases, seed, distribution), folder, f"+-{t:g} mm")
+            ok = tab[tab["status"] == "ok"]
+            k = int(np.sum(ok["imbalance_end_max"].to_numpy(float) > limit))
+            tried[t] = (k / max(len(ok), 1), len(ok))
+        return tried[t][0]
+
+    t0 = float(rod_tolerance_mm)
+    lo = hi = None
+    if share(t0) <= _TARGET:
+        lo, t = t0, t0
+        while hi is None and t < MAX_SEARCH_MM:
+            t = round(min(2.0 * t, MAX_SEARCH_MM), 4)
+            if share(t) <= _TARGET:
+                lo = t
+            else:
+                hi = t
+    else:
+        hi, t = t0, t0
+        while lo is None and t > 0.05:
+            t = round(0.5 * t, 4)
+            if share(t) <= _TARGET:
+                lo = t
+            else:
+                hi = t
+    if lo is not None and hi is not None:
+        for _ in range(12):
+            if hi - lo <= max(0.05, 0.02 * lo):
+                break
+            mid = round(0.5 * (lo + hi), 4)
+            if share(mid) <= _TARGET:
+                lo = mid
+            else:
+                hi = mid
+    search = pd.DataFrame(
+        [{"tolerance_mm": t, "p_exceed_imbalance": p, "n_ok": n} for t, (p, n) in tried.items()]
+    ).sort_values("tolerance_mm", ignore_index=True)
+    summary["tolerance_99_mm"] = None if (lo is None or hi is None) else float(lo)
+    if lo is not None and hi is None:
+        summary["tolerance_99_note"] = (
+            f"the imbalance stays below its limit in >= 99 % of the cases up to "
+            f"+-{MAX_SEARCH_MM:g} mm, the largest tolerance searched"
+        )
+    elif lo is None:
+        summary["tolerance_99_note"] = "even +-0.05 mm exceeds the limit in > 1 % of the cases"
+    else:
+        summary["tolerance_99_note"] = (
+            f"largest tolerance tried with <= 1 % of the cases above the imbalance limit; "
+            f"+-{hi:.3f} mm exceeds it (n = {n_cases}: at most {int(n_cases * _TARGET)} cases)"
+        )
+    summary["search"] = search.to_dict(orient="records")
+    return search
 
 
 def _figure(table: pd.DataFrame, vehicle: Vehicle, search: pd.DataFrame | None):
