@@ -20,6 +20,8 @@ import lvsim
 from lvsim.model import integrator
 from lvsim.scenarios import simulation
 from lvsim.studies import sweep
+from lvsim.studies.sweep import case as sweep_case
+from lvsim.studies.sweep import workers as sweep_workers
 from lvsim.studies.sweep import SweepResult
 
 
@@ -41,7 +43,8 @@ def no_simulation(monkeypatch):
     monkeypatch.setattr(simulation, "simulate", forbidden)
     monkeypatch.setattr(integrator, "integrate_car", forbidden)
     monkeypatch.setattr(sweep, "run_sweep", forbidden)
-    monkeypatch.setattr(sweep, "simulate", forbidden, raising=False)
+    monkeypatch.setattr(sweep_case, "simulate", forbidden)
+    monkeypatch.setattr(sweep_workers, "simulate", forbidden)
 
 
 def _cells(page: str) -> dict[str, list[str]]:
