@@ -1,7 +1,7 @@
 """Closed loop: a rigid car body on the host side carrying the four lvsim FMU corners.
 
 This is what a multibody code does with ``lvsim_suspension.fmu``, in a few lines:
-the host owns the car body (6 DOF, same body equations as ``lvsim.model.solver.rhs``:
+the host owns the car body (6 DOF, same body equations as ``lvsim.model.car.rhs``:
 shear springs, lateral stoppers, displaced lever arms, gravity and the
 external lateral force), computes each air spring's total height H_i and its
 rate from the body motion, hands them to the FMU and gets the vertical forces

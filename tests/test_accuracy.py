@@ -16,7 +16,7 @@ import pytest
 
 import lvsim
 from lvsim import LateralLoadTest, SolverOptions
-from lvsim.model import solver
+from lvsim.model import car, car_parameters, layout
 
 from .conftest import TABLE3
 
@@ -85,9 +85,9 @@ def _reference_to_lvsim_indices(ref):
     """lvsim state index of each of the reference's dynamic states (the layouts differ)."""
     index = np.empty(ref.N_DYN, dtype=np.int64)
     index[:24] = np.arange(24)  # body pose and rates, h2, h01, Psub: same order
-    index[ref.IDAMP : ref.IDAMP + 2] = [solver.IDAMP, solver.IDAMP + 1]
-    index[ref.IFRAME : ref.IFRAME + 4] = solver.IFRAME + np.arange(4)
-    index[ref.IFRAME_RATE : ref.IFRAME_RATE + 4] = solver.IFRAME_RATE + np.arange(4)
+    index[ref.IDAMP : ref.IDAMP + 2] = [layout.IDAMP, layout.IDAMP + 1]
+    index[ref.IFRAME : ref.IFRAME + 4] = layout.IFRAME + np.arange(4)
+    index[ref.IFRAME_RATE : ref.IFRAME_RATE + 4] = layout.IFRAME_RATE + np.arange(4)
     return index
 
 
@@ -104,17 +104,17 @@ def test_scipy_radau_on_lvsims_own_rhs_agrees(name, monkeypatch):
     ref = _load_reference()
     vehicle = lvsim.Vehicle.builtin(name)
     rods = (4.9, 0.0, 0.0, 4.9)
-    par = solver.pack_parameters(vehicle, np.asarray(rods) * 1e-3)
-    drive = np.zeros(solver.N_DRIVE)
-    work = np.empty(solver.N_WORK)
+    par = car_parameters.pack_parameters(vehicle, np.asarray(rods) * 1e-3)
+    drive = np.zeros(layout.N_DRIVE)
+    work = np.empty(layout.N_WORK)
     index = _reference_to_lvsim_indices(ref)
 
     def compiled_rhs(self, t, y):
-        drive[solver.D_FORCE_Y] = self.lateral_force(t)
-        state = np.zeros(solver.N_STATE)
+        drive[layout.D_FORCE_Y] = self.lateral_force(t)
+        state = np.zeros(layout.N_STATE)
         state[index] = y
-        out = np.empty(solver.N_STATE)
-        solver.rhs(t, state, par, self.valve[:, 0].astype(np.int64), drive, out, work)
+        out = np.empty(layout.N_STATE)
+        car.rhs(t, state, par, self.valve[:, 0].astype(np.int64), drive, out, work)
         return out[index]
 
     monkeypatch.setattr(ref.ReferenceModel, "rhs", compiled_rhs)
@@ -209,7 +209,7 @@ def test_dense_output_between_steps_is_accurate():
         vehicle, scenario, (4.9, 0, 0, 4.9), SolverOptions(rtol=1e-10, output_step=0.01)
     )
     assert ours.stats["steps"] * 5 < ref.stats["steps"]  # far fewer steps than samples
-    for k in (solver.IY, solver.IZ, solver.IROLL, solver.IVEL + 3):
+    for k in (layout.IY, layout.IZ, layout.IROLL, layout.IVEL + 3):
         motion = np.ptp(ref.states[:, k])
         # 1e-4 of the motion: 50 x the 2e-6 observed, far below what a wrong
         # interpolant (error of order h, ~10 % here) would give

@@ -13,7 +13,7 @@ import pytest
 import lvsim
 from lvsim import ForcePattern, LateralLoadTest, SolverOptions
 from lvsim.analysis import pearson_r, rod_angles_deg, rod_indicators, window_mean
-from lvsim.model import solver
+from lvsim.model import car, car_parameters, layout
 from lvsim.model import wheel_loads as wl
 from lvsim.scenarios.lateral_test import DEFAULT_RATE, constant_rate_pattern, default_pattern
 from lvsim.scenarios.track import CurvePassage, Track, TwistTest
@@ -38,9 +38,9 @@ def test_seed_is_default_without_frames_pipe_resistance_and_dampers():
         "lateral_damper.damping",
     }
     assert lvsim.Vehicle.builtin("SEED") == seed and lvsim.Vehicle.load(None) == default
-    par = solver.pack_parameters(seed)
-    assert par[solver.P_FRAMES] == 0.0 and par[solver.P_RLAM] == 0.0
-    assert par[solver.P_OPTIONS] == 0.0  # the seed's model: every optional part off
+    par = car_parameters.pack_parameters(seed)
+    assert par[car_parameters.P_FRAMES] == 0.0 and par[car_parameters.P_RLAM] == 0.0
+    assert par[car_parameters.P_OPTIONS] == 0.0  # the seed's model: every optional part off
 
 
 def test_vehicle_files_round_trip_and_take_a_base(tmp_path):
@@ -73,7 +73,7 @@ def test_longer_rods_raise_the_car(name):
     scenario = LateralLoadTest(peak_force=0.0, duration=60.0)
     for rods, sign in (((8.0,) * 4, 1.0), ((-8.0,) * 4, -1.0)):
         res = lvsim.simulate(veh, scenario, rods)
-        z_end = res.states[-1, solver.IZ] * 1e3
+        z_end = res.states[-1, layout.IZ] * 1e3
         # 2-4 mm: the dead-zone edge at 3 mm, overshoot by the closing valves' last flow
         assert 2.0 <= sign * z_end <= 4.0
         assert np.all(res.valve_openings() >= 1)
@@ -95,29 +95,29 @@ def _lower_roll_mode(veh):
     closed), by central differences; the mode is the oscillatory eigenvalue below 0.8 Hz
     whose eigenvector moves the body's roll the most.
     """
-    par = solver.pack_parameters(veh)
-    y = solver.static_state(veh)
-    drive = np.zeros(solver.N_DRIVE)
+    par = car_parameters.pack_parameters(veh)
+    y = car_parameters.static_state(veh)
+    drive = np.zeros(layout.N_DRIVE)
     valve = np.zeros(4, dtype=np.int64)
-    work = np.empty(solver.N_WORK)
-    n = solver.N_DYN
-    scale = solver.tolerance_scales(veh)
+    work = np.empty(layout.N_WORK)
+    n = layout.N_DYN
+    scale = car_parameters.tolerance_scales(veh)
     jac = np.zeros((n, n))
-    fp, fm = np.empty(solver.N_STATE), np.empty(solver.N_STATE)
+    fp, fm = np.empty(layout.N_STATE), np.empty(layout.N_STATE)
     for j in range(n):
         d = 1e-7 * scale[j]
         yy = y.copy()
         yy[j] += d
-        solver.rhs(0.0, yy, par, valve, drive, fp, work)
+        car.rhs(0.0, yy, par, valve, drive, fp, work)
         yy[j] -= 2 * d
-        solver.rhs(0.0, yy, par, valve, drive, fm, work)
+        car.rhs(0.0, yy, par, valve, drive, fm, work)
         jac[:, j] = (fp[:n] - fm[:n]) / (2 * d)
     lam, vec = np.linalg.eig(jac)
     best, best_roll = None, 0.0
     for k in range(n):
         f = lam[k].imag / (2 * math.pi)
-        if 0.2 < f < 0.8 and abs(vec[solver.IROLL, k]) > best_roll:
-            best, best_roll = k, abs(vec[solver.IROLL, k])
+        if 0.2 < f < 0.8 and abs(vec[layout.IROLL, k]) > best_roll:
+            best, best_roll = k, abs(vec[layout.IROLL, k])
     return lam[best].imag / (2 * math.pi), -lam[best].real / abs(lam[best])
 
 
@@ -139,7 +139,7 @@ def test_free_roll_decay_matches_the_linearised_damping():
         options=SolverOptions(valves_enabled=False, output_step=0.01),
     )
     t = res.time
-    roll = res.states[:, solver.IROLL]
+    roll = res.states[:, layout.IROLL]
     after = t > 3.0  # the faster modes (1 Hz and up, zeta >= 0.13) have died out
     tt, rr = t[after], roll[after]
     peaks = [k for k in range(1, rr.size - 1) if rr[k - 1] < rr[k] >= rr[k + 1] and rr[k] > 0]
@@ -188,7 +188,7 @@ def test_frame_roll_matches_the_primary_roll_stiffness():
     )
     bg, cb, g = veh.bogie, veh.car_body, veh.gravity
     h_c = wl.body_cg_height_above_rail(veh)
-    y_body = window_mean(res.time, res.states[:, solver.IY], 60.0, 100.0)
+    y_body = window_mean(res.time, res.states[:, layout.IY], 60.0, 100.0)
     moment = -(force * (h_c - bg.axle_height) + cb.mass * g * y_body) / 2
     stiffness = 4 * bg.primary_stiffness * bg.primary_half_spacing**2
     softening = bg.frame_mass * g * (bg.frame_cg_height - bg.axle_height)
@@ -199,7 +199,7 @@ def test_frame_roll_matches_the_primary_roll_stiffness():
         assert roll == pytest.approx(moment / (stiffness - softening), rel=5e-3)
         # no bounce: the frame carries the same load as at rest; 1e-9 m is the
         # solver's absolute tolerance on the frame states (rtol 1e-6 x 10 mm) / 10
-        assert abs(res.states[-1, solver.IFRAME + 2 * b]) < 1e-9
+        assert abs(res.states[-1, layout.IFRAME + 2 * b]) < 1e-9
 
 
 def test_frames_make_the_levers_see_the_warp():

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 import lvsim
 from lvsim.cli import app
-from lvsim.model import solver
+from lvsim.model import car, car_parameters, layout
 from lvsim.model import wheel_loads as wl
 from lvsim.scenarios.track import (
     CurvePassage,
@@ -29,7 +29,7 @@ def _at(scenario, vehicle, s_cg):
     """The drive table row and the kinematics with the CG at track position s_cg."""
     t = float(scenario.profile.time_at(np.array([s_cg]))[0])
     pt, pd = scenario.drive_table(vehicle)
-    row = np.array([np.interp(t, pt, pd[:, j]) for j in range(solver.N_DRIVE)])
+    row = np.array([np.interp(t, pt, pd[:, j]) for j in range(layout.N_DRIVE)])
     return row, scenario._kinematics(vehicle, np.array([t]))
 
 
@@ -40,10 +40,10 @@ def test_body_force_is_the_unbalanced_lateral_acceleration(vehicle):
     row, _ = _at(sc, vehicle, mid_curve)
     # a left-hand curve: -m (V^2/R - g C / 2s) at the CG (the issue's V^2/R - g C/1.12)
     expected = -vehicle.car_body.mass * (speed**2 / RADIUS - vehicle.gravity * CANT / SPACING)
-    assert row[solver.D_FORCE_Y] == pytest.approx(expected, rel=1e-9)  # exact algebra
+    assert row[layout.D_FORCE_Y] == pytest.approx(expected, rel=1e-9)  # exact algebra
     # on the circular curve both bogies sit at the body's cant: no twist, no roll input
-    assert np.max(np.abs(row[solver.D_SEAT_Z : solver.D_SEAT_Z + 4])) < 1e-12
-    assert row[solver.D_MOMENT_X] == 0.0
+    assert np.max(np.abs(row[layout.D_SEAT_Z : layout.D_SEAT_Z + 4])) < 1e-12
+    assert row[layout.D_MOMENT_X] == 0.0
 
 
 def test_bogies_roll_differently_in_the_transitions(vehicle):
@@ -57,7 +57,7 @@ def test_bogies_roll_differently_in_the_transitions(vehicle):
     a = vehicle.car_body.bogie_half_spacing
     assert delta[0] - delta[1] == pytest.approx(-2 * a * CANT / (SPACING * transition), rel=1e-9)
     b = vehicle.car_body.spring_half_spacing
-    seat_z = row[solver.D_SEAT_Z : solver.D_SEAT_Z + 4]
+    seat_z = row[layout.D_SEAT_Z : layout.D_SEAT_Z + 4]
     assert seat_z == pytest.approx([b * delta[0], -b * delta[0], b * delta[1], -b * delta[1]])
     # the twist seen by the LVs is b a C / (2s L_t) = 7.9 mm here: beyond the 5 mm dead zone
     assert seat_z[0] == pytest.approx(-b * a * CANT / (SPACING * transition), rel=1e-9)
@@ -72,7 +72,7 @@ def test_bogies_yaw_against_the_body_in_the_curve(vehicle):
     # each bogie follows the track tangent, the body the chord: +-a/R. 1e-6: the track
     # heading and offset are integrated on a 5 cm grid
     assert kin["bogie_yaw"][0] == pytest.approx([a / RADIUS, -a / RADIUS], rel=1e-6)
-    seat_x = row[solver.D_SEAT_X : solver.D_SEAT_X + 4]
+    seat_x = row[layout.D_SEAT_X : layout.D_SEAT_X + 4]
     assert seat_x == pytest.approx(np.array([-b, b, b, -b]) * a / RADIUS, rel=1e-6)
 
 
@@ -163,20 +163,20 @@ def test_curve_passage_agrees_with_scipy_radau(vehicle):
     sc = CurvePassage(track, 90 / 3.6, settle=5.0)
     res = lvsim.simulate(veh, sc, (0, 0, 0, 0), lvsim.SolverOptions(valves_enabled=False))
     pt, pd = sc.drive_table(veh)
-    n = solver.N_DYN
+    n = layout.N_DYN
     valve = np.zeros(4, dtype=np.int64)
-    drive = np.empty(solver.N_DRIVE)
-    state = np.zeros(solver.N_STATE)
-    out = np.empty(solver.N_STATE)
-    work = np.empty(solver.N_WORK)
+    drive = np.empty(layout.N_DRIVE)
+    state = np.zeros(layout.N_STATE)
+    out = np.empty(layout.N_STATE)
+    work = np.empty(layout.N_WORK)
 
     def f(t, y):
-        solver.drive_at(pt, pd, t, drive)
+        drive.drive_at(pt, pd, t, drive)
         state[:n] = y
-        solver.rhs(t, state, res.parameters, valve, drive, out, work)
+        car.rhs(t, state, res.parameters, valve, drive, out, work)
         return out[:n].copy()
 
-    y = solver.static_state(veh)[:n]
+    y = car_parameters.static_state(veh)[:n]
     times, ref = [], []
     for k in range(pt.size - 1):  # piece by piece: the drive has kinks at its breakpoints
         sol = solve_ivp(f, (pt[k], pt[k + 1]), y, "Radau", rtol=1e-8, atol=1e-11, dense_output=True)
@@ -187,7 +187,7 @@ def test_curve_passage_agrees_with_scipy_radau(vehicle):
         y = sol.y[:, -1]
     ref = np.concatenate(ref)
     ours = res.states[np.isin(res.time, np.concatenate(times)), :n]
-    for idx in (solver.IY, solver.IROLL, solver.IYAW, solver.ITWIST, solver.IDAMP):
+    for idx in (layout.IY, layout.IROLL, layout.IYAW, layout.ITWIST, layout.IDAMP):
         scale = np.max(np.abs(ref[:, idx]))
         assert scale > 0.0
         # 1e-4 of the largest value: lvsim runs at its default rtol 1e-6 (the runs agree
@@ -213,7 +213,7 @@ def test_deflated_twist_matches_a_rigid_body_on_springs(seed_vehicle):
     change = f[-1, 0] - f[0, 0]
     assert change == pytest.approx(k * b * delta, rel=1e-6)  # settled: round-off level
     # no air moved: the deflated springs take none
-    assert np.all(res.states[:, solver.IAIRIN : solver.IAIROUT + 4] == 0.0)
+    assert np.all(res.states[:, layout.IAIRIN : layout.IAIROUT + 4] == 0.0)
     assert len(res.events) == 0
 
 

@@ -34,7 +34,7 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim.model import solver
+from lvsim.model import geometry, layout
 from lvsim.model.corner import CornerError, CornerModel, simulate_corners
 
 fmpy = pytest.importorskip("fmpy")
@@ -103,18 +103,18 @@ def seed_laminar_run():
 def _heights_and_rates(res):
     """Total spring heights H_i of an lvsim run and their rates, from its velocity states.
 
-    dH_i/dt is the state-linear height change (:func:`lvsim.model.solver.lever_stroke_of`)
+    dH_i/dt is the state-linear height change (:func:`lvsim.model.geometry.lever_stroke_of`)
     applied to the rates: body bounce, roll, pitch and twist minus the frame's bounce
     and roll on its primary (zero with fixed frames); the stationary test's seats
     do not move.
     """
     s = res.states
     v = np.zeros_like(s)
-    v[:, solver.IX : solver.IYAW + 1] = s[:, solver.IVEL : solver.IVEL + 6]
-    v[:, solver.ITWIST] = s[:, solver.ITWIST_RATE]
-    v[:, solver.IFRAME : solver.IFRAME + 4] = s[:, solver.IFRAME_RATE : solver.IFRAME_RATE + 4]
+    v[:, layout.IX : layout.IYAW + 1] = s[:, layout.IVEL : layout.IVEL + 6]
+    v[:, layout.ITWIST] = s[:, layout.ITWIST_RATE]
+    v[:, layout.IFRAME : layout.IFRAME + 4] = s[:, layout.IFRAME_RATE : layout.IFRAME_RATE + 4]
     rates = np.array(
-        [[solver.lever_stroke_of(row, res.parameters, i) for i in range(4)] for row in v]
+        [[geometry.lever_stroke_of(row, res.parameters, i) for i in range(4)] for row in v]
     )
     return res.spring_heights, rates
 

@@ -8,7 +8,7 @@ import pytest
 import lvsim
 from lvsim import ForcePattern, LateralLoadTest, SolverOptions
 from lvsim.analysis import window_mean
-from lvsim.model import solver
+from lvsim.model import layout
 
 DEAD_ZONE_DEG = 1.91
 
@@ -34,14 +34,14 @@ def test_air_mass_is_conserved_with_valves_closed(vehicle):
     # the dense-output sums over 200 s
     assert np.max(np.abs(m / m[0] - 1.0)) < 1e-9
     # and the body did move (else the test would prove nothing)
-    assert np.max(np.abs(res.states[:, solver.IROLL])) > 1e-3
+    assert np.max(np.abs(res.states[:, layout.IROLL])) > 1e-3
 
 
 def test_air_bookkeeping_balances_valve_flows(vehicle):
     res = lvsim.simulate(vehicle, LateralLoadTest(), (4.9, 0, 0, 4.9))
     s = res.states
-    air_in = s[:, solver.IAIRIN : solver.IAIRIN + 4]
-    air_out = s[:, solver.IAIROUT : solver.IAIROUT + 4]
+    air_in = s[:, layout.IAIRIN : layout.IAIRIN + 4]
+    air_out = s[:, layout.IAIROUT : layout.IAIROUT + 4]
     m = res.air_masses
     balance = (m - m[0]) - (air_in - air_out)
     assert np.all(air_in[-1] > 1e-3) and np.all(air_out[-1] > 1e-3)  # every valve acted
@@ -152,7 +152,7 @@ def test_quasi_static_roll_matches_analytic_stiffness(seed_vehicle):
         (0, 0, 0, 0),
         SolverOptions(valves_enabled=False),
     )
-    roll = window_mean(res.time, res.states[:, solver.IROLL], 40.0, 100.0)
+    roll = window_mean(res.time, res.states[:, layout.IROLL], 40.0, 100.0)
     # Analytic: isothermal spring with its sub tank (equalised) in series with the rubber
     sp, pn, cb = vehicle.air_spring, vehicle.pneumatics, vehicle.car_body
     load = cb.mass * vehicle.gravity / 4
@@ -215,7 +215,7 @@ def test_reported_channels_follow_body_twist_and_deflation(vehicle):
     """Result's pressures, heights and forces are the ones the solver integrates."""
     soft = vehicle.with_values({"body_torsion.torsional_stiffness": 2e6})
     res = lvsim.simulate(soft, lvsim.TwistTest(hold=20.0), (0, 0, 0, 0))
-    tau = res.states[:, solver.ITWIST]
+    tau = res.states[:, layout.ITWIST]
     assert np.max(np.abs(tau)) > 1e-4  # the body did twist
     dz = res.corner_heights
     b = vehicle.car_body.spring_half_spacing

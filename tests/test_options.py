@@ -13,7 +13,7 @@ import pytest
 import lvsim
 from lvsim import ForcePattern, LateralLoadTest, SolverOptions
 from lvsim.analysis import window_mean
-from lvsim.model import solver
+from lvsim.model import car, car_parameters, layout
 from lvsim.scenarios.track import TwistTest
 
 STRONG_DIAGONAL = (4.9, -4.9, -4.9, 4.9)  # MODEL.md section 9, case 11
@@ -28,15 +28,15 @@ def vehicle():
 def test_the_car_as_built_has_its_lateral_dampers_on():
     veh = lvsim.Vehicle.default()
     assert veh.lateral_damper.damping == 3e4  # MODEL.md section 12: 20-40 kN s/m per bogie
-    assert solver.pack_parameters(veh)[solver.P_OPTIONS] == 1.0
+    assert car_parameters.pack_parameters(veh)[car_parameters.P_OPTIONS] == 1.0
 
 
 def test_every_option_is_off_by_default(vehicle):
-    par = solver.pack_parameters(vehicle)
-    assert par[solver.P_OPTIONS] == 0.0
+    par = car_parameters.pack_parameters(vehicle)
+    assert par[car_parameters.P_OPTIONS] == 0.0
     res = lvsim.simulate(vehicle, LateralLoadTest(), (4.9, 0, 0, 4.9))
     # twist and damper states never move, exactly
-    assert np.all(res.states[:, solver.ITWIST : solver.IDAMP + 2] == 0.0)
+    assert np.all(res.states[:, layout.ITWIST : layout.IDAMP + 2] == 0.0)
     for name, value in (
         ("differential_pressure_valve.flow_area", 1e-4),
         ("anti_roll_bar.roll_stiffness", 1e5),
@@ -44,8 +44,8 @@ def test_every_option_is_off_by_default(vehicle):
         ("body_torsion.torsional_stiffness", 1e7),
         ("proportional_valve.full_opening_angle_deg", 1.0),
     ):
-        on = solver.pack_parameters(vehicle.with_values({name: value}))
-        assert on[solver.P_OPTIONS] == 1.0, name
+        on = car_parameters.pack_parameters(vehicle.with_values({name: value}))
+        assert on[car_parameters.P_OPTIONS] == 1.0, name
 
 
 # ------------------------------------------------------------------ DPV
@@ -77,7 +77,7 @@ def test_dpv_caps_the_pressure_difference_at_its_setting(vehicle, strong_diagona
 def test_dpv_moves_air_between_the_springs_only(vehicle):
     res = lvsim.simulate(_dpv(vehicle, 60e3), LateralLoadTest(), STRONG_DIAGONAL)
     s = res.states
-    valve_air = s[:, solver.IAIRIN : solver.IAIRIN + 4] - s[:, solver.IAIROUT : solver.IAIROUT + 4]
+    valve_air = s[:, layout.IAIRIN : layout.IAIRIN + 4] - s[:, layout.IAIROUT : layout.IAIROUT + 4]
     m = res.air_masses
     # per bogie, the air in both corners changes only by what the LVs moved; 1e-9 as the
     # core's bookkeeping test (linear invariant, kept to round-off)
@@ -110,7 +110,7 @@ def _quasi_static_roll(vehicle, force=2000.0):
         (0, 0, 0, 0),
         SolverOptions(valves_enabled=False),
     )
-    return window_mean(res.time, res.states[:, solver.IROLL], 40.0, 100.0)
+    return window_mean(res.time, res.states[:, layout.IROLL], 40.0, 100.0)
 
 
 def _air_spring_roll_stiffness(vehicle):
@@ -149,7 +149,7 @@ def test_lateral_damper_damps_the_lateral_motion(vehicle):
     def sway(veh):
         res = lvsim.simulate(veh, scenario, (0, 0, 0, 0), opts)
         window = (res.time >= 20.0) & (res.time < 25.0)
-        return np.ptp(res.states[window, solver.IY])
+        return np.ptp(res.states[window, layout.IY])
 
     free = sway(vehicle)
     # a damper on the CG's line: the body's lateral sway, 4 mm peak to peak 20 s after the
@@ -182,7 +182,7 @@ def test_body_torsion_relieves_the_twist_load_by_the_analytic_ratio(vehicle):
     k_eff = k_t - cb.mass * vehicle.gravity * cb.cg_height / 4
     # 0.5 %: settled statics; what is left is the shear springs' small share
     assert flexible / rigid == pytest.approx(k_eff / (k_eff + k_end / 2), rel=5e-3)
-    assert res.states[-1, solver.ITWIST] > 0.0  # the body twisted with the track
+    assert res.states[-1, layout.ITWIST] > 0.0  # the body twisted with the track
 
 
 # ------------------------------------------------------------------ proportional LV
@@ -192,16 +192,22 @@ def test_proportional_valve_opens_with_the_lever_beyond_the_dead_zone(vehicle, b
     lever = vehicle.leveling_valve.lever_length
     angle = -(vehicle.leveling_valve.dead_zone_deg + beyond * span)  # corner 1 low: inlet
     rods = (-lever * math.radians(angle), 0.0, 0.0, 0.0)  # angle = (0 - e)/L at rest
-    y = solver.static_state(vehicle)
-    drive = np.zeros(solver.N_DRIVE)
+    y = car_parameters.static_state(vehicle)
+    drive = np.zeros(layout.N_DRIVE)
     valve = np.array([1, 0, 0, 0], dtype=np.int64)
     flows = []
     for veh in (vehicle, vehicle.with_values({"proportional_valve.full_opening_angle_deg": span})):
-        dydt = np.empty(solver.N_STATE)
-        solver.rhs(
-            0.0, y, solver.pack_parameters(veh, rods), valve, drive, dydt, np.empty(solver.N_WORK)
+        dydt = np.empty(layout.N_STATE)
+        car.rhs(
+            0.0,
+            y,
+            car_parameters.pack_parameters(veh, rods),
+            valve,
+            drive,
+            dydt,
+            np.empty(layout.N_WORK),
         )
-        flows.append(dydt[solver.IAIRIN])
+        flows.append(dydt[layout.IAIRIN])
     assert flows[0] > 0.0
     # linear in the lever angle beyond the dead zone, up to full opening (round-off)
     assert flows[1] == pytest.approx(fraction * flows[0], rel=1e-12, abs=1e-18)

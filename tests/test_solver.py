@@ -4,23 +4,23 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim.model import integrator, solver
+from lvsim.model import car, car_parameters, integrator, layout, linalg
 
 
 def _jacobian(vehicle, valve, y):
-    par = solver.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
-    drive = np.zeros(solver.N_DRIVE)
-    drive[solver.D_FORCE_Y] = 2e4
-    work = np.empty(solver.N_WORK)
-    f0 = np.empty(solver.N_STATE)
-    fp = np.empty(solver.N_STATE)
-    solver.rhs(0.0, y, par, valve, drive, f0, work)
-    jac = np.zeros((solver.N_STATE, solver.N_DYN))
-    for j in range(solver.N_DYN):
+    par = car_parameters.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
+    drive = np.zeros(layout.N_DRIVE)
+    drive[layout.D_FORCE_Y] = 2e4
+    work = np.empty(layout.N_WORK)
+    f0 = np.empty(layout.N_STATE)
+    fp = np.empty(layout.N_STATE)
+    car.rhs(0.0, y, par, valve, drive, f0, work)
+    jac = np.zeros((layout.N_STATE, layout.N_DYN))
+    for j in range(layout.N_DYN):
         yy = y.copy()
         d = 1.49e-8 * max(abs(y[j]), 1e-2)
         yy[j] += d
-        solver.rhs(0.0, yy, par, valve, drive, fp, work)
+        car.rhs(0.0, yy, par, valve, drive, fp, work)
         jac[:, j] = (fp - f0) / d
     return jac
 
@@ -29,36 +29,36 @@ def _jacobian(vehicle, valve, y):
 @pytest.mark.parametrize("hg", [1e-4, 1e-2, 0.9])
 def test_reduced_solve_equals_dense_lu(name, hg):
     vehicle = lvsim.Vehicle.builtin(name)
-    y = solver.static_state(vehicle)
-    y[solver.IY], y[solver.IROLL], y[solver.IZ] = 0.02, -0.01, 0.002  # a displaced body
-    y[solver.IPSUB] += 300.0  # sub tank 1 out of balance
+    y = car_parameters.static_state(vehicle)
+    y[layout.IY], y[layout.IROLL], y[layout.IZ] = 0.02, -0.01, 0.002  # a displaced body
+    y[layout.IPSUB] += 300.0  # sub tank 1 out of balance
     valve = np.array([1, 0, -1, 0])
     jac = _jacobian(vehicle, valve, y)
-    par = solver.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
-    frozen = solver._frozen_states(par)
+    par = car_parameters.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
+    frozen = linalg._frozen_states(par)
     jac[:, frozen] = 0.0  # the integrator never fills a frozen state's column
-    n, ns = solver.N_DYN, solver.N_STATE
+    n, ns = layout.N_DYN, layout.N_STATE
     red = np.zeros(n, dtype=np.int64)
     vpos = np.zeros(n, dtype=np.int64)
-    pos = np.zeros(solver.N_POS, dtype=np.int64)
-    m, n_p = solver.reduced_layout(frozen, red, vpos, pos)
+    pos = np.zeros(linalg.N_POS, dtype=np.int64)
+    m, n_p = linalg.reduced_layout(frozen, red, vpos, pos)
     # positions eliminated: 24 unknowns for the car as built, 18 for the seed's
     assert (m, n_p) == ((24, 10) if name == "default" else (18, 6))
-    assert solver._has_structure(jac, pos, n_p)
+    assert linalg._has_structure(jac, pos, n_p)
     mat = np.empty((n, n))
     piv = np.zeros(n, dtype=np.int64)
-    jrp = np.empty((n, solver.N_POS))
-    assert solver._factor_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp)
+    jrp = np.empty((n, linalg.N_POS))
+    assert linalg._factor_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp)
     dense = np.eye(n) / hg - jac[:n, :n]
     dpiv = np.zeros(n, dtype=np.int64)
-    assert solver._lu_factor(dense, dpiv, n)
+    assert linalg._lu_factor(dense, dpiv, n)
     rng = np.random.default_rng(1)
     for _ in range(3):
         rhs_v = rng.normal(size=ns)
         rhs_v[:n][frozen] = 0.0  # a frozen state's rate is zero
         u_r = np.empty(ns)
         u_d = np.empty(ns)
-        solver._solve_reduced(
+        linalg._solve_reduced(
             jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, rhs_v, u_r, np.empty(n), n, ns
         )
         integrator._solve_stage(dense, dpiv, jac, hg, rhs_v, u_d, n, ns)
@@ -71,17 +71,17 @@ def test_reduced_solve_equals_dense_lu(name, hg):
 
 
 def test_structure_check_rejects_a_position_row_that_is_not_kinematics(vehicle):
-    y = solver.static_state(vehicle)
+    y = car_parameters.static_state(vehicle)
     jac = _jacobian(vehicle, np.zeros(4, dtype=np.int64), y)
-    par = solver.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
-    frozen = solver._frozen_states(par)
-    pos = np.zeros(solver.N_POS, dtype=np.int64)
-    _, n_p = solver.reduced_layout(
-        frozen, np.zeros(solver.N_DYN, dtype=np.int64), np.zeros(solver.N_DYN, dtype=np.int64), pos
+    par = car_parameters.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
+    frozen = linalg._frozen_states(par)
+    pos = np.zeros(linalg.N_POS, dtype=np.int64)
+    _, n_p = linalg.reduced_layout(
+        frozen, np.zeros(layout.N_DYN, dtype=np.int64), np.zeros(layout.N_DYN, dtype=np.int64), pos
     )
-    assert solver._has_structure(jac, pos, n_p)
-    jac[solver.IZ, solver.IH2] = 1.0  # a body position rate depending on a rubber height
-    assert not solver._has_structure(jac, pos, n_p)
+    assert linalg._has_structure(jac, pos, n_p)
+    jac[layout.IZ, layout.IH2] = 1.0  # a body position rate depending on a rubber height
+    assert not linalg._has_structure(jac, pos, n_p)
 
 
 def test_dense_and_structured_runs_agree(vehicle):

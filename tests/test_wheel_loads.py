@@ -6,7 +6,7 @@ import pytest
 
 import lvsim
 from lvsim import LateralLoadTest
-from lvsim.model import solver
+from lvsim.model import car, layout
 from lvsim.model import wheel_loads as wl
 from lvsim.scenarios.track import CurvePassage, Track, TwistTest
 
@@ -19,11 +19,11 @@ def diagonal_run(vehicle):
 
 def _rates(res):
     """dy/dt at every sample, from the model's own right-hand side (n, N_STATE)."""
-    out = np.empty((res.time.size, solver.N_STATE))
-    dydt = np.empty(solver.N_STATE)
-    work = np.empty(solver.N_WORK)
+    out = np.empty((res.time.size, layout.N_STATE))
+    dydt = np.empty(layout.N_STATE)
+    work = np.empty(layout.N_WORK)
     for k in range(res.time.size):
-        solver.rhs(
+        car.rhs(
             res.time[k],
             np.ascontiguousarray(res.states[k]),
             res.parameters,
@@ -39,9 +39,9 @@ def _rates(res):
 def _vertical_inertia(res):
     """m z'' of the car body plus m_f z_f'' of both frames at every sample [N]."""
     rates = _rates(res)
-    frames = rates[:, solver.IFRAME_RATE] + rates[:, solver.IFRAME_RATE + 2]
+    frames = rates[:, layout.IFRAME_RATE] + rates[:, layout.IFRAME_RATE + 2]
     return (
-        res.vehicle.car_body.mass * rates[:, solver.IVEL + 2]
+        res.vehicle.car_body.mass * rates[:, layout.IVEL + 2]
         + res.vehicle.bogie.frame_mass * frames
     )
 
@@ -85,20 +85,20 @@ def test_global_roll_moment_balance(name):
     q, s = res.wheel_loads, res.states
     lhs = 0.5 * bg.wheel_contact_spacing * (q[:, 0::2] - q[:, 1::2]).sum(axis=1)
     arm_f = bg.frame_cg_height - bg.axle_height
-    y_frames = -arm_f * (s[:, solver.IFRAME + 1] + s[:, solver.IFRAME + 3])
+    y_frames = -arm_f * (s[:, layout.IFRAME + 1] + s[:, layout.IFRAME + 3])
     static = (
         res.lateral_force * (h_c + 0.3)
-        + cb.mass * g * s[:, solver.IY]
+        + cb.mass * g * s[:, layout.IY]
         + bg.frame_mass * g * y_frames
     )
     a = _rates(res)
     # rates of angular momentum about the rail-level centre line: body (CG at y, h_c) and
     # frames (rolling about the axle-box axis, CG at h_f)
-    body = cb.roll_inertia * a[:, solver.IVEL + 3] + cb.mass * (
-        s[:, solver.IY] * a[:, solver.IVEL + 2] - h_c * a[:, solver.IVEL + 1]
+    body = cb.roll_inertia * a[:, layout.IVEL + 3] + cb.mass * (
+        s[:, layout.IY] * a[:, layout.IVEL + 2] - h_c * a[:, layout.IVEL + 1]
     )
     frame_inertia = bg.frame_roll_inertia + bg.frame_mass * bg.frame_cg_height * arm_f
-    frames = frame_inertia * (a[:, solver.IFRAME_RATE + 1] + a[:, solver.IFRAME_RATE + 3])
+    frames = frame_inertia * (a[:, layout.IFRAME_RATE + 1] + a[:, layout.IFRAME_RATE + 3])
     scale = np.max(np.abs(static))  # the peak overturning moment, about 40 kN m
     # 0.5 % (the issue's bound); the first-order geometry leaves ~1e-6
     assert np.max(np.abs(lhs - static - body - frames)) < 5e-3 * scale
@@ -108,7 +108,7 @@ def test_global_roll_moment_balance(name):
     if name == "default":
         assert np.max(np.abs(lhs - static)[hold]) < 5e-3 * np.min(np.abs(static[hold]))
     # the displaced load paths matter: without m g y the balance misses over 5 %
-    no_pdelta = static - cb.mass * g * s[:, solver.IY]
+    no_pdelta = static - cb.mass * g * s[:, layout.IY]
     assert np.max(np.abs(lhs - no_pdelta)[hold]) > 0.05 * np.min(np.abs(static[hold]))
 
 
@@ -119,7 +119,7 @@ def test_static_wheel_loads_are_equal_shares(vehicle):
 
 
 def _random_forces(rng, n):
-    """Random frame loads in the layout of solver.frame_loads (V, M, Y, X, P, M_p)."""
+    """Random frame loads in the layout of car.frame_loads (V, M, Y, X, P, M_p)."""
     f = np.empty((n, 2, 6))
     f[..., 0] = 1.07e5 + 2e4 * rng.standard_normal((n, 2))  # body's vertical load [N]
     f[..., 1] = 3e4 * rng.standard_normal((n, 2))  # roll moment but the primary [N m]

@@ -16,7 +16,7 @@ air spring, sub tank, pneumatics and leveling valve values
 It is the engine of the co-simulation FMU (:mod:`lvsim.fmu`), and usable on
 its own (:class:`CornerModel`, :func:`simulate_corners`).
 
-Equations (per corner, SI units; same functions as :func:`lvsim.model.solver.rhs`)
+Equations (per corner, SI units; same functions as :func:`lvsim.model.car.rhs`)
 ---------------------------------------------------------------------------
 States: laminated rubber height h2 [m], no-load air column height h01 [m]
 (air mass m = P0 A0 h01/(R T0)), absolute sub tank pressure Psub [Pa], and two
@@ -42,7 +42,7 @@ series with the nozzle,
 n the nozzle flow at dp. R_lam = 0 is the seed's pure orifice (vehicle
 ``seed``); R_lam > 0 (vehicle ``default``: 6.7e5 Pa s/kg) keeps the
 conductance finite, 1/R_lam, at small dp, so the connection damps at small
-amplitude. The same law as the car model (:func:`lvsim.model.solver.rhs`).
+amplitude. The same law as the car model (:func:`lvsim.model.car.rhs`).
 
 Leveling valve (MODEL.md section 4): lever angle
 lambda = (H - H_ref - e)/L_lever [rad]
@@ -145,7 +145,7 @@ from lvsim.model.corner_model import (  # noqa: F401  (the layout is part of thi
     lever_angle,
 )
 from lvsim.model.params import Vehicle
-from lvsim.model.solver import (
+from lvsim.model.status_codes import (
     FAIL_COLUMN,
     FAIL_MAXSTEPS,
     FAIL_NONFINITE,
@@ -345,7 +345,7 @@ def reference_heights(
     At H_ref the spring carries its static load W_i with the air column at its
     reference height h1_ref, and a lever with a nominal rod stands at the
     centre of its dead zone. With W_i = m g/4 this is
-    :func:`lvsim.model.solver.reference_height`.
+    :func:`lvsim.model.car_parameters.reference_height`.
     """
     sp = vehicle.air_spring
     loads = _static_loads(vehicle, static_loads_n)

@@ -18,13 +18,13 @@ flat system (``CORNERS`` in the integrator):
   i N_CPAR.
 
 The air laws are the shared functions of :mod:`lvsim.model.physics.pneumatics`,
-the same the car model (:func:`lvsim.model.solver.rhs`) uses.
+the same the car model (:func:`lvsim.model.car.rhs`) uses.
 """
 
 import numpy as np
 from numba import njit
 
-from lvsim.model import solver as car
+from lvsim.model import status_codes
 from lvsim.model.physics.air_spring import air_column_rates, air_spring_force, rubber_height_rate
 from lvsim.model.physics.leveling_valve import lever_angle
 from lvsim.model.physics.pneumatics import (
@@ -262,7 +262,7 @@ def corners_rhs(y, par, valve, drv, f, work) -> int:
     """Right-hand side of the four corners (flat layout) at heights drv[0:4].
 
     Returns 0, or the car model's codes for a collapsed air column
-    (``solver._RHS_COLUMN``) or a rubber pressed flat (``solver._RHS_RUBBER``).
+    (``status_codes._RHS_COLUMN``) or a rubber pressed flat (``status_codes._RHS_RUBBER``).
     """
     yl = work[0:N_CSTATE]
     fl = work[N_CSTATE : 2 * N_CSTATE]
@@ -271,9 +271,9 @@ def corners_rhs(y, par, valve, drv, f, work) -> int:
             yl[r] = y[4 * r + i]
         code = corner_rhs(drv[i], yl, par[i * N_CPAR : (i + 1) * N_CPAR], valve[i], fl)
         if code == 1:
-            return car._RHS_COLUMN
+            return status_codes._RHS_COLUMN
         if code == 2:
-            return car._RHS_RUBBER
+            return status_codes._RHS_RUBBER
         for r in range(N_CSTATE):
             f[4 * r + i] = fl[r]
     return 0

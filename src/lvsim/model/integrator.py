@@ -2,7 +2,7 @@
 
 Both models of lvsim run through :func:`integrate`:
 
-- ``CAR`` (:mod:`lvsim.model.solver`): the car body, its bogie frames and the four
+- ``CAR`` (:mod:`lvsim.model.car`): the car body, its bogie frames and the four
   corners' air, driven by the tabulated inputs of a scenario (lateral force,
   track); 36 dynamic states and 8 air tallies.
 - ``CORNERS`` (:mod:`lvsim.model.corner`, the FMU's engine): the four corners' air
@@ -60,8 +60,9 @@ import math
 import numpy as np
 from numba import njit
 
+from lvsim.model import car, car_parameters, drive, geometry, layout, linalg, status_codes
 from lvsim.model import corner_model as cr
-from lvsim.model import solver as car
+from lvsim.model.physics.leveling_valve import lever_angle
 
 __all__ = [
     "CAR",
@@ -194,8 +195,8 @@ DENSE_H = np.array(
 )
 
 N_PROBE = 8  # sub-intervals of a step probed for a lever crossing
-MAX_DYN = car.N_DYN  # the largest model (scratch sizes)
-MAX_DRIVE = car.N_DRIVE
+MAX_DYN = layout.N_DYN  # the largest model (scratch sizes)
+MAX_DRIVE = layout.N_DRIVE
 N_STATS = 7  # accepted, rejected, rhs evaluations, Jacobians, lever crossings, LU, valve switches
 
 
@@ -204,7 +205,7 @@ N_STATS = 7  # accepted, rejected, rhs evaluations, Jacobians, lever crossings, 
 def model_sizes(kind: int):
     """(dynamic states, all states) of model ``kind``."""
     if kind == CAR:
-        return car.N_DYN, car.N_STATE
+        return layout.N_DYN, layout.N_STATE
     return cr.N_DYN4, cr.N_STATE4
 
 
@@ -218,7 +219,7 @@ def _model_rhs(kind, t, y, par, valve, drv, f, work):
 @njit(cache=True, inline="always")
 def _model_drive(kind, pt, pd, t, drv):
     if kind == CAR:
-        car.drive_at(pt, pd, t, drv)
+        drive.drive_at(pt, pd, t, drv)
     else:
         cr.path_at(pt, pd, t, drv)
 
@@ -243,18 +244,18 @@ def _lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
     """
     if kind != CAR:
         return
-    car.drive_at(pt, pd, t, drv)
+    drive.drive_at(pt, pd, t, drv)
     for i in range(4):
-        lc[i, 5] = drv[car.D_SEAT_Z + i]
-    car.drive_at(pt, pd, t + h, drv)
+        lc[i, 5] = drv[layout.D_SEAT_Z + i]
+    drive.drive_at(pt, pd, t + h, drv)
     for i in range(4):
-        lc[i, 6] = drv[car.D_SEAT_Z + i]
-        lc[i, 0] = car.lever_stroke_of(y0, par, i)
-        lc[i, 1] = car.lever_stroke_of(y1, par, i)
+        lc[i, 6] = drv[layout.D_SEAT_Z + i]
+        lc[i, 0] = geometry.lever_stroke_of(y0, par, i)
+        lc[i, 1] = geometry.lever_stroke_of(y1, par, i)
         for q in range(3):
             acc = 0.0
             for j in range(N_STAGES):
-                acc += DENSE_H[q, j] * car.lever_stroke_of(u[j], par, i)
+                acc += DENSE_H[q, j] * geometry.lever_stroke_of(u[j], par, i)
             lc[i, 2 + q] = acc
 
 
@@ -267,7 +268,7 @@ def _lever_angle_at(kind, i, theta, t, h, lc, par, pt, pd, drv):
             lc[i, 1] + t1 * (lc[i, 2] + theta * (lc[i, 3] + theta * lc[i, 4]))
         )
         seat = t1 * lc[i, 5] + theta * lc[i, 6]
-        return car.lever_angle(stroke - seat, par[car.P_E1 + i], par[car.P_LEVER])
+        return lever_angle(stroke - seat, par[car_parameters.P_E1 + i], par[car_parameters.P_LEVER])
     cr.path_at(pt, pd, t + theta * h, drv)
     return cr.corner_lever_angle(drv[i], par, i)
 
@@ -275,7 +276,7 @@ def _lever_angle_at(kind, i, theta, t, h, lc, par, pt, pd, drv):
 @njit(cache=True, inline="always")
 def _lever_angles_now(kind, y, par, drv, out):
     if kind == CAR:
-        car.lever_angles(y, par, drv, out)
+        geometry.lever_angles(y, par, drv, out)
     else:
         for i in range(4):
             out[i] = cr.corner_lever_angle(drv[i], par, i)
@@ -284,14 +285,14 @@ def _lever_angles_now(kind, y, par, drv, out):
 @njit(cache=True, inline="always")
 def _dead_zone(kind, par, i):
     if kind == CAR:
-        return par[car.P_DZ]
+        return par[car_parameters.P_DZ]
     return par[i * cr.N_CPAR + cr.Q_DZ]
 
 
 @njit(cache=True, inline="always")
 def _dead_time(kind, par, i):
     if kind == CAR:
-        return par[car.P_TD]
+        return par[car_parameters.P_TD]
     return par[i * cr.N_CPAR + cr.Q_TD]
 
 
@@ -301,10 +302,10 @@ def _model_jacobian(kind, t, y, par, valve, drv, f0, fst, ft, work, jac, atol, r
     if kind == CORNERS:
         cr.corners_jacobian(y, par, valve, drv, jac, ft, work)  # ft as well
         return 0
-    n = car.N_DYN
-    ns = car.N_STATE
+    n = layout.N_DYN
+    ns = layout.N_STATE
     for j in range(n):
-        if frozen[j]:  # never moves: its column stays zero (solver._frozen_states)
+        if frozen[j]:  # never moves: its column stays zero (linalg._frozen_states)
             continue
         yj = y[j]
         delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
@@ -328,11 +329,11 @@ def _model_time_derivative(
     ns = model_sizes(kind)[1]
     if kind == CORNERS:
         return  # analytic, filled with the Jacobian taken at this step's start
-    seats_move = car._drive_slope(pt, pd, t + 0.5 * h, drv_slope)
+    seats_move = drive._drive_slope(pt, pd, t + 0.5 * h, drv_slope)
     if seats_move:
         delta_t = 1e-6
-        car.drive_at(pt, pd, t, drv)
-        for j in range(car.N_DRIVE):
+        drive.drive_at(pt, pd, t, drv)
+        for j in range(layout.N_DRIVE):
             drv_probe[j] = drv[j] + delta_t * drv_slope[j]
         car.rhs(t, y, par, valve, drv_probe, ft, work)
         stats[2] += 1
@@ -341,13 +342,14 @@ def _model_time_derivative(
     else:
         for r in range(ns):
             ft[r] = 0.0
-        ft[car.IVEL + 1] = drv_slope[car.D_FORCE_Y] / par[car.P_MASS]
-        ft[car.IVEL + 3] = (
-            drv_slope[car.D_MOMENT_X] - par[car.P_FORCE_HEIGHT] * drv_slope[car.D_FORCE_Y]
-        ) / par[car.P_IXX]
+        ft[layout.IVEL + 1] = drv_slope[layout.D_FORCE_Y] / par[car_parameters.P_MASS]
+        ft[layout.IVEL + 3] = (
+            drv_slope[layout.D_MOMENT_X]
+            - par[car_parameters.P_FORCE_HEIGHT] * drv_slope[layout.D_FORCE_Y]
+        ) / par[car_parameters.P_IXX]
 
 
-@njit(cache=True, fastmath=car.LINALG_MATH)
+@njit(cache=True, fastmath=linalg.LINALG_MATH)
 def _stage_state(y, u, st, out, ns):
     """Stage point y + sum_j a_ij u_j (j < st) into ``out``."""
     for r in range(ns):
@@ -358,7 +360,7 @@ def _stage_state(y, u, st, out, ns):
             out[r] += a * u[j, r]
 
 
-@njit(cache=True, fastmath=car.LINALG_MATH)
+@njit(cache=True, fastmath=linalg.LINALG_MATH)
 def _stage_rhs(fst, ft, u, st, h, out, ns):
     """Stage right side f(Y_i) + d_i h f_t + sum_j (c_ij/h) u_j into ``out``."""
     gs = STAGE_GSUM[st] * h
@@ -370,12 +372,12 @@ def _stage_rhs(fst, ft, u, st, h, out, ns):
             out[r] += c * u[j, r]
 
 
-@njit(cache=True, fastmath=car.LINALG_MATH)
+@njit(cache=True, fastmath=linalg.LINALG_MATH)
 def _solve_stage(mat, piv, jac, hg, rhs_v, u, n, ns):
     """u = (I/hg - J)^-1 rhs for the n dynamic rows (LU), the quadratures by substitution."""
     for r in range(ns):
         u[r] = rhs_v[r]
-    car._lu_solve(mat, piv, u, n)
+    linalg._lu_solve(mat, piv, u, n)
     for r in range(n, ns):
         acc = rhs_v[r]
         for c in range(n):
@@ -460,11 +462,11 @@ def _update_valves(kind, t, angles, par, logic, pending, stats, events, n_events
 
 @njit(cache=True)
 def _fail_code(flag):
-    if flag == car._RHS_STOPPER:
-        return car.FAIL_STOPPER
-    if flag == car._RHS_RUBBER:
-        return car.FAIL_RUBBER
-    return car.FAIL_COLUMN
+    if flag == status_codes._RHS_STOPPER:
+        return status_codes.FAIL_STOPPER
+    if flag == status_codes._RHS_RUBBER:
+        return status_codes.FAIL_RUBBER
+    return status_codes.FAIL_COLUMN
 
 
 # ------------------------------------------------------------------ the kernel
@@ -505,7 +507,7 @@ def _integrate(
     y : ndarray
         State at t0 (model layout), overwritten with the state at the end.
     par : ndarray
-        Flat parameters of the model (:func:`lvsim.model.solver.pack_parameters`, or
+        Flat parameters of the model (:func:`lvsim.model.car_parameters.pack_parameters`, or
         the corners' (4, N_CPAR) table flattened).
     pt, pd : ndarray
         Inputs: breakpoints [s] and values (piecewise linear, car) or the
@@ -564,7 +566,7 @@ def _integrate(
     u = np.zeros((N_STAGES, ns))
     kd = np.zeros((3, ns))
     lc = np.zeros((4, 7))
-    work = np.empty(car.N_WORK)
+    work = np.empty(layout.N_WORK)
     ft = np.zeros(ns)
     angles = np.empty(4)
     jac = np.zeros((ns, n))
@@ -572,16 +574,16 @@ def _integrate(
     piv = np.zeros(n, dtype=np.int64)
     red = np.zeros(MAX_DYN, dtype=np.int64)
     vpos = np.zeros(MAX_DYN, dtype=np.int64)
-    pos = np.zeros(car.N_POS, dtype=np.int64)
-    jrp = np.empty((MAX_DYN, car.N_POS))
+    pos = np.zeros(linalg.N_POS, dtype=np.int64)
+    jrp = np.empty((MAX_DYN, linalg.N_POS))
     wred = np.empty(MAX_DYN)
     structured = False
     m_red = 0
     n_pos = 0
     if kind == CAR:
-        frozen = car._frozen_states(par)
+        frozen = linalg._frozen_states(par)
         analytic_jacobian = False
-        m_red, n_pos = car.reduced_layout(frozen, red, vpos, pos)
+        m_red, n_pos = linalg.reduced_layout(frozen, red, vpos, pos)
     else:
         frozen = np.zeros(n, dtype=np.bool_)
         analytic_jacobian = True
@@ -619,15 +621,15 @@ def _integrate(
         return _fail_code(flag), t, i_out, events, n_events, sol, n_sol
     h_prop = h_prop_io[0]
     h_min = 1e-12 * max(1.0, abs(t_end))
-    last_fail = car.OK
+    last_fail = status_codes.OK
     n_attempts = 0
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if n_attempts >= max_steps:
             h_prop_io[0] = h_prop
-            return car.FAIL_MAXSTEPS, t, i_out, events, n_events, sol, n_sol
+            return status_codes.FAIL_MAXSTEPS, t, i_out, events, n_events, sol, n_sol
         # the step ends on the next input breakpoint, pending opening or t_end
         t_target = t_end
-        tb = car._next_breakpoint(pt, t, 1e-12)
+        tb = drive._next_breakpoint(pt, t, 1e-12)
         if tb < t_target:
             t_target = tb
         for i in range(4):
@@ -639,9 +641,9 @@ def _integrate(
             h = t_target - t
         if h < h_min:
             h_prop_io[0] = h_prop
-            if last_fail != car.OK:
+            if last_fail != status_codes.OK:
                 return last_fail, t, i_out, events, n_events, sol, n_sol
-            return car.FAIL_STEP, t, i_out, events, n_events, sol, n_sol
+            return status_codes.FAIL_STEP, t, i_out, events, n_events, sol, n_sol
         n_attempts += 1
         hg = GAMMA * h
 
@@ -659,17 +661,17 @@ def _integrate(
             jac_age = 0
             h_lu = -1.0
             structured = (
-                ok and kind == CAR and use_structure and car._has_structure(jac, pos, n_pos)
+                ok and kind == CAR and use_structure and linalg._has_structure(jac, pos, n_pos)
             )
         if ok and h != h_lu:
             if structured:
-                ok = car._factor_reduced(jac, hg, red, vpos, m_red, pos, n_pos, mat, piv, jrp)
+                ok = linalg._factor_reduced(jac, hg, red, vpos, m_red, pos, n_pos, mat, piv, jrp)
             else:
                 for r in range(n):
                     for c in range(n):
                         mat[r, c] = -jac[r, c]
                     mat[r, r] += 1.0 / hg
-                ok = car._lu_factor(mat, piv, n)
+                ok = linalg._lu_factor(mat, piv, n)
             stats[5] += 1
             h_lu = h
         if not ok:
@@ -699,7 +701,7 @@ def _integrate(
                     break
             _stage_rhs(fst, ft, u, st, h, rv, ns)
             if structured:
-                car._solve_reduced(
+                linalg._solve_reduced(
                     jac, hg, red, vpos, m_red, pos, n_pos, mat, piv, jrp, rv, u[st], wred, n, ns
                 )
             else:
@@ -718,7 +720,7 @@ def _integrate(
             if not math.isfinite(acc):
                 finite = False
         if not finite:
-            last_fail = car.FAIL_NONFINITE
+            last_fail = status_codes.FAIL_NONFINITE
             h_prop = 0.25 * h
             stats[1] += 1
             if jac_age > 0:  # one taken at this very point would come out the same
@@ -746,7 +748,7 @@ def _integrate(
             h_prop = 0.25 * h
             stats[1] += 1
             continue
-        last_fail = car.OK
+        last_fail = status_codes.OK
         stats[0] += 1
         jac_age += 1
         # ---- lever crossings inside the accepted step

@@ -2,7 +2,7 @@
 
 Each bogie is a rigid frame on four equal primary (axle-box) springs, carrying
 two wheelsets. The loads the car body puts on the frame are the reactions of
-the model's right-hand side, each at its point (:func:`lvsim.model.solver.frame_loads`):
+the model's right-hand side, each at its point (:func:`lvsim.model.car.frame_loads`):
 the air spring loads where the spring tops stand (a spring top displaced
 sideways by q carries its load at q off the seat: the P-delta moment of the
 displaced load paths), the shear forces at the spring tops, the stopper, the
@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lvsim.model import solver
+from lvsim.model import car_parameters
 from lvsim.model.params import Vehicle
 
 __all__ = [
@@ -59,7 +59,7 @@ __all__ = [
 
 WHEEL_LABELS = tuple(f"axle{a}_{side}" for a in range(1, 5) for side in ("left", "right"))
 
-# forces[..., b, :] columns (see lvsim.model.solver.frame_loads)
+# forces[..., b, :] columns (see lvsim.model.car.frame_loads)
 _V, _M, _Y, _X, _P, _MP = range(6)
 
 
@@ -70,7 +70,7 @@ def body_cg_height_above_rail(vehicle: Vehicle) -> float:
     """
     return (
         vehicle.bogie.spring_seat_height
-        + solver.reference_height(vehicle)
+        + car_parameters.reference_height(vehicle)
         + vehicle.car_body.cg_height
     )
 
@@ -96,7 +96,7 @@ def wheel_loads(
     vehicle : Vehicle
         Uses ``vehicle.bogie`` and the car body geometry.
     forces : ndarray (..., 2, 6)
-        Per bogie, the columns of :func:`lvsim.model.solver.frame_loads`: vertical
+        Per bogie, the columns of :func:`lvsim.model.car.frame_loads`: vertical
         load of the body on the frame V [N], roll moment about the axle-box
         axis of everything but the primary M [N m], lateral force Y [N],
         longitudinal force X [N], primary vertical force P [N], primary roll
@@ -168,7 +168,7 @@ def wheel_loads(
 
 def static_wheel_loads(vehicle: Vehicle) -> np.ndarray:
     """Wheel loads of the car at rest on level track, each spring carrying m g / 4 [N] (8,)."""
-    w = solver.static_corner_load(vehicle)
+    w = car_parameters.static_corner_load(vehicle)
     forces = np.zeros((2, 6))
     forces[:, _V] = 2.0 * w
     forces[:, _P] = 2.0 * w + vehicle.bogie.frame_mass * vehicle.gravity

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from lvsim.analysis import pressure_differences, rod_angles_deg, rod_indicators, window_mean
-from lvsim.model import solver
+from lvsim.model import car, car_parameters, layout
 from lvsim.model import wheel_loads as wl
 
 __all__ = ["Result", "warp_and_roll"]
@@ -50,13 +50,13 @@ class Result:
     time : ndarray (n,)
         Output times [s].
     states : ndarray (n, N_STATE)
-        Model states (layout: :mod:`lvsim.model.solver`).
+        Model states (layout: :mod:`lvsim.model.layout`).
     valve_states : ndarray (n, 4)
         Valve state during the step holding each sample: +1 inlet, 0, -1 exhaust.
     events : ndarray (k, 3)
         Valve state changes: time [s], valve index 0-3, new state.
     drive : ndarray (n, N_DRIVE)
-        Inputs at the output times (layout: ``lvsim.model.solver.D_*``): lateral
+        Inputs at the output times (layout: ``lvsim.model.layout.D_*``): lateral
         force [N], roll moment [N m], bogie seat displacements [m].
     stats : dict
         Integrator counters (steps, rejected_steps, rhs_evaluations, jacobians,
@@ -117,18 +117,18 @@ class Result:
     @cached_property
     def lateral_force(self) -> np.ndarray:
         """External lateral force at the CG [N]."""
-        return self.drive[:, solver.D_FORCE_Y]
+        return self.drive[:, layout.D_FORCE_Y]
 
     @cached_property
     def _corners(self) -> np.ndarray:
         """(n, 4, 4): body displacement, H, h1, force per spring, from the solver's own code."""
-        return solver.corner_series(self.states, self.parameters, self.drive)
+        return car.corner_series(self.states, self.parameters, self.drive)
 
     @property
     def deflated(self) -> bool:
         """True if the air springs were deflated (emergency springs carry the body)."""
         p = self.parameters
-        return bool(p[solver.P_OPTIONS] != 0.0 and p[solver.P_DEFLATED] != 0.0)
+        return bool(p[car_parameters.P_OPTIONS] != 0.0 and p[car_parameters.P_DEFLATED] != 0.0)
 
     @cached_property
     def corner_heights(self) -> np.ndarray:
@@ -140,7 +140,7 @@ class Result:
     def seat_heights(self) -> np.ndarray:
         """Vertical displacement of each spring's bogie seat [m] (n, 4): the track's
         input plus the frame's bounce and roll on its primary."""
-        return self.corner_heights - (self.spring_heights - self.parameters[solver.P_HREF])
+        return self.corner_heights - (self.spring_heights - self.parameters[car_parameters.P_HREF])
 
     @cached_property
     def spring_heights(self) -> np.ndarray:
@@ -158,7 +158,7 @@ class Result:
         p0 = self.vehicle.pneumatics.atmospheric_pressure
         if self.deflated:
             return np.full(self.air_column_heights.shape, p0)
-        return p0 * self.states[:, solver.IH01 : solver.IH01 + 4] / self.air_column_heights
+        return p0 * self.states[:, layout.IH01 : layout.IH01 + 4] / self.air_column_heights
 
     @cached_property
     def spring_pressures(self) -> np.ndarray:
@@ -175,7 +175,7 @@ class Result:
     def sub_tank_pressures(self) -> np.ndarray:
         """Gauge sub tank pressure [Pa] (n, 4)."""
         return (
-            self.states[:, solver.IPSUB : solver.IPSUB + 4]
+            self.states[:, layout.IPSUB : layout.IPSUB + 4]
             - self.vehicle.pneumatics.atmospheric_pressure
         )
 
@@ -184,7 +184,9 @@ class Result:
         """LV lever angle (H - H_ref - e)/L [deg] (n, 4); > 0: corner high (exhaust side)."""
         lever = self.vehicle.leveling_valve.lever_length
         stroke = (
-            self.spring_heights - self.parameters[solver.P_HREF] - np.asarray(self.rods_mm) * 1e-3
+            self.spring_heights
+            - self.parameters[car_parameters.P_HREF]
+            - np.asarray(self.rods_mm) * 1e-3
         )
         return np.degrees(stroke / lever)
 
@@ -192,7 +194,7 @@ class Result:
     def frame_motion(self) -> np.ndarray:
         """Bounce [m] and roll [rad] of each bogie frame on its primary (n, 2, 2);
         zero with the frames fixed."""
-        s = self.states[:, solver.IFRAME : solver.IFRAME + 4]
+        s = self.states[:, layout.IFRAME : layout.IFRAME + 4]
         return s.reshape(-1, 2, 2)
 
     @cached_property
@@ -203,16 +205,16 @@ class Result:
         spring = (
             pn.atmospheric_pressure
             * self.vehicle.air_spring.effective_area
-            * self.states[:, solver.IH01 : solver.IH01 + 4]
+            * self.states[:, layout.IH01 : layout.IH01 + 4]
             / rt
         )
-        sub = self.states[:, solver.IPSUB : solver.IPSUB + 4] * self.vehicle.sub_tank.volume / rt
+        sub = self.states[:, layout.IPSUB : layout.IPSUB + 4] * self.vehicle.sub_tank.volume / rt
         return spring + sub
 
     @cached_property
     def body_on_bogie_forces(self) -> np.ndarray:
-        """Loads on each bogie frame (n, 2, 6), :func:`lvsim.model.solver.frame_loads`."""
-        return solver.frame_loads_series(
+        """Loads on each bogie frame (n, 2, 6), :func:`lvsim.model.car.frame_loads`."""
+        return car.frame_loads_series(
             np.ascontiguousarray(self.states),
             self.parameters,
             np.ascontiguousarray(self.drive),
@@ -276,12 +278,12 @@ class Result:
         cols: dict[str, np.ndarray] = {
             "time_s": self.time,
             "lateral_force_n": self.lateral_force,
-            "x_mm": s[:, solver.IX] * 1e3,
-            "y_mm": s[:, solver.IY] * 1e3,
-            "z_mm": s[:, solver.IZ] * 1e3,
-            "roll_deg": np.degrees(s[:, solver.IROLL]),
-            "pitch_deg": np.degrees(s[:, solver.IPITCH]),
-            "yaw_deg": np.degrees(s[:, solver.IYAW]),
+            "x_mm": s[:, layout.IX] * 1e3,
+            "y_mm": s[:, layout.IY] * 1e3,
+            "z_mm": s[:, layout.IZ] * 1e3,
+            "roll_deg": np.degrees(s[:, layout.IROLL]),
+            "pitch_deg": np.degrees(s[:, layout.IPITCH]),
+            "yaw_deg": np.degrees(s[:, layout.IYAW]),
         }
         for i in range(4):
             n = i + 1
@@ -292,11 +294,11 @@ class Result:
             cols[f"lever{n}_deg"] = self.lever_angles_deg[:, i]
             cols[f"valve{n}_state"] = self.valve_states[:, i]
             cols[f"air_mass{n}_kg"] = self.air_masses[:, i]
-            cols[f"air_in{n}_kg"] = s[:, solver.IAIRIN + i]
-            cols[f"air_out{n}_kg"] = s[:, solver.IAIROUT + i]
+            cols[f"air_in{n}_kg"] = s[:, layout.IAIRIN + i]
+            cols[f"air_out{n}_kg"] = s[:, layout.IAIROUT + i]
         cols["dp1_pa"] = self.pressure_differences[:, 0]
         cols["dp2_pa"] = self.pressure_differences[:, 1]
-        cols["twist_deg"] = np.degrees(s[:, solver.ITWIST])
+        cols["twist_deg"] = np.degrees(s[:, layout.ITWIST])
         for k, label in enumerate(wl.WHEEL_LABELS):
             cols[f"wheel_load_{label}_n"] = self.wheel_loads[:, k]
         for a in range(4):
@@ -393,12 +395,12 @@ class Result:
             "variation_pa": _floats(self.variation(window)),
             "variation_warp_pa": float(warp),
             "variation_roll_pa": float(roll),
-            "max_roll_deg": float(np.degrees(np.max(np.abs(s[:, solver.IROLL])))),
-            "max_lateral_mm": float(np.max(np.abs(s[:, solver.IY])) * 1e3),
+            "max_roll_deg": float(np.degrees(np.max(np.abs(s[:, layout.IROLL])))),
+            "max_lateral_mm": float(np.max(np.abs(s[:, layout.IY])) * 1e3),
             "valve_openings": [int(c) for c in self.valve_openings()],
             "valve_open_time_s": _floats(self.valve_open_time()),
-            "air_from_main_tank_kg": float(np.sum(last[solver.IAIRIN : solver.IAIRIN + 4])),
-            "air_to_atmosphere_kg": float(np.sum(last[solver.IAIROUT : solver.IAIROUT + 4])),
+            "air_from_main_tank_kg": float(np.sum(last[layout.IAIRIN : layout.IAIRIN + 4])),
+            "air_to_atmosphere_kg": float(np.sum(last[layout.IAIROUT : layout.IAIROUT + 4])),
             "peak_force_n": float(self.scenario.force_pattern.peak_force),
             "duration_s": float(self.time[-1]),
             "end_window_s": float(window),

@@ -374,7 +374,7 @@ class LateralLoadTest:
 
         ``vehicle`` is not needed here (the scenario protocol passes it).
         """
-        from lvsim.model.solver import D_FORCE_Y, N_DRIVE
+        from lvsim.model.layout import D_FORCE_Y, N_DRIVE
 
         times, forces = self._pattern.arrays()
         table = np.zeros((times.size, N_DRIVE))
@@ -405,7 +405,7 @@ def load_at_end(scenario: Any, vehicle: Any = None) -> tuple[float | None, float
         The time after which the force stays below that threshold [s], if it
         is released within the table; None if it is never released.
     """
-    from lvsim.model.solver import D_FORCE_Y
+    from lvsim.model.layout import D_FORCE_Y
 
     times, table = scenario.drive_table(vehicle)
     times = np.asarray(times, dtype=float)

@@ -17,7 +17,7 @@ import numpy as np
 
 from lvsim import limits
 from lvsim.errors import SimulationError, SolverOptionsError
-from lvsim.model import integrator, solver
+from lvsim.model import car_parameters, integrator, layout, status_codes
 from lvsim.model.params import Vehicle
 from lvsim.model.rods import validate_rods
 from lvsim.output.results import Result
@@ -126,10 +126,10 @@ def simulate(
     options = options if options is not None else SolverOptions()
     rods = validate_rods(rods_mm)
     deflated = bool(getattr(scenario, "deflated", False))
-    par = solver.pack_parameters(
+    par = car_parameters.pack_parameters(
         vehicle, np.asarray(rods) * 1e-3, scenario.force_height, deflated=deflated
     )
-    y0 = solver.static_state(vehicle)
+    y0 = car_parameters.static_state(vehicle)
     pt, pd = scenario.drive_table(vehicle)
     duration = scenario.duration
     if not 0.0 < duration <= limits.MAX_DURATION_S:
@@ -147,9 +147,9 @@ def simulate(
     out_times = np.arange(n_out) * options.output_step
     if out_times[-1] < duration - 1e-9:
         out_times = np.append(out_times, duration)
-    atol = options.rtol * solver.tolerance_scales(vehicle)
+    atol = options.rtol * car_parameters.tolerance_scales(vehicle)
     y = y0.copy()
-    y_out = np.full((out_times.shape[0], solver.N_STATE), np.nan)
+    y_out = np.full((out_times.shape[0], layout.N_STATE), np.nan)
     valve_out = np.zeros((out_times.shape[0], 4), dtype=np.int8)
     stats = np.zeros(integrator.N_STATS, dtype=np.int64)
     status, t_stop, n_filled, events, n_events, sol, n_sol = integrator.integrate_car(
@@ -176,14 +176,14 @@ def simulate(
         np.zeros((256, 3)),
         stats,
         True,
-        np.empty((4096, 1 + solver.N_STATE + 4)),
+        np.empty((4096, 1 + layout.N_STATE + 4)),
     )
     events = events[:n_events]
     sol = sol[:n_sol]
     sol_time = sol[:, 0].copy()
-    if status != solver.OK:
+    if status != status_codes.OK:
         raise SimulationError(
-            f"simulation failed at t = {t_stop:.3f} s: {solver.STATUS_MESSAGES[int(status)]}"
+            f"simulation failed at t = {t_stop:.3f} s: {status_codes.STATUS_MESSAGES[int(status)]}"
         )
     return Result(
         vehicle=vehicle,
@@ -207,8 +207,8 @@ def simulate(
         },
         parameters=par,
         solution_time=sol_time,
-        solution_states=sol[:, 1 : 1 + solver.N_STATE].copy(),
-        solution_valves=sol[:, 1 + solver.N_STATE :].astype(np.int64),
+        solution_states=sol[:, 1 : 1 + layout.N_STATE].copy(),
+        solution_valves=sol[:, 1 + layout.N_STATE :].astype(np.int64),
         solution_drive=np.column_stack(
             [np.interp(sol_time, pt, pd[:, j]) for j in range(pd.shape[1])]
         ),

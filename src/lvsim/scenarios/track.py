@@ -64,7 +64,7 @@ from typing import Any
 import numpy as np
 
 from lvsim.limits import MAX_DURATION_S, plain
-from lvsim.model import solver
+from lvsim.model import layout
 from lvsim.model.params import Vehicle
 from lvsim.model.wheel_loads import body_cg_height_above_rail
 from lvsim.scenarios.lateral_test import ForcePattern, ScenarioError
@@ -537,22 +537,22 @@ def _bogie_drive(vehicle: Vehicle, t: np.ndarray, kin: dict[str, np.ndarray]) ->
     b = cb.spring_half_spacing
     h_c = body_cg_height_above_rail(vehicle)
     h_stop = h_c - ls.depth_below_cg
-    table = np.zeros((t.size, solver.N_DRIVE))
+    table = np.zeros((t.size, layout.N_DRIVE))
     alpha = kin["frame_roll_acc"]
-    table[:, solver.D_FORCE_Y] = cb.mass * (kin["unbalanced"] + h_c * alpha)
-    table[:, solver.D_MOMENT_X] = -cb.roll_inertia * alpha
-    table[:, solver.D_MOMENT_Z] = -cb.yaw_inertia * kin["chord_yaw_acc"]
+    table[:, layout.D_FORCE_Y] = cb.mass * (kin["unbalanced"] + h_c * alpha)
+    table[:, layout.D_MOMENT_X] = -cb.roll_inertia * alpha
+    table[:, layout.D_MOMENT_Z] = -cb.yaw_inertia * kin["chord_yaw_acc"]
     for i in range(4):
         bogie = i // 2
         y_i = b if i % 2 == 0 else -b
         delta = kin["bogie_roll"][:, bogie]
-        table[:, solver.D_SEAT_Z + i] = y_i * delta
-        table[:, solver.D_SEAT_Y + i] = -bg.spring_seat_height * delta
-        table[:, solver.D_SEAT_X + i] = -y_i * kin["bogie_yaw"][:, bogie]
+        table[:, layout.D_SEAT_Z + i] = y_i * delta
+        table[:, layout.D_SEAT_Y + i] = -bg.spring_seat_height * delta
+        table[:, layout.D_SEAT_X + i] = -y_i * kin["bogie_yaw"][:, bogie]
     for bogie in range(2):
-        table[:, solver.D_STOPPER_Y + bogie] = -h_stop * kin["bogie_roll"][:, bogie]
+        table[:, layout.D_STOPPER_Y + bogie] = -h_stop * kin["bogie_roll"][:, bogie]
         # the lateral field on the bogie's masses in its own plane (frame roll equation)
-        table[:, solver.D_FRAME_ACC_Y + bogie] = kin["bogie_lateral"][:, bogie]
+        table[:, layout.D_FRAME_ACC_Y + bogie] = kin["bogie_lateral"][:, bogie]
     return table
 
 

@@ -1,0 +1,554 @@
+"""The car's right-hand side :func:`rhs` and the loads it puts on the bogie frames.
+
+Integration is :func:`lvsim.model.integrator.integrate` (model ``CAR``), the one
+integrator of lvsim (Rodas5P with event-exact valve logic). This module gives
+it the car's right-hand side :func:`rhs`; the state layout is
+:mod:`lvsim.model.layout`, the parameters :mod:`lvsim.model.car_parameters`, the
+inputs :mod:`lvsim.model.drive` and the structured linear algebra of the stage
+equations :mod:`lvsim.model.linalg`. :func:`frame_loads` and the series
+functions evaluate the same forces at the output rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from lvsim.model.car_parameters import (
+    P_A,
+    P_A1,
+    P_A2,
+    P_AEX,
+    P_AIN,
+    P_ARB_K,
+    P_AREA,
+    P_ASHEAR,
+    P_ASUB,
+    P_BP,
+    P_C,
+    P_CP,
+    P_DEFL_H1,
+    P_DEFL_LOAD,
+    P_DEFLATED,
+    P_DPV_AREA,
+    P_DPV_DP,
+    P_DZ,
+    P_E1,
+    P_EMERG_K,
+    P_FORCE_HEIGHT,
+    P_FRAME_INERTIA,
+    P_FRAME_MASS,
+    P_FRAMES,
+    P_G,
+    P_GAP,
+    P_H02,
+    P_HA,
+    P_HC,
+    P_HF,
+    P_HG,
+    P_HREF,
+    P_HST,
+    P_IXX,
+    P_IYY,
+    P_IZZ,
+    P_K,
+    P_K0,
+    P_KAPPA,
+    P_KP,
+    P_LD_C,
+    P_LD_H,
+    P_LD_K,
+    P_LEVER,
+    P_LINBAND,
+    P_MASS,
+    P_OPTIONS,
+    P_P0,
+    P_PMT,
+    P_PROP_SPAN,
+    P_R,
+    P_RLAM,
+    P_STATIC_LOAD,
+    P_T0,
+    P_TORS_C,
+    P_TORS_I,
+    P_TORS_K,
+    P_VSUB,
+)
+from lvsim.model.geometry import (
+    _add_force_moment,
+    _axis_lateral,
+    _roll_moment,
+    bogie_roll,
+    corner_height_change,
+    corner_x,
+    corner_y,
+    frame_roll,
+    seat_lateral,
+    spring_height,
+    stopper_base_lateral,
+    twist_weight,
+)
+from lvsim.model.layout import (
+    D_FORCE_Y,
+    D_FRAME_ACC_Y,
+    D_MOMENT_X,
+    D_MOMENT_Z,
+    D_SEAT_X,
+    IAIRIN,
+    IAIROUT,
+    IDAMP,
+    IFRAME,
+    IFRAME_RATE,
+    IH01,
+    IH2,
+    IPITCH,
+    IPSUB,
+    IROLL,
+    ITWIST,
+    ITWIST_RATE,
+    IVEL,
+    IX,
+    IY,
+    IYAW,
+    N_STATE,
+    N_WORK,
+    W_FRAME,
+)
+from lvsim.model.physics.air_spring import air_column_rates, air_spring_force, rubber_height_rate
+from lvsim.model.physics.body import shear_spring_force, stopper_force_checked
+from lvsim.model.physics.bogie_frame import primary_bounce_force, primary_roll_moment
+from lvsim.model.physics.leveling_valve import lever_angle
+from lvsim.model.physics.pneumatics import (
+    leveling_valve_mass_flow,
+    orifice_mass_flow,
+    pipe_orifice_mass_flow,
+)
+from lvsim.model.status_codes import _RHS_COLUMN, _RHS_OK, _RHS_RUBBER, _RHS_STOPPER
+
+
+@njit(cache=True)
+def spring_force(y: np.ndarray, par: np.ndarray, i: int, h1: float, deflated: bool) -> float:
+    """Vertical force of spring i on the body [N] at air column height h1 [m].
+
+    The air's A0 P0 (h01/h1 - 1) (seed Eq. 1), or, deflated, the emergency
+    spring's W + k_e (h1_defl - h1).
+    """
+    if deflated:
+        return par[P_DEFL_LOAD] + par[P_EMERG_K] * (par[P_DEFL_H1] - h1)
+    return air_spring_force(y[IH01 + i], h1, par[P_AREA], par[P_P0])
+
+
+@njit(cache=True)
+def _proportional_opening(angle: float, state: int, dead_zone: float, span: float) -> float:
+    """Opening fraction of a proportional LV, 0..1 [-].
+
+    The valve opens linearly with the lever angle beyond the dead-zone edge on its
+    side (inlet below, exhaust above) and is fully open ``span`` beyond it:
+    f = clip((|lambda| - lambda_dz) / span, 0, 1).
+    """
+    excess = (-angle if state > 0 else angle) - dead_zone
+    if excess <= 0.0:
+        return 0.0
+    if excess >= span:
+        return 1.0
+    return excess / span
+
+
+@njit(cache=True)
+def _spring_pressure(y, par, drive, i):
+    """Absolute pressure of air spring i, P0 h01 / h1 [Pa] (h1 from the current pose)."""
+    return par[P_P0] * y[IH01 + i] / (spring_height(y, par, drive, i) - y[IH2 + i])
+
+
+@njit(cache=True)
+def rhs(
+    t: float,
+    y: np.ndarray,
+    par: np.ndarray,
+    valve: np.ndarray,
+    drive: np.ndarray,
+    dydt: np.ndarray,
+    work: np.ndarray,
+) -> int:
+    """Right-hand side dy/dt of the full model (MODEL.md sections 1-5, 11 and 12).
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (the model depends on time only through ``drive``).
+    y : ndarray (N_STATE,)
+        State, layout in this module's docstring.
+    par : ndarray (N_PAR,)
+        Flat parameters (see :func:`lvsim.model.car_parameters.pack_parameters`).
+    valve : ndarray (4,) of int
+        Valve states s_i: +1 inlet, 0 closed, -1 exhaust.
+    drive : ndarray (N_DRIVE,)
+        Inputs at time t (layout: the ``D_*`` constants): external lateral
+        force (+y, to the left) [N], roll and yaw moments [N m], seat
+        displacements of the bogies [m], lateral field on the bogies [m/s^2].
+    dydt : ndarray (N_STATE,)
+        Output.
+    work : ndarray (N_WORK,)
+        Scratch: the body force and moment sums, and per bogie the loads the
+        body puts on its frame (read by :func:`frame_loads`).
+
+    Returns
+    -------
+    int
+        0 if the state is admissible, 1 if a stopper reached its tan singularity,
+        2 if an air column height is not positive, 3 if a laminated rubber
+        height is not positive.
+
+    Notes
+    -----
+    The optional parts (MODEL.md section 11) are all behind one flag,
+    ``par[P_OPTIONS]``; with it 0 the model is the seed's and the extra states
+    (twist, damper elongations) stay at rest.
+
+    - Car body torsion: the body ends at bogie 1 and 2 roll by phi + tau/2 and
+      phi - tau/2; every force acting at an end enters the twist equation
+      I_t tau'' = (M_x,1 - M_x,2)/2 - k_t tau - c_t tau' with I_t = Ixx/4 (two
+      rigid halves).
+    - Anti-roll bar: M_x = -k_arb (phi_end - phi_bogie) on the body, with the
+      bogie roll phi_bogie = (z_seat,L - z_seat,R)/(2 b) + phi_f.
+    - Lateral damper (Maxwell): F = k_s (d - u) with d the body-bogie lateral
+      displacement at the damper line and c u' = k_s (d - u).
+    - Differential pressure valve: for |p_L - p_R| > dP_set nozzle flow (Eq. 2)
+      from the higher spring p_hi to an effective downstream p_lo + dP_set.
+    - Proportional LV: the LV flow times :func:`_proportional_opening`.
+    - Deflated air springs: F = W + k_e (h1_ref - h1) (emergency spring in
+      series with the laminated rubber); no air flows.
+
+    Bogie frames (MODEL.md section 12, ``par[P_FRAMES]``): each frame b bounces
+    and rolls on its primary about the axle-box axis (height h_a),
+
+        m_f z_f'' = -(F_L + F_R - 2 W) - 4 (k_p z_f + c_p z_f'),
+        I_fa phi_f'' = M_b + m_f g (h_f - h_a) phi_f - m_f a_y (h_f - h_a)
+                       - 4 b_p^2 (k_p phi_f + c_p phi_f'),
+
+    M_b the roll moment about that axis of the forces the body puts on the
+    frame, each at its point: the air spring loads where the spring tops
+    stand (the P-delta of the displaced load paths), the shear forces at the
+    spring tops, the stopper and damper forces at their heights, the anti-roll
+    bar. The frame carries the seats, the stopper and damper bases and the LV
+    rods, so its z_f + y_i phi_f enters every spring height and lever angle.
+    """
+    if work.shape[0] < N_WORK or dydt.shape[0] < N_STATE or y.shape[0] < N_STATE:
+        raise ValueError("rhs: y and dydt need N_STATE entries, work N_WORK")
+    phi = y[IROLL]
+    theta = y[IPITCH]
+    psi = y[IYAW]
+    tau = y[ITWIST]  # stays 0 for a rigid car body
+    mass = par[P_MASS]
+    area = par[P_AREA]
+    p0 = par[P_P0]
+    temp = par[P_T0]
+    gas = par[P_R]
+    kappa = par[P_KAPPA]
+    band = par[P_LINBAND]
+    hg = par[P_HG]
+    h_top = par[P_HC] - hg - par[P_HA]  # spring tops above the frame roll axis
+    options = par[P_OPTIONS] != 0.0
+    deflated = options and par[P_DEFLATED] != 0.0
+    torsion = options and par[P_TORS_K] > 0.0
+    proportional = options and par[P_PROP_SPAN] > 0.0
+    m_twist = 0.0
+    for k in range(N_WORK):
+        work[k] = 0.0
+    axis_1 = _axis_lateral(par, drive, 0)
+    axis_2 = _axis_lateral(par, drive, 1)
+    for i in range(4):
+        b = i // 2
+        wf = W_FRAME + 4 * b
+        axis_y = axis_1 if b == 0 else axis_2
+        xi = corner_x(par, i)
+        yi = corner_y(par, i)
+        phi_i = phi + twist_weight(i) * tau  # roll of the body end holding spring i
+        height = spring_height(y, par, drive, i)
+        h2 = y[IH2 + i]
+        if h2 <= 0.0:
+            return _RHS_RUBBER
+        h1 = height - h2
+        if h1 <= 0.0:
+            return _RHS_COLUMN
+        h01 = y[IH01 + i]
+        dydt[IAIRIN + i] = 0.0
+        dydt[IAIROUT + i] = 0.0
+        f_vert = spring_force(y, par, i, h1, deflated)
+        dydt[IH2 + i] = rubber_height_rate(h2, f_vert, par[P_K], par[P_C], par[P_H02])
+        if deflated:
+            dydt[IH01 + i] = 0.0
+            dydt[IPSUB + i] = 0.0
+        else:
+            p_spring = p0 * h01 / h1
+            m_sub = pipe_orifice_mass_flow(
+                y[IPSUB + i], p_spring, par[P_ASUB], par[P_RLAM], temp, gas, kappa, band
+            )
+            m_lv = leveling_valve_mass_flow(
+                valve[i], p_spring, par[P_PMT], p0, par[P_AIN], par[P_AEX], temp, gas, kappa, band
+            )
+            if proportional and valve[i] != 0:
+                angle = lever_angle(height - par[P_HREF], par[P_E1 + i], par[P_LEVER])
+                m_lv *= _proportional_opening(angle, valve[i], par[P_DZ], par[P_PROP_SPAN])
+            if m_lv > 0.0:
+                dydt[IAIRIN + i] = m_lv
+            elif m_lv < 0.0:
+                dydt[IAIROUT + i] = -m_lv
+            dydt[IH01 + i], dydt[IPSUB + i] = air_column_rates(
+                m_lv, m_sub, area, p0, temp, gas, par[P_VSUB]
+            )
+        # shear deformation of the spring top relative to its bogie seat
+        top_y = y[IY] + psi * xi + phi_i * hg  # lateral displacement of the spring top
+        qx = y[IX] - theta * hg - psi * yi - drive[D_SEAT_X + i]
+        qy = top_y - seat_lateral(y, par, drive, i)
+        fx, fy = shear_spring_force(qx, qy, par[P_K0], par[P_ASHEAR])
+        _add_force_moment(xi, yi, -hg, fx, fy, f_vert, phi_i, theta, psi, work)
+        if torsion:
+            m_twist += twist_weight(i) * _roll_moment(yi, -hg, fy, f_vert, phi_i)
+        # reactions on the frame: the load where the spring top stands (P-delta)
+        work[wf] += f_vert
+        work[wf + 1] += -(yi + top_y - axis_y) * f_vert + h_top * fy
+        work[wf + 2] -= fy
+        work[wf + 3] -= fx
+    # lateral stoppers at the bogie centres
+    hst = par[P_HST]
+    for b in range(2):
+        xb = par[P_A] if b == 0 else -par[P_A]
+        phi_b = phi + twist_weight(2 * b) * tau
+        d = y[IY] + psi * xb + phi_b * hst - stopper_base_lateral(y, par, drive, b)
+        fst, ok = stopper_force_checked(d, par[P_A1], par[P_A2], par[P_GAP])
+        if not ok:
+            return _RHS_STOPPER
+        if fst != 0.0:
+            _add_force_moment(xb, 0.0, -hst, 0.0, fst, 0.0, phi_b, theta, psi, work)
+            if torsion:
+                m_twist += twist_weight(2 * b) * _roll_moment(0.0, -hst, fst, 0.0, phi_b)
+            wf = W_FRAME + 4 * b
+            work[wf + 1] += (par[P_HC] - hst - par[P_HA]) * fst
+            work[wf + 2] -= fst
+    if options:
+        m_twist = _optional_parts(y, par, drive, dydt, work, m_twist, deflated)
+        if torsion:
+            dydt[ITWIST] = y[ITWIST_RATE]
+            dydt[ITWIST_RATE] = (
+                m_twist - par[P_TORS_K] * tau - par[P_TORS_C] * y[ITWIST_RATE]
+            ) / par[P_TORS_I]
+        else:
+            dydt[ITWIST] = 0.0
+            dydt[ITWIST_RATE] = 0.0
+    else:
+        dydt[ITWIST] = 0.0
+        dydt[ITWIST_RATE] = 0.0
+        dydt[IDAMP] = 0.0
+        dydt[IDAMP + 1] = 0.0
+    # the frames' own weight and lateral field, about their roll axes
+    arm_f = par[P_HF] - par[P_HA]
+    for b in range(2):
+        wf = W_FRAME + 4 * b
+        work[wf + 1] += (
+            par[P_FRAME_MASS] * arm_f * (par[P_G] * frame_roll(y, b) - drive[D_FRAME_ACC_Y + b])
+        )
+    _frame_rates(y, par, dydt, work)
+    # external lateral force (at the CG, optionally raised), roll and yaw moments, gravity
+    _add_force_moment(
+        0.0, 0.0, par[P_FORCE_HEIGHT], 0.0, drive[D_FORCE_Y], 0.0, phi, theta, psi, work
+    )
+    work[3] += drive[D_MOMENT_X]
+    work[5] += drive[D_MOMENT_Z]
+    work[2] -= mass * par[P_G]
+    for k in range(6):
+        dydt[k] = y[IVEL + k]
+    dydt[IVEL + 0] = work[0] / mass
+    dydt[IVEL + 1] = work[1] / mass
+    dydt[IVEL + 2] = work[2] / mass
+    dydt[IVEL + 3] = work[3] / par[P_IXX]
+    dydt[IVEL + 4] = work[4] / par[P_IYY]
+    dydt[IVEL + 5] = work[5] / par[P_IZZ]
+    return _RHS_OK
+
+
+@njit(cache=True)
+def _frame_rates(y, par, dydt, work):
+    """Rates of the frame states from the loads in ``work`` (zero with the frames fixed)."""
+    if par[P_FRAMES] == 0.0:
+        for k in range(4):
+            dydt[IFRAME + k] = 0.0
+            dydt[IFRAME_RATE + k] = 0.0
+        return
+    for b in range(2):
+        wf = W_FRAME + 4 * b
+        zb = IFRAME + 2 * b
+        vb = IFRAME_RATE + 2 * b
+        dydt[zb] = y[vb]
+        dydt[zb + 1] = y[vb + 1]
+        bounce = primary_bounce_force(y[zb], y[vb], par[P_KP], par[P_CP])
+        roll = primary_roll_moment(y[zb + 1], y[vb + 1], par[P_KP], par[P_CP], par[P_BP])
+        dydt[vb] = (bounce - (work[wf] - 2.0 * par[P_STATIC_LOAD])) / par[P_FRAME_MASS]
+        dydt[vb + 1] = (roll + work[wf + 1]) / par[P_FRAME_INERTIA]
+
+
+@njit(cache=True)
+def _optional_parts(y, par, drive, dydt, work, m_twist, deflated):
+    """Anti-roll bars, lateral dampers and differential pressure valves (see :func:`rhs`).
+
+    Adds their forces to ``work`` (the body's sums and the frame loads) and
+    their air flows to ``dydt``, sets the damper rates, and returns the twist
+    moment ``m_twist`` with their share added.
+    """
+    phi = y[IROLL]
+    theta = y[IPITCH]
+    psi = y[IYAW]
+    tau = y[ITWIST]
+    hst = par[P_HST]
+    for b in range(2):
+        xb = par[P_A] if b == 0 else -par[P_A]
+        wf = W_FRAME + 4 * b
+        w_b = twist_weight(2 * b)
+        phi_b = phi + w_b * tau
+        seat_roll = bogie_roll(y, par, drive, b)
+        if par[P_ARB_K] > 0.0:
+            m_arb = -par[P_ARB_K] * (phi_b - seat_roll)
+            work[3] += m_arb
+            work[wf + 1] -= m_arb
+            m_twist += w_b * m_arb
+        if par[P_LD_C] > 0.0:
+            hd = par[P_LD_H]
+            # the bogie end of the damper: stopper base moved along the bogie's roll
+            base = stopper_base_lateral(y, par, drive, b) + (hd - hst) * seat_roll
+            stretch = y[IY] + psi * xb + phi_b * hd - base - y[IDAMP + b]
+            f_bush = par[P_LD_K] * stretch
+            dydt[IDAMP + b] = f_bush / par[P_LD_C]
+            _add_force_moment(xb, 0.0, -hd, 0.0, -f_bush, 0.0, phi_b, theta, psi, work)
+            m_twist += w_b * _roll_moment(0.0, -hd, -f_bush, 0.0, phi_b)
+            work[wf + 1] -= (par[P_HC] - hd - par[P_HA]) * f_bush
+            work[wf + 2] += f_bush
+        else:
+            dydt[IDAMP + b] = 0.0
+    if par[P_DPV_AREA] > 0.0 and not deflated:
+        rt_over_a0p0 = par[P_R] * par[P_T0] / (par[P_AREA] * par[P_P0])
+        setting = par[P_DPV_DP]
+        for b in range(2):
+            left = 2 * b
+            right = left + 1
+            p_left = _spring_pressure(y, par, drive, left)
+            p_right = _spring_pressure(y, par, drive, right)
+            flow = 0.0  # left -> right [kg/s]
+            if p_left - p_right > setting:
+                flow = orifice_mass_flow(
+                    p_left,
+                    p_right + setting,
+                    par[P_DPV_AREA],
+                    par[P_T0],
+                    par[P_R],
+                    par[P_KAPPA],
+                    par[P_LINBAND],
+                )
+            elif p_right - p_left > setting:
+                flow = -orifice_mass_flow(
+                    p_right,
+                    p_left + setting,
+                    par[P_DPV_AREA],
+                    par[P_T0],
+                    par[P_R],
+                    par[P_KAPPA],
+                    par[P_LINBAND],
+                )
+            dydt[IH01 + left] -= rt_over_a0p0 * flow
+            dydt[IH01 + right] += rt_over_a0p0 * flow
+    return m_twist
+
+
+@njit(cache=True)
+def frame_loads(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarray) -> None:
+    """Loads on each bogie frame, from the same forces as :func:`rhs`, into ``out`` (2, 6).
+
+    One row per bogie, in the track-plane frame of the body (y left, z up):
+
+    0  V, vertical load of the body on the frame, F_L + F_R (downward) [N]
+    1  M, roll moment about the frame's axle-box axis of everything but the
+       primary: the body's loads at their points (air spring loads where the
+       spring tops stand, shear at the tops, stopper, damper, anti-roll bar)
+       and the frame's own weight and lateral field [N m]
+    2  Y, lateral force the frame passes to its wheelsets, less the field on its
+       own mass: the body's (shear, stopper, damper) plus, with the frames on
+       their primary, the frame's lateral inertia m_f (h_f - h_a) phi_f'' [N]
+    3  X, longitudinal force of the body on the frame at the spring tops [N]
+    4  P, vertical force of the four axle-box springs on the frame, preload
+       included: 2 W + m_f g - 4 (k_p z_f + c_p z_f') with the frames on their
+       primary, V + m_f g (quasi-static) with the frames fixed [N]
+    5  M_p, roll moment of the axle-box springs on the frame:
+       -4 b_p^2 (k_p phi_f + c_p phi_f') on the primary, -M (quasi-static)
+       with the frames fixed [N m]
+    """
+    _frame_loads_into(
+        y, par, drive, out, np.empty(N_STATE), np.empty(N_WORK), np.zeros(4, dtype=np.int64)
+    )
+
+
+@njit(cache=True)
+def _frame_loads_into(y, par, drive, out, dydt, work, valve) -> None:
+    """:func:`frame_loads` with caller-supplied scratch (no allocation per sample)."""
+    rhs(0.0, y, par, valve, drive, dydt, work)  # the forces do not depend on the valves
+    frame_weight = par[P_FRAME_MASS] * par[P_G]
+    for b in range(2):
+        wf = W_FRAME + 4 * b
+        out[b, 0] = work[wf]
+        out[b, 1] = work[wf + 1]
+        out[b, 2] = work[wf + 2]
+        out[b, 3] = work[wf + 3]
+        if par[P_FRAMES] != 0.0:
+            zb = IFRAME + 2 * b
+            vb = IFRAME_RATE + 2 * b
+            # the frame's CG (h_f - h_a above its roll axis) accelerates sideways by
+            # -(h_f - h_a) phi_f'': the wheelsets push it with that inertia force too
+            out[b, 2] += par[P_FRAME_MASS] * (par[P_HF] - par[P_HA]) * dydt[vb + 1]
+            out[b, 4] = (
+                2.0 * par[P_STATIC_LOAD]
+                + frame_weight
+                + primary_bounce_force(y[zb], y[vb], par[P_KP], par[P_CP])
+            )
+            out[b, 5] = primary_roll_moment(y[zb + 1], y[vb + 1], par[P_KP], par[P_CP], par[P_BP])
+        else:
+            out[b, 4] = work[wf] + frame_weight
+            out[b, 5] = -work[wf + 1]
+
+
+@njit(cache=True)
+def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
+    """Per-spring channels exactly as :func:`rhs` computes them, at every row.
+
+    Returns (n, 4, 4): body displacement at the spring (incl. the body twist)
+    [m], total spring height H [m], air column height h1 [m] and vertical
+    spring force [N] (the emergency spring's when deflated).
+    """
+    n = states.shape[0]
+    out = np.empty((n, 4, 4))
+    deflated = par[P_OPTIONS] != 0.0 and par[P_DEFLATED] != 0.0
+    for k in range(n):
+        y = states[k]
+        for i in range(4):
+            height = spring_height(y, par, drives[k], i)
+            h1 = height - y[IH2 + i]
+            out[k, i, 0] = corner_height_change(y, par, i)
+            out[k, i, 1] = height
+            out[k, i, 2] = h1
+            out[k, i, 3] = spring_force(y, par, i, h1, deflated)
+    return out
+
+
+@njit(cache=True)
+def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
+    """:func:`frame_loads` at every row of ``states`` (n, N_STATE) and ``drives``
+    (n, N_DRIVE); returns (n, 2, 6)."""
+    n = states.shape[0]
+    out = np.empty((n, 2, 6))
+    row = np.empty((2, 6))
+    dydt = np.empty(N_STATE)
+    work = np.empty(N_WORK)
+    valve = np.zeros(4, dtype=np.int64)
+    for k in range(n):
+        _frame_loads_into(states[k], par, drives[k], row, dydt, work, valve)
+        for b in range(2):
+            for c in range(6):
+                out[k, b, c] = row[b, c]
+    return out

@@ -1,0 +1,247 @@
+"""Linear algebra of the integrator's stage equations for the car.
+
+A dense LU with partial pivoting, and the structured solve: the stage
+equations are solved through the bogie blocks and a Schur complement on the
+body positions (see :func:`_has_structure`), or by the dense LU where that
+structure does not hold; :func:`_frozen_states` lists the states whose rate is
+identically zero for given parameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from lvsim.model.car_parameters import P_DEFLATED, P_FRAMES, P_LD_C, P_OPTIONS, P_TORS_K
+from lvsim.model.layout import (
+    IDAMP,
+    IFRAME,
+    IFRAME_RATE,
+    IH01,
+    IPITCH,
+    IPSUB,
+    IROLL,
+    ITWIST,
+    ITWIST_RATE,
+    IVEL,
+    IX,
+    IY,
+    IYAW,
+    IZ,
+    N_DYN,
+)
+
+# ------------------------------------------------------------------ linear algebra
+# The linear algebra may reorder sums (vectorised reductions): LINALG_MATH
+# allows reassociation and fused multiply-adds only, never assumptions about
+# NaN or infinity, so a non-finite stage still reaches the integrator's check.
+LINALG_MATH = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=LINALG_MATH)
+def _lu_factor(a: np.ndarray, piv: np.ndarray, n: int) -> bool:
+    """In-place LU with partial pivoting of a[:n, :n]; False if singular."""
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            v = abs(a[i, k])
+            if v > big:
+                big = v
+                p = i
+        if big == 0.0:
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            lik = a[i, k]
+            if lik != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= lik * a[k, j]
+    return True
+
+
+@njit(cache=True, fastmath=LINALG_MATH)
+def _lu_solve(a: np.ndarray, piv: np.ndarray, b: np.ndarray, n: int) -> None:
+    """Solve in place with the factors of :func:`_lu_factor`."""
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= a[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * b[j]
+        b[i] = s / a[i, i]
+
+
+# ------------------------------------------------------------ structured stage matrix
+# M = I/(h gamma) - J has, for this model, position rows that are exact
+# kinematics: dp/dt = v for the six body coordinates, the body twist and the
+# frames' bounce and roll (J_pp = 0, J_pv = I, nothing else). The stage
+# equation of a position, u_p/hg - u_v = r_p, gives u_p = hg (r_p + u_v), and
+# putting that into the other rows leaves a system on the velocities and the
+# remaining states R (pneumatics, dampers) alone:
+#   (I/hg - J_RR - hg J_RP E_PR) u_R = r_R + hg J_RP r_P,
+# E_PR picking each position's velocity: the reduced matrix has m = 24 rows
+# for the car as built (34 active states) and 18 for the seed's (24). It is
+# factorised densely; a frozen state (linalg._frozen_states) has a zero row
+# and column, u = hg r. The structure is checked on every new Jacobian; where
+# it does not hold the full dense LU is used.
+POS_STATES = np.array(
+    [IX, IY, IZ, IROLL, IPITCH, IYAW, ITWIST, IFRAME, IFRAME + 1, IFRAME + 2, IFRAME + 3]
+)
+VEL_STATES = np.array(
+    [
+        IVEL,
+        IVEL + 1,
+        IVEL + 2,
+        IVEL + 3,
+        IVEL + 4,
+        IVEL + 5,
+        ITWIST_RATE,
+        IFRAME_RATE,
+        IFRAME_RATE + 1,
+        IFRAME_RATE + 2,
+        IFRAME_RATE + 3,
+    ]
+)
+N_POS = 11
+
+
+@njit(cache=True)
+def reduced_layout(frozen: np.ndarray, red: np.ndarray, vpos: np.ndarray, pos: np.ndarray):
+    """Index lists of the reduced stage system for the states not ``frozen``.
+
+    Parameters
+    ----------
+    frozen : ndarray (N_DYN,) of bool
+    red : ndarray (N_DYN,) of int
+        Out: the reduced states R (velocities and the others), first m entries.
+    vpos : ndarray (N_DYN,) of int
+        Out: for reduced entry a, the position whose rate it is (-1 if none).
+    pos : ndarray (N_POS,) of int
+        Out: the eliminated positions, first n_p entries.
+
+    Returns
+    -------
+    (m, n_p) : (int, int)
+    """
+    is_pos = np.zeros(N_DYN, dtype=np.bool_)
+    n_p = 0
+    for k in range(N_POS):
+        if not frozen[POS_STATES[k]]:
+            is_pos[POS_STATES[k]] = True
+            pos[n_p] = POS_STATES[k]
+            n_p += 1
+    m = 0
+    for r in range(N_DYN):
+        if frozen[r] or is_pos[r]:
+            continue
+        red[m] = r
+        vpos[m] = -1
+        for k in range(N_POS):
+            if VEL_STATES[k] == r and is_pos[POS_STATES[k]]:
+                vpos[m] = POS_STATES[k]
+        m += 1
+    return m, n_p
+
+
+@njit(cache=True)
+def _has_structure(jac: np.ndarray, pos: np.ndarray, n_p: int) -> bool:
+    """True if every eliminated position row of J is dp/dt = v (the reduced solve's premise)."""
+    for q in range(n_p):
+        p = pos[q]
+        for k in range(N_POS):
+            if POS_STATES[k] == p:
+                v = VEL_STATES[k]
+        for c in range(N_DYN):
+            val = jac[p, c]
+            if c == v:
+                if abs(val - 1.0) > 1e-6:
+                    return False
+            elif val != 0.0:
+                return False
+    return True
+
+
+@njit(cache=True, fastmath=LINALG_MATH)
+def _factor_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp) -> bool:
+    """Factorise the reduced stage matrix (see above) into ``mat``/``piv``; J_RP hg into ``jrp``."""
+    inv = 1.0 / hg
+    for a in range(m):
+        ra = red[a]
+        for q in range(n_p):
+            jrp[a, q] = hg * jac[ra, pos[q]]
+        for b in range(m):
+            val = -jac[ra, red[b]]
+            pb = vpos[b]
+            if pb >= 0:
+                val -= hg * jac[ra, pb]
+            mat[a, b] = val
+        mat[a, a] += inv
+    return _lu_factor(mat, piv, m)
+
+
+@njit(cache=True, fastmath=LINALG_MATH)
+def _solve_reduced(jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, rhs_in, u, w, n, ns) -> None:
+    """u = (I/hg - J)^-1 rhs with the factors of :func:`_factor_reduced`."""
+    for r in range(n):
+        u[r] = hg * rhs_in[r]  # frozen states (zero rows and columns); the rest is overwritten
+    for a in range(m):
+        acc = rhs_in[red[a]]
+        for q in range(n_p):
+            acc += jrp[a, q] * rhs_in[pos[q]]
+        w[a] = acc
+    _lu_solve(mat, piv, w, m)
+    for a in range(m):
+        u[red[a]] = w[a]
+        if vpos[a] >= 0:
+            u[vpos[a]] = hg * (rhs_in[vpos[a]] + w[a])
+    for r in range(n, ns):
+        acc = rhs_in[r]
+        for c in range(n):
+            acc += jac[r, c] * u[c]
+        u[r] = hg * acc
+
+
+@njit(cache=True)
+def _frozen_states(par: np.ndarray) -> np.ndarray:
+    """Dynamic states whose rate is identically zero for these parameters (N_DYN,) bool.
+
+    The frames when fixed, the body twist of a rigid body, the damper
+    elongations without dampers, the air of deflated springs. Such a state
+    keeps its initial value, so its Jacobian column only ever multiplies a
+    zero stage increment: the integrator leaves it zero instead of spending a
+    right-hand side on it.
+    """
+    frozen = np.zeros(N_DYN, dtype=np.bool_)
+    options = par[P_OPTIONS] != 0.0
+    if par[P_FRAMES] == 0.0:
+        for k in range(4):
+            frozen[IFRAME + k] = True
+            frozen[IFRAME_RATE + k] = True
+    if not (options and par[P_TORS_K] > 0.0):
+        frozen[ITWIST] = True
+        frozen[ITWIST_RATE] = True
+    if not (options and par[P_LD_C] > 0.0):
+        frozen[IDAMP] = True
+        frozen[IDAMP + 1] = True
+    if options and par[P_DEFLATED] != 0.0:
+        for i in range(4):
+            frozen[IH01 + i] = True
+            frozen[IPSUB + i] = True
+    return frozen
