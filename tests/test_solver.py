@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim.model import car, car_parameters, integrator, layout, linalg
+from lvsim.model import car, car_parameters, layout, linalg, rodas5p
 
 
 def _jacobian(vehicle, valve, y):
@@ -61,7 +61,7 @@ def test_reduced_solve_equals_dense_lu(name, hg):
         linalg._solve_reduced(
             jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, rhs_v, u_r, np.empty(n), n, ns
         )
-        integrator._solve_stage(dense, dpiv, jac, hg, rhs_v, u_d, n, ns)
+        rodas5p._solve_stage(dense, dpiv, jac, hg, rhs_v, u_d, n, ns)
         # both solve the same system; 1e-9: round-off of two factorisations
         assert np.allclose(u_r, u_d, rtol=1e-9, atol=1e-9 * np.max(np.abs(u_d)))
         # and it is the solution: (I/hg - J) u = r on the dynamic block

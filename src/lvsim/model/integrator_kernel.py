@@ -1,0 +1,448 @@
+"""The integrator's kernel: the one step loop, for the car and the corners.
+
+:func:`_integrate` runs Rodas5P steps (:mod:`lvsim.model.rodas5p`) on a model
+of :mod:`lvsim.model.integrator_models`, with the error control, the dense
+output, the lever-crossing search and the valve logic
+(:mod:`lvsim.model.valve_logic`); :mod:`lvsim.model.integrator` describes the
+method and holds the compiled entry points.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from lvsim.model import drive, layout, linalg, status_codes
+from lvsim.model.integrator_models import (
+    CAR,
+    _dead_zone,
+    _fail_code,
+    _lever_angle_at,
+    _lever_angles_now,
+    _lever_coefficients,
+    _model_drive,
+    _model_jacobian,
+    _model_rhs,
+    _model_time_derivative,
+    model_sizes,
+)
+from lvsim.model.rodas5p import (
+    DENSE_H,
+    ERROR_E,
+    GAMMA,
+    METHOD_ORDER,
+    N_STAGES,
+    SOLUTION_M,
+    STAGE_TIME,
+    _dense,
+    _solve_stage,
+    _stage_rhs,
+    _stage_state,
+)
+from lvsim.model.valve_logic import _region, _update_valves
+
+N_PROBE = 8  # sub-intervals of a step probed for a lever crossing
+MAX_DYN = layout.N_DYN  # the largest model (scratch sizes)
+MAX_DRIVE = layout.N_DRIVE
+
+
+@njit(cache=True)
+def _record(sol, n_sol, t, y, valve, ns):
+    """Append (t, y, valve states) to the solution record; the buffer doubles when full."""
+    if n_sol >= sol.shape[0]:
+        grown = np.empty((2 * sol.shape[0] + 64, sol.shape[1]))
+        grown[: sol.shape[0]] = sol
+        sol = grown
+    sol[n_sol, 0] = t
+    for r in range(ns):
+        sol[n_sol, 1 + r] = y[r]
+    for i in range(4):
+        sol[n_sol, 1 + ns + i] = valve[i]
+    return sol, n_sol + 1
+
+
+# ------------------------------------------------------------------ the kernel
+# Long on purpose (about 290 lines): it is the one compiled step loop of both
+# models, and its phases (Jacobian and stage matrix, stages, solution and error,
+# lever crossings, dense output, valve update, step control) share some twenty
+# loop variables (t, h, h_prop, jac_age, h_lu, structured, last_fail, the event
+# and solution buffers and their counts) that each phase reads and changes.
+# As inline helpers they would pass and return those as tuples; the phases
+# that are self-contained arithmetic are helpers already (_stage_state,
+# _stage_rhs, _solve_stage, _dense, _update_valves, the _model_* dispatch).
+@njit(cache=True, inline="always")
+def _integrate(
+    kind: int,
+    y: np.ndarray,
+    par: np.ndarray,
+    pt: np.ndarray,
+    pd: np.ndarray,
+    t0: float,
+    t_end: float,
+    out_times: np.ndarray,
+    y_out: np.ndarray,
+    valve_out: np.ndarray,
+    rtol: float,
+    atol: np.ndarray,
+    h_prop_io: np.ndarray,
+    h_max: float,
+    event_tol: float,
+    max_steps: int,
+    valves_enabled: bool,
+    jac_every: int,
+    use_structure: bool,
+    logic: np.ndarray,
+    pending: np.ndarray,
+    events: np.ndarray,
+    stats: np.ndarray,
+    record: bool,
+    sol: np.ndarray,
+):
+    """Integrate model ``kind`` from t0 to ``t_end`` with event-exact valve logic.
+
+    Parameters
+    ----------
+    kind : int
+        ``CAR`` or ``CORNERS``.
+    y : ndarray
+        State at t0 (model layout), overwritten with the state at the end.
+    par : ndarray
+        Flat parameters of the model (:func:`lvsim.model.car_parameters.pack_parameters`, or
+        the corners' (4, N_CPAR) table flattened).
+    pt, pd : ndarray
+        Inputs: breakpoints [s] and values (piecewise linear, car) or the
+        advance's [t0, t1] and height curve (corners, :func:`lvsim.model.corner_model.path_at`).
+    t0, t_end : float
+        Start and end time [s].
+    out_times, y_out, valve_out : ndarray
+        Sorted sample times [s] and the arrays their states and valve states
+        are written to (dense output); may be empty.
+    rtol, atol : float, ndarray
+        Relative and absolute (per dynamic state) tolerances.
+    h_prop_io : ndarray (1,)
+        Proposed first step [s], overwritten with the proposal for the next call.
+    h_max, event_tol : float
+        Largest step and resolution of the lever crossings [s].
+    max_steps : int
+        Limit on accepted plus rejected steps in this call.
+    valves_enabled : bool
+        False keeps every valve closed.
+    jac_every : int
+        The car's finite-difference Jacobian is kept for up to this many
+        accepted steps (renewed after a rejected step or a valve switch).
+    use_structure : bool
+        Car: solve the stages through the bogie blocks and the Schur
+        complement of the positions where the Jacobian has that structure.
+    logic, pending : ndarray
+        (4, 3) int64 lever region, request and valve per corner, and (4,) time
+        of each pending opening [s]; updated in place (a call continues the
+        previous one's valve logic).
+    events : ndarray (m, 3)
+        Buffer for the valve events (t, spring, new state); grown when full.
+    stats : ndarray (N_STATS,) of int64
+        Counters, incremented.
+    record : bool
+        Record the solution on the solver's own steps into ``sol``: the start
+        and, for every accepted step, the dense output at a quarter, half,
+        three quarters and the end of it (a summary taken from these points
+        does not depend on the sampling ``out_times``).
+    sol : ndarray (m, 1 + ns + 4)
+        Buffer for the recorded points (time, state, valve states); grown when full.
+
+    Returns
+    -------
+    status, t_reached, n_out, events, n_events, sol, n_sol
+    """
+    n, ns = model_sizes(kind)
+    n_out_total = out_times.shape[0]
+    n_events = 0
+    y1 = np.empty(ns)
+    ytmp = np.empty(ns)
+    ycut = np.empty(ns)
+    f0 = np.empty(ns)
+    f1 = np.empty(ns)
+    fst = np.empty(ns)
+    rv = np.empty(ns)
+    u = np.zeros((N_STAGES, ns))
+    kd = np.zeros((3, ns))
+    lc = np.zeros((4, 7))
+    work = np.empty(layout.N_WORK)
+    ft = np.zeros(ns)
+    angles = np.empty(4)
+    jac = np.zeros((ns, n))
+    mat = np.empty((n, n))
+    piv = np.zeros(n, dtype=np.int64)
+    red = np.zeros(MAX_DYN, dtype=np.int64)
+    vpos = np.zeros(MAX_DYN, dtype=np.int64)
+    pos = np.zeros(linalg.N_POS, dtype=np.int64)
+    jrp = np.empty((MAX_DYN, linalg.N_POS))
+    wred = np.empty(MAX_DYN)
+    structured = False
+    m_red = 0
+    n_pos = 0
+    if kind == CAR:
+        frozen = linalg._frozen_states(par)
+        analytic_jacobian = False
+        m_red, n_pos = linalg.reduced_layout(frozen, red, vpos, pos)
+    else:
+        frozen = np.zeros(n, dtype=np.bool_)
+        analytic_jacobian = True
+    expo = 1.0 / METHOD_ORDER
+    jac_age = -1
+    h_lu = -1.0
+    valve = logic[:, 2].copy()
+
+    t = t0
+    drv = np.empty(MAX_DRIVE)
+    drv_slope = np.empty(MAX_DRIVE)
+    drv_probe = np.empty(MAX_DRIVE)
+    i_out = 0
+    while i_out < n_out_total and out_times[i_out] <= t0:
+        for j in range(ns):
+            y_out[i_out, j] = y[j]
+        for i in range(4):
+            valve_out[i_out, i] = valve[i]
+        i_out += 1
+    _model_drive(kind, pt, pd, t, drv)
+    if valves_enabled:
+        _lever_angles_now(kind, y, par, drv, angles)
+        _, events, n_events = _update_valves(
+            kind, t, angles, par, logic, pending, stats, events, n_events, kind == CAR
+        )
+        for i in range(4):
+            valve[i] = logic[i, 2]
+
+    n_sol = 0
+    if record:
+        sol, n_sol = _record(sol, n_sol, t, y, valve, ns)
+    flag = _model_rhs(kind, t, y, par, valve, drv, f0, work)
+    stats[2] += 1
+    if flag != 0:
+        return _fail_code(flag), t, i_out, events, n_events, sol, n_sol
+    h_prop = h_prop_io[0]
+    h_min = 1e-12 * max(1.0, abs(t_end))
+    last_fail = status_codes.OK
+    n_attempts = 0
+    while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+        if n_attempts >= max_steps:
+            h_prop_io[0] = h_prop
+            return status_codes.FAIL_MAXSTEPS, t, i_out, events, n_events, sol, n_sol
+        # the step ends on the next input breakpoint, pending opening or t_end
+        t_target = t_end
+        tb = drive._next_breakpoint(pt, t, 1e-12)
+        if tb < t_target:
+            t_target = tb
+        for i in range(4):
+            if t + 1e-12 < pending[i] < t_target:
+                t_target = pending[i]
+        h_prop = min(h_prop, h_max)
+        h = h_prop
+        if t + h >= t_target - 1e-12:
+            h = t_target - t
+        if h < h_min:
+            h_prop_io[0] = h_prop
+            if last_fail != status_codes.OK:
+                return last_fail, t, i_out, events, n_events, sol, n_sol
+            return status_codes.FAIL_STEP, t, i_out, events, n_events, sol, n_sol
+        n_attempts += 1
+        hg = GAMMA * h
+
+        # ---- Jacobian and the stage matrix
+        ok = True
+        if analytic_jacobian or jac_age >= jac_every or jac_age < 0:
+            _model_drive(kind, pt, pd, t, drv)
+            flag = _model_jacobian(
+                kind, t, y, par, valve, drv, f0, fst, ft, work, jac, atol, rtol, frozen, stats
+            )
+            if flag != 0:
+                ok = False
+                last_fail = _fail_code(flag)
+            stats[3] += 1
+            jac_age = 0
+            h_lu = -1.0
+            structured = (
+                ok and kind == CAR and use_structure and linalg._has_structure(jac, pos, n_pos)
+            )
+        if ok and h != h_lu:
+            if structured:
+                ok = linalg._factor_reduced(jac, hg, red, vpos, m_red, pos, n_pos, mat, piv, jrp)
+            else:
+                for r in range(n):
+                    for c in range(n):
+                        mat[r, c] = -jac[r, c]
+                    mat[r, r] += 1.0 / hg
+                ok = linalg._lu_factor(mat, piv, n)
+            stats[5] += 1
+            h_lu = h
+        if not ok:
+            h_prop = 0.25 * h
+            stats[1] += 1
+            if jac_age > 0:  # one taken at this very point would come out the same
+                jac_age = -1
+            continue
+        _model_time_derivative(
+            kind, t, h, y, par, valve, pt, pd, f0, ft, drv, drv_slope, drv_probe, work, stats
+        )
+
+        # ---- stages
+        for st in range(N_STAGES):
+            if st == 0:
+                for r in range(ns):
+                    fst[r] = f0[r]
+            else:
+                _stage_state(y, u, st, ytmp, ns)
+                ts = t + STAGE_TIME[st] * h
+                _model_drive(kind, pt, pd, ts, drv)
+                flag = _model_rhs(kind, ts, ytmp, par, valve, drv, fst, work)
+                stats[2] += 1
+                if flag != 0:
+                    ok = False
+                    last_fail = _fail_code(flag)
+                    break
+            _stage_rhs(fst, ft, u, st, h, rv, ns)
+            if structured:
+                linalg._solve_reduced(
+                    jac, hg, red, vpos, m_red, pos, n_pos, mat, piv, jrp, rv, u[st], wred, n, ns
+                )
+            else:
+                _solve_stage(mat, piv, jac, hg, rv, u[st], n, ns)
+        if not ok:
+            h_prop = 0.25 * h
+            stats[1] += 1
+            continue
+        # ---- solution and error estimate
+        finite = True
+        for r in range(ns):
+            acc = y[r]
+            for j in range(N_STAGES):
+                acc += SOLUTION_M[j] * u[j, r]
+            y1[r] = acc
+            if not math.isfinite(acc):
+                finite = False
+        if not finite:
+            last_fail = status_codes.FAIL_NONFINITE
+            h_prop = 0.25 * h
+            stats[1] += 1
+            if jac_age > 0:  # one taken at this very point would come out the same
+                jac_age = -1
+            continue
+        err = 0.0
+        for r in range(n):
+            e = 0.0
+            for j in range(N_STAGES):
+                e += ERROR_E[j] * u[j, r]
+            e /= atol[r] + rtol * max(abs(y[r]), abs(y1[r]))
+            err += e * e
+        err = math.sqrt(err / n)
+        if err > 1.0:
+            h_prop = h * max(0.2, 0.9 * err ** (-expo))
+            stats[1] += 1
+            if jac_age > 0:  # one taken at this very point would come out the same
+                jac_age = -1
+            continue
+        _model_drive(kind, pt, pd, t + h, drv)
+        flag = _model_rhs(kind, t + h, y1, par, valve, drv, f1, work)
+        stats[2] += 1
+        if flag != 0:
+            last_fail = _fail_code(flag)
+            h_prop = 0.25 * h
+            stats[1] += 1
+            continue
+        last_fail = status_codes.OK
+        stats[0] += 1
+        jac_age += 1
+        # ---- lever crossings inside the accepted step
+        s_cut = 2.0
+        if valves_enabled:
+            _lever_coefficients(kind, t, h, y, y1, u, par, pt, pd, drv_probe, lc)
+            for i in range(4):
+                region = logic[i, 0]
+                dz = _dead_zone(kind, par, i)
+                s_lo = 0.0
+                s_hi = -1.0
+                for m in range(1, N_PROBE + 1):
+                    s = m / N_PROBE
+                    a = _lever_angle_at(kind, i, s, t, h, lc, par, pt, pd, drv_probe)
+                    if _region(a, dz) != region:
+                        s_hi = s
+                        break
+                    s_lo = s
+                if s_hi < 0.0 or s_lo >= s_cut:
+                    continue
+                # bisection: s_lo keeps the old region, s_hi is past the boundary
+                while (s_hi - s_lo) * h > event_tol:
+                    s_mid = 0.5 * (s_lo + s_hi)
+                    a = _lever_angle_at(kind, i, s_mid, t, h, lc, par, pt, pd, drv_probe)
+                    if _region(a, dz) == region:
+                        s_lo = s_mid
+                    else:
+                        s_hi = s_mid
+                if s_hi < s_cut:
+                    s_cut = s_hi
+        cut = s_cut < 1.0
+        t_new = t + s_cut * h if cut else t + h
+        if record or cut or (i_out < n_out_total and out_times[i_out] <= t_new + 1e-12):
+            # dense output coefficients K_r = sum_j H_rj u_j
+            for q in range(3):
+                for r in range(ns):
+                    acc = 0.0
+                    for j in range(N_STAGES):
+                        acc += DENSE_H[q, j] * u[j, r]
+                    kd[q, r] = acc
+        if cut:
+            for r in range(ns):
+                ycut[r] = _dense(y, y1, kd, s_cut, r)
+            t_new = t + s_cut * h
+        else:
+            for r in range(ns):
+                ycut[r] = y1[r]
+            t_new = t + h
+        while i_out < n_out_total and out_times[i_out] <= t_new + 1e-12:
+            s = (out_times[i_out] - t) / h
+            if s > 1.0:
+                s = 1.0
+            for r in range(ns):
+                y_out[i_out, r] = _dense(y, y1, kd, s, r)
+            for i in range(4):
+                valve_out[i_out, i] = valve[i]
+            i_out += 1
+        if record:
+            s_end = s_cut if cut else 1.0
+            for q in range(1, 4):
+                for r in range(ns):
+                    ytmp[r] = _dense(y, y1, kd, 0.25 * q * s_end, r)
+                sol, n_sol = _record(sol, n_sol, t + 0.25 * q * s_end * h, ytmp, valve, ns)
+            sol, n_sol = _record(sol, n_sol, t_new, ycut, valve, ns)
+        t = t_new
+        for r in range(ns):
+            y[r] = ycut[r]
+        changed = False
+        if valves_enabled:
+            _model_drive(kind, pt, pd, t, drv)
+            _lever_angles_now(kind, y, par, drv, angles)
+            changed, events, n_events = _update_valves(
+                kind, t, angles, par, logic, pending, stats, events, n_events, kind == CAR
+            )
+            for i in range(4):
+                valve[i] = logic[i, 2]
+        if changed:
+            jac_age = -1
+        if changed or cut:
+            _model_drive(kind, pt, pd, t, drv)
+            flag = _model_rhs(kind, t, y, par, valve, drv, f0, work)
+            stats[2] += 1
+            if flag != 0:
+                h_prop_io[0] = h_prop
+                return _fail_code(flag), t, i_out, events, n_events, sol, n_sol
+        else:
+            for r in range(ns):
+                f0[r] = f1[r]
+        fac = 5.0 if err < 1e-12 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
+        if 1.0 <= fac < 1.2:
+            fac = 1.0  # keep the step (and the factorised stage matrix)
+        # a step shortened by a breakpoint or an event does not shrink the next one
+        h_prop = max(h_prop, h * fac) if fac >= 1.0 else h * fac
+    h_prop_io[0] = h_prop
+    return last_fail, t, i_out, events, n_events, sol, n_sol

@@ -1,0 +1,170 @@
+"""The two models of the integrator, ``CAR`` and ``CORNERS``, behind one interface.
+
+The integrator's kernel asks a model only for its sizes, its right-hand side,
+its Jacobian, the time derivative of its inputs, its inputs at a time, its
+lever angles (now and along an accepted step) and its valves' dead zone and
+dead time; the functions here dispatch each on the model kind (inlined, so a
+compiled entry point keeps only its own model's branch).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from lvsim.model import car, car_parameters, drive, geometry, layout, status_codes
+from lvsim.model import corner_model as cr
+from lvsim.model.physics.leveling_valve import lever_angle
+from lvsim.model.rodas5p import DENSE_H, N_STAGES
+
+CAR = 0
+CORNERS = 1
+
+
+@njit(cache=True, inline="always")
+def model_sizes(kind: int):
+    """(dynamic states, all states) of model ``kind``."""
+    if kind == CAR:
+        return layout.N_DYN, layout.N_STATE
+    return cr.N_DYN4, cr.N_STATE4
+
+
+@njit(cache=True, inline="always")
+def _model_rhs(kind, t, y, par, valve, drv, f, work):
+    if kind == CAR:
+        return car.rhs(t, y, par, valve, drv, f, work)
+    return cr.corners_rhs(y, par, valve, drv, f, work)
+
+
+@njit(cache=True, inline="always")
+def _model_drive(kind, pt, pd, t, drv):
+    if kind == CAR:
+        drive.drive_at(pt, pd, t, drv)
+    else:
+        cr.path_at(pt, pd, t, drv)
+
+
+@njit(cache=True, inline="always")
+def _lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
+    """Per lever, what its angle along an accepted step needs, into ``lc`` (4, 7).
+
+    Car: the lever stroke is linear in the state, so along the dense output it
+    is the same polynomial in theta of the strokes of y0, y1 and the dense
+    coefficients K_r (the strokes of the stage increments combined with H);
+    the track seat moves linearly within a step (steps end on breakpoints):
+    lc[i] = (q(y0), q(y1), q(K1), q(K2), q(K3), seat(t), seat(t + h)).
+    Corners: the height curve is known, nothing to prepare.
+    """
+    if kind != CAR:
+        return
+    drive.drive_at(pt, pd, t, drv)
+    for i in range(4):
+        lc[i, 5] = drv[layout.D_SEAT_Z + i]
+    drive.drive_at(pt, pd, t + h, drv)
+    for i in range(4):
+        lc[i, 6] = drv[layout.D_SEAT_Z + i]
+        lc[i, 0] = geometry.lever_stroke_of(y0, par, i)
+        lc[i, 1] = geometry.lever_stroke_of(y1, par, i)
+        for q in range(3):
+            acc = 0.0
+            for j in range(N_STAGES):
+                acc += DENSE_H[q, j] * geometry.lever_stroke_of(u[j], par, i)
+            lc[i, 2 + q] = acc
+
+
+@njit(cache=True, inline="always")
+def _lever_angle_at(kind, i, theta, t, h, lc, par, pt, pd, drv):
+    """Lever angle of corner i [rad] at t + theta h inside an accepted step."""
+    if kind == CAR:
+        t1 = 1.0 - theta
+        stroke = t1 * lc[i, 0] + theta * (
+            lc[i, 1] + t1 * (lc[i, 2] + theta * (lc[i, 3] + theta * lc[i, 4]))
+        )
+        seat = t1 * lc[i, 5] + theta * lc[i, 6]
+        return lever_angle(stroke - seat, par[car_parameters.P_E1 + i], par[car_parameters.P_LEVER])
+    cr.path_at(pt, pd, t + theta * h, drv)
+    return cr.corner_lever_angle(drv[i], par, i)
+
+
+@njit(cache=True, inline="always")
+def _lever_angles_now(kind, y, par, drv, out):
+    if kind == CAR:
+        geometry.lever_angles(y, par, drv, out)
+    else:
+        for i in range(4):
+            out[i] = cr.corner_lever_angle(drv[i], par, i)
+
+
+@njit(cache=True, inline="always")
+def _dead_zone(kind, par, i):
+    if kind == CAR:
+        return par[car_parameters.P_DZ]
+    return par[i * cr.N_CPAR + cr.Q_DZ]
+
+
+@njit(cache=True, inline="always")
+def _dead_time(kind, par, i):
+    if kind == CAR:
+        return par[car_parameters.P_TD]
+    return par[i * cr.N_CPAR + cr.Q_TD]
+
+
+@njit(cache=True, inline="always")
+def _model_jacobian(kind, t, y, par, valve, drv, f0, fst, ft, work, jac, atol, rtol, frozen, stats):
+    """Jacobian of the dynamic columns into ``jac`` (all rows); returns the rhs code."""
+    if kind == CORNERS:
+        cr.corners_jacobian(y, par, valve, drv, jac, ft, work)  # ft as well
+        return 0
+    n = layout.N_DYN
+    ns = layout.N_STATE
+    for j in range(n):
+        if frozen[j]:  # never moves: its column stays zero (linalg._frozen_states)
+            continue
+        yj = y[j]
+        delta = 1.4901161193847656e-08 * max(abs(yj), atol[j] / rtol)
+        y[j] = yj + delta
+        flag = car.rhs(t, y, par, valve, drv, fst, work)
+        stats[2] += 1
+        y[j] = yj
+        if flag != 0:
+            return flag
+        inv = 1.0 / delta
+        for r in range(ns):
+            jac[r, j] = (fst[r] - f0[r]) * inv
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _model_time_derivative(
+    kind, t, h, y, par, valve, pt, pd, f0, ft, drv, drv_slope, drv_probe, work, stats
+):
+    """Partial derivative of f with respect to time through the inputs, into ``ft``."""
+    ns = model_sizes(kind)[1]
+    if kind == CORNERS:
+        return  # analytic, filled with the Jacobian taken at this step's start
+    seats_move = drive._drive_slope(pt, pd, t + 0.5 * h, drv_slope)
+    if seats_move:
+        delta_t = 1e-6
+        drive.drive_at(pt, pd, t, drv)
+        for j in range(layout.N_DRIVE):
+            drv_probe[j] = drv[j] + delta_t * drv_slope[j]
+        car.rhs(t, y, par, valve, drv_probe, ft, work)
+        stats[2] += 1
+        for r in range(ns):
+            ft[r] = (ft[r] - f0[r]) / delta_t
+    else:
+        for r in range(ns):
+            ft[r] = 0.0
+        ft[layout.IVEL + 1] = drv_slope[layout.D_FORCE_Y] / par[car_parameters.P_MASS]
+        ft[layout.IVEL + 3] = (
+            drv_slope[layout.D_MOMENT_X]
+            - par[car_parameters.P_FORCE_HEIGHT] * drv_slope[layout.D_FORCE_Y]
+        ) / par[car_parameters.P_IXX]
+
+
+@njit(cache=True)
+def _fail_code(flag):
+    if flag == status_codes._RHS_STOPPER:
+        return status_codes.FAIL_STOPPER
+    if flag == status_codes._RHS_RUBBER:
+        return status_codes.FAIL_RUBBER
+    return status_codes.FAIL_COLUMN
