@@ -160,6 +160,12 @@ def _spring_pressure(y, par, drive, i):
     return par[P_P0] * y[IH01 + i] / (spring_height(y, par, drive, i) - y[IH2 + i])
 
 
+# rhs is long on purpose (about 130 lines): one pass over the four springs and
+# the two stoppers sums the body's forces and moments, the frame loads and the
+# twist moment in the order the equations are written (MODEL.md sections 1-5),
+# which is what keeps results bit-identical; the self-contained parts are helpers
+# already (_optional_parts, _frame_rates, the physics laws, the geometry). A
+# helper for one spring would take a dozen of its locals and return two values.
 @njit(cache=True)
 def rhs(
     t: float,

@@ -134,10 +134,20 @@ def pack_parameters(
     -----
     ``P_OPTIONS`` is 1 when any optional part is present (a DPV flow area, an
     anti-roll bar, a lateral damper, a torsionally flexible body, a proportional
-    LV) or the springs are deflated; 0 keeps :func:`rhs` on the seed's model.
+    LV) or the springs are deflated; 0 keeps :func:`lvsim.model.car.rhs` on the seed's model.
     The body torsion mode takes I_t = Ixx/4 (two rigid halves, each with half the
     roll inertia, twisting by +-tau/2) and c_t = 2 zeta sqrt(k_t I_t).
     """
+    par = np.zeros(N_PAR)
+    _pack_body_and_corners(par, vehicle, rods_m, force_height)
+    _pack_optional_parts(par, vehicle, deflated)
+    _pack_bogie_frames(par, vehicle)
+    return par
+
+
+def _pack_body_and_corners(par: np.ndarray, vehicle, rods_m, force_height: float) -> None:
+    """Car body, air springs, sub tanks, pneumatics, LVs, shear springs and stoppers into
+    ``par``, with the reference height, the force height and the rods."""
     cb, sp, st = vehicle.car_body, vehicle.air_spring, vehicle.sub_tank
     pn, lv, sh, ls = (
         vehicle.pneumatics,
@@ -145,7 +155,6 @@ def pack_parameters(
         vehicle.shear_spring,
         vehicle.lateral_stopper,
     )
-    par = np.zeros(N_PAR)
     par[P_MASS] = cb.mass
     par[P_IXX] = cb.roll_inertia
     par[P_IYY] = cb.pitch_inertia
@@ -159,6 +168,7 @@ def pack_parameters(
     par[P_H02] = sp.rubber_free_height
     par[P_VSUB] = st.volume
     par[P_ASUB] = st.orifice_area
+    par[P_RLAM] = st.laminar_resistance
     par[P_PMT] = pn.main_tank_pressure + pn.atmospheric_pressure
     par[P_P0] = pn.atmospheric_pressure
     par[P_T0] = pn.temperature
@@ -180,6 +190,11 @@ def pack_parameters(
     par[P_HREF] = reference_height(vehicle)
     par[P_FORCE_HEIGHT] = force_height
     par[P_E1 : P_E4 + 1] = np.asarray(rods_m, dtype=float)
+
+
+def _pack_optional_parts(par: np.ndarray, vehicle, deflated: bool) -> None:
+    """The optional parts (MODEL.md section 11) and ``P_OPTIONS`` into ``par``."""
+    cb, sp = vehicle.car_body, vehicle.air_spring
     dpv, arb, ld = (
         vehicle.differential_pressure_valve,
         vehicle.anti_roll_bar,
@@ -200,7 +215,20 @@ def pack_parameters(
     par[P_EMERG_K] = vehicle.emergency_spring.stiffness
     par[P_DEFL_LOAD] = static_corner_load(vehicle)
     par[P_DEFL_H1] = sp.air_column_height
-    bg = vehicle.bogie
+    any_option = (
+        dpv.flow_area > 0.0
+        or arb.roll_stiffness > 0.0
+        or ld.damping > 0.0
+        or tors.torsional_stiffness > 0.0
+        or prop.full_opening_angle_deg > 0.0
+        or deflated
+    )
+    par[P_OPTIONS] = 1.0 if any_option else 0.0
+
+
+def _pack_bogie_frames(par: np.ndarray, vehicle) -> None:
+    """The bogie frames on their primary (MODEL.md section 12) into ``par``; needs ``P_HREF``."""
+    cb, bg = vehicle.car_body, vehicle.bogie
     par[P_FRAMES] = 1.0 if bg.frames_on_primary else 0.0
     par[P_FRAME_MASS] = bg.frame_mass
     par[P_FRAME_INERTIA] = (
@@ -213,18 +241,7 @@ def pack_parameters(
     par[P_HF] = bg.frame_cg_height
     par[P_HSEAT] = bg.spring_seat_height
     par[P_HC] = bg.spring_seat_height + par[P_HREF] + cb.cg_height
-    par[P_RLAM] = st.laminar_resistance
     par[P_STATIC_LOAD] = static_corner_load(vehicle)
-    any_option = (
-        dpv.flow_area > 0.0
-        or arb.roll_stiffness > 0.0
-        or ld.damping > 0.0
-        or tors.torsional_stiffness > 0.0
-        or prop.full_opening_angle_deg > 0.0
-        or deflated
-    )
-    par[P_OPTIONS] = 1.0 if any_option else 0.0
-    return par
 
 
 def static_state(vehicle) -> np.ndarray:

@@ -131,22 +131,7 @@ def simulate(
     )
     y0 = car_parameters.static_state(vehicle)
     pt, pd = scenario.drive_table(vehicle)
-    duration = scenario.duration
-    if not 0.0 < duration <= limits.MAX_DURATION_S:
-        raise ScenarioError(
-            f"duration {limits.plain(duration)} s: must be > 0 and at most "
-            f"{limits.MAX_DURATION_S:g} s"
-        )
-    rows = limits.output_rows(duration, options.output_step)
-    if rows > limits.MAX_OUTPUT_ROWS:
-        raise ScenarioError(
-            f"duration {duration:g} s at output step {options.output_step:g} s gives {rows} "
-            f"time-series rows: at most {limits.MAX_OUTPUT_ROWS} (raise the output step)"
-        )
-    n_out = int(math.floor(duration / options.output_step + 1e-9)) + 1
-    out_times = np.arange(n_out) * options.output_step
-    if out_times[-1] < duration - 1e-9:
-        out_times = np.append(out_times, duration)
+    out_times = _output_times(scenario, options)
     atol = options.rtol * car_parameters.tolerance_scales(vehicle)
     y = y0.copy()
     y_out = np.full((out_times.shape[0], layout.N_STATE), np.nan)
@@ -158,7 +143,7 @@ def simulate(
         pt,
         pd,
         0.0,
-        float(duration),
+        float(scenario.duration),
         out_times,
         y_out,
         valve_out,
@@ -180,11 +165,67 @@ def simulate(
     )
     events = events[:n_events]
     sol = sol[:n_sol]
-    sol_time = sol[:, 0].copy()
     if status != status_codes.OK:
         raise SimulationError(
             f"simulation failed at t = {t_stop:.3f} s: {status_codes.STATUS_MESSAGES[int(status)]}"
         )
+    return _result(
+        vehicle,
+        scenario,
+        rods,
+        options,
+        out_times,
+        n_filled,
+        y_out,
+        valve_out,
+        events,
+        stats,
+        par,
+        pt,
+        pd,
+        sol,
+    )
+
+
+def _output_times(scenario, options) -> np.ndarray:
+    """Sample times of a run [s]: every ``options.output_step`` and the end; checks the duration."""
+    duration = scenario.duration
+    if not 0.0 < duration <= limits.MAX_DURATION_S:
+        raise ScenarioError(
+            f"duration {limits.plain(duration)} s: must be > 0 and at most "
+            f"{limits.MAX_DURATION_S:g} s"
+        )
+    rows = limits.output_rows(duration, options.output_step)
+    if rows > limits.MAX_OUTPUT_ROWS:
+        raise ScenarioError(
+            f"duration {duration:g} s at output step {options.output_step:g} s gives {rows} "
+            f"time-series rows: at most {limits.MAX_OUTPUT_ROWS} (raise the output step)"
+        )
+    n_out = int(math.floor(duration / options.output_step + 1e-9)) + 1
+    out_times = np.arange(n_out) * options.output_step
+    if out_times[-1] < duration - 1e-9:
+        out_times = np.append(out_times, duration)
+    return out_times
+
+
+def _result(
+    vehicle,
+    scenario,
+    rods,
+    options,
+    out_times,
+    n_filled,
+    y_out,
+    valve_out,
+    events,
+    stats,
+    par,
+    pt,
+    pd,
+    sol,
+) -> Result:
+    """The :class:`Result` of a run from the integrator's outputs (``sol``: its solution record)."""
+    sol_time = sol[:, 0].copy()
     return Result(
         vehicle=vehicle,
         scenario=scenario,
