@@ -26,9 +26,9 @@ from lvsim.model.corner import (
     Q_P0,
     CornerModel,
     corner_jacobian,
-    corner_parameters,
     corner_rhs,
 )
+from lvsim.model.corner_parameters import corner_parameters
 from lvsim.model.physics.pneumatics import (
     critical_pressure_ratio,
     orifice_mass_flow,

@@ -232,7 +232,8 @@ def test_corner_model_agrees_with_scipy_radau(vehicle):
     """Independent integrator: scipy Radau on corner_rhs, valve opening time by hand."""
     from scipy.integrate import solve_ivp
 
-    from lvsim.model.corner import corner_parameters, corner_rhs
+    from lvsim.model.corner import corner_rhs
+    from lvsim.model.corner_parameters import corner_parameters
 
     t, h = _ramp_case(vehicle)
     out = simulate_corners(t, h, vehicle=vehicle, rtol=1e-8)
@@ -387,7 +388,7 @@ def test_fmu_parameters_are_the_corner_values_of_the_vehicle(tmp_path):
 
     Built from the built-in name ``seed`` (Vehicle.load): frames fixed, R_lam = 0.
     """
-    from lvsim.model.corner import VEHICLE_SECTIONS, corner_parameters
+    from lvsim.model.corner_parameters import VEHICLE_SECTIONS, corner_parameters
     from lvsim.model.params import VehicleError
 
     path = build_fmu(tmp_path / "seed.fmu", "seed", DIAGONAL)

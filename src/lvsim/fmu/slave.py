@@ -56,7 +56,7 @@ from pythonfmu import (
 )
 from pythonfmu.enums import Fmi2Status
 
-from lvsim.model import corner
+from lvsim.model import corner, corner_parameters
 
 CONFIG_FILE = "lvsim_fmu.json"
 MODEL_IDENTIFIER = "lvsim_suspension"
@@ -79,7 +79,7 @@ def vehicle_parameters() -> dict[str, tuple[str, str, str]]:
     """The FMU's vehicle parameters: name -> (vehicle dotted name, unit, description).
 
     Every numeric field of the vehicle sections the corners use
-    (:data:`lvsim.model.corner.VEHICLE_SECTIONS`: air spring, sub tank, pneumatics,
+    (:data:`lvsim.model.corner_parameters.VEHICLE_SECTIONS`: air spring, sub tank, pneumatics,
     leveling valve), named as in the vehicle TOML file, in the vehicle's field
     order, with the unit and description of the field (its description ends
     in ``[unit]``). On/off fields (:meth:`lvsim.model.params.Vehicle.switch_fields`,
@@ -90,7 +90,7 @@ def vehicle_parameters() -> dict[str, tuple[str, str, str]]:
 
     out: dict[str, tuple[str, str, str]] = {}
     for dotted, (_low, _high, text) in Vehicle.numeric_fields().items():
-        if dotted.partition(".")[0] not in corner.VEHICLE_SECTIONS:
+        if dotted.partition(".")[0] not in corner_parameters.VEHICLE_SECTIONS:
             continue
         doc, unit = text, "1"
         if text.endswith("]") and "[" in text:

@@ -11,7 +11,7 @@ angle, the valve state and the air drawn. A vehicle's bogie frames on their
 primary springs, lateral dampers and everything else that moves the heights
 (MODEL.md section 12) belong to the host; the corners take only the
 air spring, sub tank, pneumatics and leveling valve values
-(:data:`VEHICLE_SECTIONS`).
+(:data:`lvsim.model.corner_parameters.VEHICLE_SECTIONS`).
 
 It is the engine of the co-simulation FMU (:mod:`lvsim.fmu`), and usable on
 its own (:class:`CornerModel`, :func:`simulate_corners`).
@@ -101,7 +101,7 @@ import numpy as np
 from numba import njit
 
 from lvsim.errors import CornerError
-from lvsim.model import integrator
+from lvsim.model.corner_advance import CORNER_OK, CORNER_STATUS, N_STATS, advance_corners
 from lvsim.model.corner_model import (  # noqa: F401  (the layout is part of this module's API)
     C_AIRIN,
     C_AIROUT,
@@ -144,284 +144,16 @@ from lvsim.model.corner_model import (  # noqa: F401  (the layout is part of thi
     corner_rhs,
     lever_angle,
 )
+from lvsim.model.corner_parameters import corner_parameters
 from lvsim.model.params import Vehicle
-from lvsim.model.status_codes import (
-    FAIL_COLUMN,
-    FAIL_MAXSTEPS,
-    FAIL_NONFINITE,
-    FAIL_RUBBER,
-)
 
 __all__ = [
-    "VEHICLE_SECTIONS",
     "CornerError",
     "CornerModel",
     "CornerOutputs",
     "CornerResult",
-    "corner_parameters",
-    "reference_heights",
     "simulate_corners",
 ]
-
-#: The vehicle sections whose values the corners use (every numeric field of them,
-#: :func:`corner_parameters`); the rest of a vehicle (car body apart from the static
-#: load m g/4, shear springs, stoppers, bogies, dampers) belongs to the host.
-VEHICLE_SECTIONS = ("air_spring", "sub_tank", "pneumatics", "leveling_valve")
-
-# status codes
-CORNER_OK = 0
-CORNER_FAIL_COLUMN = 1
-CORNER_FAIL_NONFINITE = 2
-CORNER_FAIL_STEP = 3
-CORNER_FAIL_MAXSTEPS = 4
-CORNER_FAIL_RUBBER = 5
-CORNER_STATUS = {
-    CORNER_OK: "ok",
-    CORNER_FAIL_COLUMN: "an air spring's air column height H - h2 reached zero (height input "
-    "too small)",
-    CORNER_FAIL_NONFINITE: "a corner state became non-finite",
-    CORNER_FAIL_STEP: "the step size fell below the minimum step",
-    CORNER_FAIL_MAXSTEPS: "the maximum number of steps in one advance was reached",
-    CORNER_FAIL_RUBBER: "a laminated rubber height h2 reached zero (the spring was compressed "
-    "through its rubber: height input too small)",
-}
-
-# statistics counters (per model, summed over corners)
-S_STEPS = 0
-S_REJECTED = 1
-S_RHS = 2
-S_CROSSINGS = 3
-S_SWITCHES = 4
-N_STATS = 5
-
-
-# ------------------------------------------------------------------ one advance
-@njit(cache=True)
-def advance_corners(
-    y,
-    disc,
-    pending,
-    par,
-    t0,
-    dt,
-    heights0,
-    rates0,
-    heights1,
-    rates1,
-    rtol,
-    h_prop,
-    h_max,
-    event_tol,
-    max_steps,
-    stats,
-):
-    """Advance all four corners from t0 to t0 + dt along prescribed height curves.
-
-    The four corners are one system of the integrator
-    (:func:`lvsim.model.integrator.integrate`, model ``CORNERS``), the same step loop,
-    error norm, step control, dense output and valve logic as the car model.
-
-    Parameters
-    ----------
-    y : ndarray (4, N_CSTATE)
-        Corner states, updated in place.
-    disc : ndarray (4, 3) of int64
-        Lever region, request and valve state per corner, updated in place.
-    pending : ndarray (4,)
-        Time of each pending valve opening [s] (inf if none), updated in place.
-    par : ndarray (4, N_CPAR)
-        Corner parameters (:func:`corner_parameters`), C-contiguous.
-    t0, dt : float
-        Start time and length of the advance [s].
-    heights0, rates0, heights1, rates1 : ndarray (4,)
-        Height [m] and rate [m/s] of each corner at t0 and t0 + dt (cubic
-        Hermite curve in between; a straight line if the end values are the
-        linear extrapolation of the start values).
-    rtol : float
-        Relative tolerance of the step control.
-    h_prop : ndarray (4,)
-        Proposed next step [s] (entry 0 is used; all four are set), kept
-        across advances.
-    h_max : float
-        Largest step [s].
-    event_tol : float
-        Resolution of the located dead-zone crossings [s].
-    max_steps : int
-        Limit of steps in this advance.
-    stats : ndarray (N_STATS,) of int64
-        Counters (steps, rejected, rhs evaluations, lever crossings, valve switches).
-
-    Returns
-    -------
-    (status, corner, time) : (int, int, float)
-        ``status`` 0 on success; otherwise the failing corner (0-based, -1
-        if it cannot be told) and the time.
-    """
-    flat = np.empty(N_STATE4)
-    for i in range(4):
-        for r in range(N_CSTATE):
-            flat[4 * r + i] = y[i, r]
-    pt = np.empty(2)
-    pt[0] = t0
-    pt[1] = t0 + dt
-    pd = np.empty((2, 8))
-    atol = np.empty(N_DYN4)
-    for i in range(4):
-        pd[0, i] = heights0[i]
-        pd[0, 4 + i] = rates0[i]
-        pd[1, i] = heights1[i]
-        pd[1, 4 + i] = rates1[i]
-        atol[i] = rtol * 1e-2
-        atol[4 + i] = rtol * par[i, Q_H1REF]
-        atol[8 + i] = rtol * par[i, Q_P0]
-    counters = np.zeros(integrator.N_STATS, dtype=np.int64)
-    hp = np.empty(1)
-    hp[0] = h_prop[0]
-    status, t_reached, _, _, _, _, _ = integrator.integrate_corners(
-        flat,
-        par.reshape(-1),
-        pt,
-        pd,
-        t0,
-        t0 + dt,
-        np.empty(0),
-        np.empty((0, N_STATE4)),
-        np.empty((0, 4), dtype=np.int8),
-        rtol,
-        atol,
-        hp,
-        h_max,
-        event_tol,
-        max_steps,
-        True,
-        1,
-        False,
-        disc,
-        pending,
-        np.zeros((0, 3)),
-        counters,
-        False,
-        np.empty((0, 1 + N_STATE4 + 4)),
-    )
-    for i in range(4):
-        for r in range(N_CSTATE):
-            y[i, r] = flat[4 * r + i]
-        h_prop[i] = hp[0]
-    stats[S_STEPS] += counters[0]
-    stats[S_REJECTED] += counters[1]
-    stats[S_RHS] += counters[2]
-    stats[S_CROSSINGS] += counters[4]
-    stats[S_SWITCHES] += counters[6]
-    if status == 0:
-        return CORNER_OK, -1, t0 + dt
-    code = CORNER_FAIL_STEP
-    if status == FAIL_COLUMN:
-        code = CORNER_FAIL_COLUMN
-    elif status == FAIL_RUBBER:
-        code = CORNER_FAIL_RUBBER
-    elif status == FAIL_NONFINITE:
-        code = CORNER_FAIL_NONFINITE
-    elif status == FAIL_MAXSTEPS:
-        code = CORNER_FAIL_MAXSTEPS
-    # the corner whose air column or rubber is closest to collapse
-    s = (t_reached - t0) / dt
-    worst = -1
-    worst_h = np.inf
-    for i in range(4):
-        height = (1.0 - s) * heights0[i] + s * heights1[i]
-        room = min(height - y[i, C_H2], y[i, C_H2])
-        if room < worst_h:
-            worst_h = room
-            worst = i
-    return code, worst, t_reached
-
-
-# ------------------------------------------------------------------ Python-side set-up
-def reference_heights(
-    vehicle: Vehicle, static_loads_n: Sequence[float] | None = None
-) -> np.ndarray:
-    """Reference total height of each corner, H_ref = h1_ref + h02 - W_i/k [m].
-
-    At H_ref the spring carries its static load W_i with the air column at its
-    reference height h1_ref, and a lever with a nominal rod stands at the
-    centre of its dead zone. With W_i = m g/4 this is
-    :func:`lvsim.model.car_parameters.reference_height`.
-    """
-    sp = vehicle.air_spring
-    loads = _static_loads(vehicle, static_loads_n)
-    return sp.air_column_height + sp.rubber_free_height - loads / sp.rubber_stiffness
-
-
-def _static_loads(vehicle: Vehicle, static_loads_n: Sequence[float] | None) -> np.ndarray:
-    if static_loads_n is None:
-        return np.full(4, vehicle.car_body.mass * vehicle.gravity / 4.0)
-    loads = np.asarray(static_loads_n, dtype=float)
-    if loads.shape != (4,) or not np.all(np.isfinite(loads)):
-        raise ValueError(f"static_loads_n = {static_loads_n!r}: need four finite forces [N]")
-    return loads
-
-
-def corner_parameters(
-    vehicle: Vehicle,
-    rods_m: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
-    static_loads_n: Sequence[float] | None = None,
-    reference_heights_m: Sequence[float] | None = None,
-) -> np.ndarray:
-    """Flat corner parameters (4, N_CPAR) of the compiled core (layout: the ``Q_*`` constants).
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-        Air spring, sub tank, pneumatics and leveling valve data.
-    rods_m : sequence of 4 float
-        Rod offsets e_1..e_4 as lever-tip displacement [m] (e > 0: longer rod,
-        corner held higher).
-    static_loads_n : sequence of 4 float, optional
-        Static load W_i of each spring at the start [N]; m g/4 by default.
-    reference_heights_m : sequence of 4 float, optional
-        Total height H_ref at which each lever (nominal rod) is centred [m];
-        :func:`reference_heights` by default.
-    """
-    sp, st, pn, lv = (
-        vehicle.air_spring,
-        vehicle.sub_tank,
-        vehicle.pneumatics,
-        vehicle.leveling_valve,
-    )
-    loads = _static_loads(vehicle, static_loads_n)
-    href = (
-        reference_heights(vehicle, loads)
-        if reference_heights_m is None
-        else np.asarray(reference_heights_m, dtype=float)
-    )
-    rods = np.asarray(rods_m, dtype=float)
-    if rods.shape != (4,) or href.shape != (4,):
-        raise ValueError("rods_m and reference_heights_m need four values each")
-    par = np.zeros((4, N_CPAR))
-    par[:, Q_AREA] = sp.effective_area
-    par[:, Q_K] = sp.rubber_stiffness
-    par[:, Q_C] = sp.rubber_damping
-    par[:, Q_H02] = sp.rubber_free_height
-    par[:, Q_VSUB] = st.volume
-    par[:, Q_ASUB] = st.orifice_area
-    par[:, Q_PMT] = pn.main_tank_pressure + pn.atmospheric_pressure
-    par[:, Q_P0] = pn.atmospheric_pressure
-    par[:, Q_T0] = pn.temperature
-    par[:, Q_R] = pn.gas_constant
-    par[:, Q_KAPPA] = pn.kappa
-    par[:, Q_LINBAND] = pn.linear_band
-    par[:, Q_LEVER] = lv.lever_length
-    par[:, Q_DZ] = lv.dead_zone
-    par[:, Q_TD] = lv.dead_time
-    par[:, Q_AIN] = lv.inlet_area
-    par[:, Q_AEX] = lv.exhaust_area
-    par[:, Q_HREF] = href
-    par[:, Q_ROD] = rods
-    par[:, Q_LOAD] = loads
-    par[:, Q_H1REF] = sp.air_column_height
-    par[:, Q_RLAM] = st.laminar_resistance
-    return par
-
 
 # ------------------------------------------------------------------ outputs
 # rows of the output table (columns: corners 1..4)
@@ -509,7 +241,7 @@ class CornerModel:
         initial air mass is the one that carries it at the start height.
     reference_heights_m : sequence of 4 float, optional
         Total height at which each lever with a nominal rod is centred [m]
-        (:func:`reference_heights` by default).
+        (:func:`lvsim.model.corner_parameters.reference_heights` by default).
     rtol : float, default 1e-6
         Relative tolerance of the internal step control.
     max_step : float, default 1.0
