@@ -11,14 +11,14 @@ import lvsim
 from lvsim.cli import app
 from lvsim.model import car, car_parameters, layout
 from lvsim.model import wheel_loads as wl
+from lvsim.scenarios.curve_passage import CurvePassage
 from lvsim.scenarios.track import (
-    CurvePassage,
     SpeedProfile,
     Track,
-    TwistTest,
     equilibrium_speed,
     stopping_profile,
 )
+from lvsim.scenarios.twist_test import TwistTest
 
 RADIUS = 400.0
 CANT = 0.105  # [m]: the seed's 105 mm

@@ -14,7 +14,7 @@ import lvsim
 from lvsim import ForcePattern, LateralLoadTest, SolverOptions
 from lvsim.analysis import window_mean
 from lvsim.model import car, car_parameters, layout
-from lvsim.scenarios.track import TwistTest
+from lvsim.scenarios.twist_test import TwistTest
 
 STRONG_DIAGONAL = (4.9, -4.9, -4.9, 4.9)  # MODEL.md section 9, case 11
 

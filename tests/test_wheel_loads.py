@@ -8,7 +8,9 @@ import lvsim
 from lvsim import LateralLoadTest
 from lvsim.model import car, layout
 from lvsim.model import wheel_loads as wl
-from lvsim.scenarios.track import CurvePassage, Track, TwistTest
+from lvsim.scenarios.curve_passage import CurvePassage
+from lvsim.scenarios.track import Track
+from lvsim.scenarios.twist_test import TwistTest
 
 
 @pytest.fixture(scope="module")

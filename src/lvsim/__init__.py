@@ -13,9 +13,11 @@ from lvsim._version import __version__
 from lvsim.errors import InputError, LvsimError, ScenarioError, SimulationError, VehicleError
 from lvsim.model.params import Vehicle
 from lvsim.output.results import Result
+from lvsim.scenarios.curve_passage import CurvePassage
 from lvsim.scenarios.lateral_test import ForcePattern, LateralLoadTest
 from lvsim.scenarios.simulation import SolverOptions, simulate
-from lvsim.scenarios.track import CurvePassage, SpeedProfile, Track, TwistTest
+from lvsim.scenarios.track import SpeedProfile, Track
+from lvsim.scenarios.twist_test import TwistTest
 
 # the workshop tools load on first use (they pull in pandas and scipy.optimize)
 _LAZY = {

@@ -1359,10 +1359,10 @@ def curve_cmd(
     """Run the car through a curve (straight, transition, curve, transition, straight)."""
     import numpy as np
 
+    from lvsim.scenarios.curve_passage import CurvePassage
     from lvsim.scenarios.track import (
         MAX_SPEED,
         MIN_RADIUS,
-        CurvePassage,
         SpeedProfile,
         Track,
         stopping_profile,
@@ -1456,7 +1456,7 @@ def twist_cmd(
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Stationary twisted-track test (EN 14363 spirit): wheel unloading dQ/Q0."""
-    from lvsim.scenarios.track import TwistTest
+    from lvsim.scenarios.twist_test import TwistTest
 
     rods_mm = parse_rods(rods)
     for name, value in (("--car-twist", car_twist), ("--wheelbase-twist", wheelbase_twist)):

@@ -1,23 +1,51 @@
-"""Scenarios: what is done to the car (force patterns, the stationary lateral
-load test, the track with curve passage and twist test) and the driver that
-simulates a vehicle in one (:func:`lvsim.scenarios.simulation.simulate`)."""
+"""Scenarios: what is done to the car, and the driver that simulates a vehicle in one.
 
+- :mod:`lvsim.scenarios.lateral_test`: the lateral force patterns
+  (:class:`ForcePattern`) and the stationary lateral load test
+  (:class:`LateralLoadTest`); the :class:`Scenario` protocol every scenario
+  satisfies;
+- :mod:`lvsim.scenarios.track`: the track geometry (:class:`Track`) and the
+  speed profiles (:class:`SpeedProfile`);
+- :mod:`lvsim.scenarios.curve_passage`: the car running through a track
+  (:class:`CurvePassage`);
+- :mod:`lvsim.scenarios.twist_test`: the stationary twist test
+  (:class:`TwistTest`);
+- :mod:`lvsim.scenarios.track_drive`: the drive table of a car on a track,
+  shared by the two track scenarios;
+- :mod:`lvsim.scenarios.simulation`: :func:`simulate` and its
+  :class:`SolverOptions`.
+"""
+
+from lvsim.scenarios.curve_passage import CurvePassage
 from lvsim.scenarios.lateral_test import (
     DEFAULT_RATE,
     ForcePattern,
     LateralLoadTest,
+    Scenario,
     ScenarioError,
     constant_rate_pattern,
     default_pattern,
     load_at_end,
 )
+from lvsim.scenarios.simulation import SolverOptions, simulate
+from lvsim.scenarios.track import SpeedProfile, Track, equilibrium_speed, stopping_profile
+from lvsim.scenarios.twist_test import TwistTest
 
 __all__ = [
     "DEFAULT_RATE",
+    "CurvePassage",
     "ForcePattern",
     "LateralLoadTest",
+    "Scenario",
     "ScenarioError",
+    "SolverOptions",
+    "SpeedProfile",
+    "Track",
+    "TwistTest",
     "constant_rate_pattern",
     "default_pattern",
+    "equilibrium_speed",
     "load_at_end",
+    "simulate",
+    "stopping_profile",
 ]

@@ -108,8 +108,8 @@ def simulate(
         Vehicle data; the default (assumed) vehicle when omitted.
     scenario : LateralLoadTest or any :class:`lvsim.scenarios.lateral_test.Scenario`, optional
         Force pattern and duration; 20 kN default pattern, 200 s when omitted.
-        A curve passage (:class:`lvsim.scenarios.track.CurvePassage`) or a twist test
-        (:class:`lvsim.scenarios.track.TwistTest`) moves the bogies as well.
+        A curve passage (:class:`lvsim.scenarios.curve_passage.CurvePassage`) or a twist test
+        (:class:`lvsim.scenarios.twist_test.TwistTest`) moves the bogies as well.
     rods_mm : sequence of 4 float
         LV rod offsets e_1..e_4 at the lever tip [mm], e > 0 for a longer rod
         (MODEL.md section 4).
