@@ -269,6 +269,34 @@ class Result:
         """dP_1 = p_1 - p_2 and dP_2 = p_3 - p_4 [Pa] (n, 2)."""
         return pressure_differences(self.spring_pressures)
 
+    # ------------------------------------------------------------------ labels
+    @property
+    def state_labels(self) -> tuple[str, ...]:
+        """Name of each column of ``states``, units in it (``lvsim.model.layout.STATE_LABELS``)."""
+        return layout.STATE_LABELS
+
+    @property
+    def drive_labels(self) -> tuple[str, ...]:
+        """Name of each column of ``drive``, units in it (``lvsim.model.layout.DRIVE_LABELS``)."""
+        return layout.DRIVE_LABELS
+
+    def state(self, name: str) -> np.ndarray:
+        """State ``name`` at the output times; ``state("roll_rad")`` is ``states[:, IROLL]``."""
+        if name not in layout.STATE_LABELS:
+            raise KeyError(f"unknown state {name!r}; states: " + ", ".join(layout.STATE_LABELS))
+        return self.states[:, layout.STATE_LABELS.index(name)]
+
+    def drive_input(self, name: str) -> np.ndarray:
+        """Input ``name`` at the output times, e.g. ``drive_input("lateral_force_n")``."""
+        if name not in layout.DRIVE_LABELS:
+            raise KeyError(f"unknown input {name!r}; inputs: " + ", ".join(layout.DRIVE_LABELS))
+        return self.drive[:, layout.DRIVE_LABELS.index(name)]
+
+    @property
+    def channel_labels(self) -> tuple[str, ...]:
+        """Names of the channels (columns) of :meth:`timeseries`, units in the names."""
+        return tuple(str(c) for c in self.timeseries().columns)
+
     # ------------------------------------------------------------------ tables
     def timeseries(self):
         """All channels as a pandas DataFrame, units in the column names."""
