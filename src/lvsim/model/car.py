@@ -183,7 +183,7 @@ def rhs(
     t : float
         Time [s] (the model depends on time only through ``drive``).
     y : ndarray (N_STATE,)
-        State, layout in this module's docstring.
+        State, layout :mod:`lvsim.model.layout` (named by its ``STATE_LABELS``).
     par : ndarray (N_PAR,)
         Flat parameters (see :func:`lvsim.model.car_parameters.pack_parameters`).
     valve : ndarray (4,) of int

@@ -38,7 +38,7 @@ def _merge_times(times: np.ndarray, duration: float) -> np.ndarray:
 
 
 def _bogie_drive(vehicle: Vehicle, t: np.ndarray, kin: dict[str, np.ndarray]) -> np.ndarray:
-    """The solver's drive table from the track kinematics (see the module docstring)."""
+    """The drive table from the track kinematics (see :mod:`lvsim.scenarios.curve_passage`)."""
     cb, bg, ls = vehicle.car_body, vehicle.bogie, vehicle.lateral_stopper
     b = cb.spring_half_spacing
     h_c = body_cg_height_above_rail(vehicle)
