@@ -13,7 +13,7 @@ from numba import njit
 from lvsim.model.layout import D_SEAT_Z, N_DRIVE
 
 
-# ------------------------------------------------------------------ force pattern
+# ------------------------------------------------------------------ drive table
 @njit(cache=True)
 def _segment(pt: np.ndarray, t: float) -> int:
     """Index k of the pattern segment [pt[k], pt[k+1]) containing t (-1 before, n-1 after)."""
