@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 import lvsim
 from lvsim.cli import app
-from lvsim.model import car, car_parameters, layout
+from lvsim.model import car, car_parameters, drive_table, layout
 from lvsim.model import wheel_loads as wl
 from lvsim.scenarios.curve_passage import CurvePassage
 from lvsim.scenarios.track import (
@@ -171,7 +171,7 @@ def test_curve_passage_agrees_with_scipy_radau(vehicle):
     work = np.empty(layout.N_WORK)
 
     def f(t, y):
-        drive.drive_at(pt, pd, t, drive)
+        drive_table.drive_at(pt, pd, t, drive)
         state[:n] = y
         car.rhs(t, state, res.parameters, valve, drive, out, work)
         return out[:n].copy()

@@ -9,7 +9,7 @@ Nothing here knows about scenarios, measured records or output files.
 - The car: :mod:`~lvsim.model.layout` (state and input layouts and their
   labels), :mod:`~lvsim.model.car_parameters` (parameter vector, static
   state), :mod:`~lvsim.model.geometry`, :mod:`~lvsim.model.car` (right-hand
-  side, frame loads), :mod:`~lvsim.model.drive` (inputs at a time),
+  side, frame loads), :mod:`~lvsim.model.drive_table` (inputs at a time),
   :mod:`~lvsim.model.linalg` (stage equations), :mod:`~lvsim.model.wheel_loads`.
 - The four corners (the FMU's engine): :mod:`~lvsim.model.corner` (Python API),
   :mod:`~lvsim.model.corner_model` (equations and layout),

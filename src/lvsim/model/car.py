@@ -4,7 +4,7 @@ Integration is :func:`lvsim.model.integrator.integrate` (model ``CAR``), the one
 integrator of lvsim (Rodas5P with event-exact valve logic). This module gives
 it the car's right-hand side :func:`rhs`; the state layout is
 :mod:`lvsim.model.layout`, the parameters :mod:`lvsim.model.car_parameters`, the
-inputs :mod:`lvsim.model.drive` and the structured linear algebra of the stage
+inputs :mod:`lvsim.model.drive_table` and the structured linear algebra of the stage
 equations :mod:`lvsim.model.linalg`. :func:`frame_loads` and the series
 functions evaluate the same forces at the output rows.
 """

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from lvsim.model import drive, layout, linalg, status_codes
+from lvsim.model import drive_table, layout, linalg, status_codes
 from lvsim.model.integrator_models import (
     CAR,
     _dead_zone,
@@ -231,7 +231,7 @@ def _integrate(
             return status_codes.FAIL_MAXSTEPS, t, i_out, events, n_events, sol, n_sol
         # the step ends on the next input breakpoint, pending opening or t_end
         t_target = t_end
-        tb = drive._next_breakpoint(pt, t, 1e-12)
+        tb = drive_table._next_breakpoint(pt, t, 1e-12)
         if tb < t_target:
             t_target = tb
         for i in range(4):

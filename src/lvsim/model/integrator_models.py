@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from lvsim.model import car, car_parameters, drive, geometry, layout, status_codes
+from lvsim.model import car, car_parameters, drive_table, geometry, layout, status_codes
 from lvsim.model import corner_model as cr
 from lvsim.model.physics.leveling_valve import lever_angle
 from lvsim.model.rodas5p import DENSE_H, N_STAGES
@@ -38,7 +38,7 @@ def _model_rhs(kind, t, y, par, valve, drv, f, work):
 @njit(cache=True, inline="always")
 def _model_drive(kind, pt, pd, t, drv):
     if kind == CAR:
-        drive.drive_at(pt, pd, t, drv)
+        drive_table.drive_at(pt, pd, t, drv)
     else:
         cr.path_at(pt, pd, t, drv)
 
@@ -56,10 +56,10 @@ def _lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
     """
     if kind != CAR:
         return
-    drive.drive_at(pt, pd, t, drv)
+    drive_table.drive_at(pt, pd, t, drv)
     for i in range(4):
         lc[i, 5] = drv[layout.D_SEAT_Z + i]
-    drive.drive_at(pt, pd, t + h, drv)
+    drive_table.drive_at(pt, pd, t + h, drv)
     for i in range(4):
         lc[i, 6] = drv[layout.D_SEAT_Z + i]
         lc[i, 0] = geometry.lever_stroke_of(y0, par, i)
@@ -141,10 +141,10 @@ def _model_time_derivative(
     ns = model_sizes(kind)[1]
     if kind == CORNERS:
         return  # analytic, filled with the Jacobian taken at this step's start
-    seats_move = drive._drive_slope(pt, pd, t + 0.5 * h, drv_slope)
+    seats_move = drive_table._drive_slope(pt, pd, t + 0.5 * h, drv_slope)
     if seats_move:
         delta_t = 1e-6
-        drive.drive_at(pt, pd, t, drv)
+        drive_table.drive_at(pt, pd, t, drv)
         for j in range(layout.N_DRIVE):
             drv_probe[j] = drv[j] + delta_t * drv_slope[j]
         car.rhs(t, y, par, valve, drv_probe, ft, work)

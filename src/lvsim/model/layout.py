@@ -28,7 +28,7 @@ states (lever region, request, valve state, pending opening time) live beside
 
 The drive table holds the time-dependent inputs (columns ``D_*``, named by
 :data:`DRIVE_LABELS`), tabulated at breakpoints and linear in between
-(:mod:`lvsim.model.drive`).
+(:mod:`lvsim.model.drive_table`).
 """
 
 from __future__ import annotations
