@@ -270,15 +270,10 @@ class Result:
         return pressure_differences(self.spring_pressures)
 
     # ------------------------------------------------------------------ labels
-    @property
-    def state_labels(self) -> tuple[str, ...]:
-        """Name of each column of ``states``, units in it (``lvsim.model.layout.STATE_LABELS``)."""
-        return layout.STATE_LABELS
-
-    @property
-    def drive_labels(self) -> tuple[str, ...]:
-        """Name of each column of ``drive``, units in it (``lvsim.model.layout.DRIVE_LABELS``)."""
-        return layout.DRIVE_LABELS
+    #: Name of each column of ``states``, units in it (``lvsim.model.layout.STATE_LABELS``).
+    state_labels = layout.STATE_LABELS
+    #: Name of each column of ``drive``, units in it (``lvsim.model.layout.DRIVE_LABELS``).
+    drive_labels = layout.DRIVE_LABELS
 
     def state(self, name: str) -> np.ndarray:
         """State ``name`` at the output times; ``state("roll_rad")`` is ``states[:, IROLL]``."""
