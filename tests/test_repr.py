@@ -20,9 +20,9 @@ import lvsim
 from lvsim.model import integrator
 from lvsim.scenarios import simulation
 from lvsim.studies import sweep
+from lvsim.studies.sweep import SweepResult
 from lvsim.studies.sweep import case as sweep_case
 from lvsim.studies.sweep import workers as sweep_workers
-from lvsim.studies.sweep import SweepResult
 
 
 @pytest.fixture(scope="module")
