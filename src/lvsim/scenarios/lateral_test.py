@@ -295,6 +295,8 @@ class LateralLoadTest:
         85 s at rest) instead of the default pattern's fixed 15 s ramps; the
         duration then defaults to the pattern's end. Not with ``pattern``.
 
+    Notes
+    -----
     A ``duration`` of None (the default) means 200 s, or the end of a
     constant-rate pattern.
     """

@@ -50,6 +50,8 @@ class Evaluator:
     workers : int
         Worker processes; 1 evaluates in this process.
 
+    Notes
+    -----
     Use as a context manager; :meth:`evaluate` takes a list of parameter
     dicts (dotted name -> value) and returns one residual vector each.
     """
