@@ -108,9 +108,7 @@ def _check_parameter_table() -> None:
     if names != expected:
         missing = sorted(set(expected) - set(names))
         extra = sorted(set(names) - set(expected))
-        detail = (
-            f"missing {', '.join(missing)}" if missing else f"not in lvsim {', '.join(extra)}"
-        )
+        detail = f"missing {', '.join(missing)}" if missing else f"not in lvsim {', '.join(extra)}"
         if not missing and not extra:
             detail = "the order differs"
         raise FmuBuildError(
@@ -199,19 +197,21 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
-def _start_header(values: dict[str, float], rods_m: Sequence[float], loads: Sequence[float],
-                  guid: str) -> str:
+def _start_header(
+    values: dict[str, float], rods_m: Sequence[float], loads: Sequence[float], guid: str
+) -> str:
     names = [row[0] for row in vehicle_parameter_table()]
     vehicle = ", ".join(_fmt(values[n]) for n in names)
     return (
         "/* lvsim native FMU: start values of the parameters and the GUID of the model\n"
         " * description, written by lvsim.fmu.native_build for this FMU. Order:\n"
         " * LVSIM_VEHICLE_PARAMETERS of lvsim_params.h. */\n"
-        "#ifndef LVSIM_START_H\n#define LVSIM_START_H\n\n#include \"lvsim_params.h\"\n\n"
+        '#ifndef LVSIM_START_H\n#define LVSIM_START_H\n\n#include "lvsim_params.h"\n\n'
         f'#define LVSIM_GUID "{guid}"\n'
         f'#define LVSIM_VERSION "{lvsim.__version__}"\n\n'
         f"static const double LVSIM_START_VEHICLE[LVSIM_N_VEHICLE] = {{{vehicle}}};\n"
-        f"static const double LVSIM_START_RTOL = {_fmt(slave.SOLVER_PARAMETERS['solver.rtol'][0])};\n"
+        "static const double LVSIM_START_RTOL = "
+        f"{_fmt(slave.SOLVER_PARAMETERS['solver.rtol'][0])};\n"
         "static const double LVSIM_START_MAX_STEP = "
         f"{_fmt(slave.SOLVER_PARAMETERS['solver.max_step'][0])};\n"
         f"static const double LVSIM_START_ROD[4] = {{{', '.join(map(_fmt, rods_m))}}};\n"
@@ -224,7 +224,7 @@ def _model_description(
     values: dict[str, float], rods_m: Sequence[float], loads: Sequence[float], guid: str
 ) -> bytes:
     """The model description: the Python FMU's variables, in its order, with units."""
-    now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)
+    now = datetime.datetime.now(datetime.UTC).replace(microsecond=0)
     root = ET.Element(
         "fmiModelDescription",
         {
@@ -268,9 +268,7 @@ def _model_description(
         ("logAll", "Log all messages."),
     ):
         ET.SubElement(cats, "Category", name=name, description=text)
-    ET.SubElement(
-        root, "DefaultExperiment", startTime="0.0", stopTime="200.0", stepSize="0.01"
-    )
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="200.0", stepSize="0.01")
     mv = ET.SubElement(root, "ModelVariables")
     vr = 0
 
@@ -297,30 +295,60 @@ def _model_description(
         add(name, "parameter", "fixed", doc, start)
     href = []
     for n in slave.CORNERS:
-        add(f"corner{n}.rod_offset", "parameter", "fixed",
-            slave.CORNER_PARAMETERS["rod_offset"][1], rods_m[n - 1])
-        add(f"corner{n}.static_load", "parameter", "fixed",
-            slave.CORNER_PARAMETERS["static_load"][1], loads[n - 1])
-        add(f"corner{n}.reference_height", "calculatedParameter", "fixed",
+        add(
+            f"corner{n}.rod_offset",
+            "parameter",
+            "fixed",
+            slave.CORNER_PARAMETERS["rod_offset"][1],
+            rods_m[n - 1],
+        )
+        add(
+            f"corner{n}.static_load",
+            "parameter",
+            "fixed",
+            slave.CORNER_PARAMETERS["static_load"][1],
+            loads[n - 1],
+        )
+        add(
+            f"corner{n}.reference_height",
+            "calculatedParameter",
+            "fixed",
             "total height at which the lever (nominal rod) is centred, "
-            "h1_ref + h02 - static_load/k")
+            "h1_ref + h02 - static_load/k",
+        )
         href.append(
             values["air_spring.air_column_height"]
             + values["air_spring.rubber_free_height"]
             - loads[n - 1] / values["air_spring.rubber_stiffness"]
         )
     for n in slave.CORNERS:
-        add(f"corner{n}.height", "input", "continuous", slave.CORNER_INPUTS["height"][1],
-            href[n - 1])
-        add(f"corner{n}.height_rate", "input", "continuous",
-            slave.CORNER_INPUTS["height_rate"][1], 0.0)
+        add(
+            f"corner{n}.height",
+            "input",
+            "continuous",
+            slave.CORNER_INPUTS["height"][1],
+            href[n - 1],
+        )
+        add(
+            f"corner{n}.height_rate",
+            "input",
+            "continuous",
+            slave.CORNER_INPUTS["height_rate"][1],
+            0.0,
+        )
     for n in slave.CORNERS:
         for suffix, (_, doc) in slave.CORNER_OUTPUTS.items():
             add(f"corner{n}.{suffix}", "output", "continuous", doc)
-        add(f"corner{n}.valve_state", "output", "discrete",
-            "LV state: +1 inlet, 0 closed, -1 exhaust", kind="Integer")
-    add("air_from_main_tank", "output", "continuous",
-        "air drawn from the main tank by all four LVs")
+        add(
+            f"corner{n}.valve_state",
+            "output",
+            "discrete",
+            "LV state: +1 inlet, 0 closed, -1 exhaust",
+            kind="Integer",
+        )
+    add(
+        "air_from_main_tank", "output", "continuous", "air drawn from the main tank by all four LVs"
+    )
     if vr != 74:  # the value references of lvsim_params.h
         raise FmuBuildError(f"the native FMU has 74 variables; lvsim's list gives {vr}")
     ET.SubElement(root, "ModelStructure")
@@ -413,8 +441,15 @@ def build_native_fmu(
     loads = [load] * 4
     key = json.dumps([lvsim.__version__, values, rods_m, loads], sort_keys=True)
     key += "".join(p.read_text(encoding="utf-8") for p in native_sources())
-    guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "lvsim-native:" + hashlib.sha256(
-        key.encode()).hexdigest())) + "}"
+    guid = (
+        "{"
+        + str(
+            uuid.uuid5(
+                uuid.NAMESPACE_URL, "lvsim-native:" + hashlib.sha256(key.encode()).hexdigest()
+            )
+        )
+        + "}"
+    )
     md = _model_description(values, rods_m, loads, guid)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="lvsim_native_fmu_") as tmp:
@@ -459,10 +494,9 @@ def build_native_fmu(
                     )
                     z.write(fat, f"binaries/{platform}/{name}")
                 else:
-                    z.write(built[(platform, PLATFORMS[platform][0])],
-                            f"binaries/{platform}/{name}")
+                    z.write(
+                        built[(platform, PLATFORMS[platform][0])], f"binaries/{platform}/{name}"
+                    )
             z.writestr(f"resources/{slave.CONFIG_FILE}", json.dumps(config, indent=1))
-            z.writestr(
-                "documentation/index.html", _documentation(vehicle, rods, platforms)
-            )
+            z.writestr("documentation/index.html", _documentation(vehicle, rods, platforms))
     return out

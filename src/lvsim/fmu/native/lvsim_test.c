@@ -1,6 +1,7 @@
 /* lvsim native FMU: a small test driver (a host calling the FMI 2.0 functions directly).
  *
  *   lvsim_test            run the checks below; exit status 0 if all pass
+ *   lvsim_test --quick    the same on a 40 s history (for valgrind)
  *   lvsim_test --bench N  also time N communication steps (set inputs, get outputs, doStep)
  *
  * Checks: a 200 s height history with roll and warp motion through the dead zones (valves
@@ -152,7 +153,7 @@ int main(int argc, char **argv)
     const double dt = 0.01;
     double href[4], out[29], out2[29], h[4];
     int valves[4], valves2[4], switches = 0, i;
-    long n_bench = 0;
+    long n_bench = 0, n_total = 20000, k1, k2;
     fmi2Component c;
     fmi2FMUstate state = NULL, state2 = NULL;
     size_t size = 0;
@@ -160,6 +161,10 @@ int main(int argc, char **argv)
 
     if (argc >= 3 && strcmp(argv[1], "--bench") == 0)
         n_bench = atol(argv[2]);
+    if (argc >= 2 && strcmp(argv[1], "--quick") == 0)
+        n_total = 4000;
+    k1 = n_total / 4;
+    k2 = 3 * n_total / 4;
 
     /* ---- a 200 s height history */
     for (i = 0; i < 4; i++)
@@ -171,15 +176,15 @@ int main(int argc, char **argv)
         return 1;
     reference_heights(c, href);
     check(fabs(href[0] - h[0]) < 1e-15, "reference height");
-    check(run(c, href, 0, 5000, dt, out, valves, &switches) == 0, "50 s of steps");
+    check(run(c, href, 0, k1, dt, out, valves, &switches) == 0, "first quarter of the steps");
     check(fabs(out[0] - LVSIM_START_LOAD[0]) < 0.5 * LVSIM_START_LOAD[0], "force plausible");
 
     /* ---- get/set state: a step sequence repeated from a saved state is bit-identical */
     check(fmi2GetFMUstate(c, &state) == fmi2OK, "fmi2GetFMUstate");
-    check(run(c, href, 5000, 15000, dt, out, valves, &switches) == 0, "100 s more");
+    check(run(c, href, k1, k2, dt, out, valves, &switches) == 0, "half of the steps more");
     check(switches > 4, "valves switched during the history");
     check(fmi2SetFMUstate(c, state) == fmi2OK, "fmi2SetFMUstate");
-    check(run(c, href, 5000, 15000, dt, out2, valves2, NULL) == 0, "repeat from the state");
+    check(run(c, href, k1, k2, dt, out2, valves2, NULL) == 0, "repeat from the state");
     check(memcmp(out, out2, sizeof out) == 0 && memcmp(valves, valves2, sizeof valves) == 0,
           "repeated steps are bit-identical");
     /* serialise, free, deserialise, restore, repeat */
@@ -190,7 +195,7 @@ int main(int argc, char **argv)
     check(fmi2DeSerializeFMUstate(c, bytes, size, &state2) == fmi2OK, "deserialise");
     check(fmi2SetFMUstate(c, state2) == fmi2OK, "set deserialised state");
     memset(out2, 0, sizeof out2);
-    check(run(c, href, 5000, 15000, dt, out2, valves2, NULL) == 0, "repeat after serialising");
+    check(run(c, href, k1, k2, dt, out2, valves2, NULL) == 0, "repeat after serialising");
     check(memcmp(out, out2, sizeof out) == 0, "bit-identical after serialising");
     /* a corrupt buffer is refused */
     bytes[size - 3] ^= 0x5a;
@@ -198,7 +203,7 @@ int main(int argc, char **argv)
     check_error(fmi2DeSerializeFMUstate(c, bytes, size - 1, &state2), "short state refused");
     free(bytes);
     fmi2FreeFMUstate(c, &state2);
-    check(run(c, href, 15000, 20000, dt, out, valves, &switches) == 0, "to 200 s");
+    check(run(c, href, k2, n_total, dt, out, valves, &switches) == 0, "to the end");
 
     /* ---- malformed input on a running instance: fmi2Error, logged, instance usable */
     {
@@ -209,16 +214,17 @@ int main(int argc, char **argv)
         int before = n_logged_errors;
         check_error(fmi2SetReal(c, &vr, 1, &nan_value), "NaN height refused");
         check_error(fmi2SetReal(c, &vp, 1, &bad), "parameter after initialisation refused");
+        double t_end = n_total * dt;
         check_error(fmi2DoStep(c, 12.0, dt, fmi2True), "wrong communication point refused");
-        check_error(fmi2DoStep(c, 200.0, -dt, fmi2True), "negative step refused");
-        check_error(fmi2DoStep(c, 200.0, NAN, fmi2True), "NaN step refused");
+        check_error(fmi2DoStep(c, t_end, -dt, fmi2True), "negative step refused");
+        check_error(fmi2DoStep(c, t_end, NAN, fmi2True), "NaN step refused");
         bad = 0.01; /* leaves no air column */
         check(fmi2SetReal(c, &vr, 1, &bad) == fmi2OK, "finite height accepted");
         check_error(fmi2GetReal(c, &vo, 1, &f), "output at a collapsed column refused");
-        check_error(fmi2DoStep(c, 200.0, dt, fmi2True), "step at a collapsed column refused");
+        check_error(fmi2DoStep(c, t_end, dt, fmi2True), "step at a collapsed column refused");
         bad = href[0] - 0.003; /* back near the reference height */
         check(fmi2SetReal(c, &vr, 1, &bad) == fmi2OK, "height set back");
-        check(fmi2DoStep(c, 200.0, dt, fmi2True) == fmi2OK, "instance usable after errors");
+        check(fmi2DoStep(c, t_end, dt, fmi2True) == fmi2OK, "instance usable after errors");
         vr = 999;
         check_error(fmi2GetReal(c, &vr, 1, &f), "unknown value reference refused");
         check_error(fmi2GetReal(c, NULL, 1, &f), "NULL value references refused");
