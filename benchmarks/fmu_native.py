@@ -63,6 +63,7 @@ TABLE3 = {
 
 # A minimal FMI 2.0 co-simulation host in C: the same loop for both FMUs.
 HOST_C = r"""
+#define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -73,6 +74,13 @@ typedef struct { void (*logger)(void *, const char *, int, const char *, const c
   void *(*alloc)(size_t, size_t); void (*release)(void *); void *step; void *env; } CB;
 static void logger(void *e, const char *n, int s, const char *c, const char *m, ...)
 { (void)e; (void)c; if (s >= 2) fprintf(stderr, "%s: %s\n", n, m); }
+typedef C (*inst_t)(const char *, int, const char *, const char *, const CB *, int, int);
+typedef int (*setup_t)(C, int, double, double, int, double);
+typedef int (*mode_t_)(C);
+typedef int (*setr_t)(C, const unsigned *, size_t, const double *);
+typedef int (*getr_t)(C, const unsigned *, size_t, double *);
+typedef int (*step_t)(C, double, double, int);
+typedef void (*free_t)(C);
 #define SYM(T, name) T name = (T)dlsym(lib, #name); if (!name) { puts(#name); return 2; }
 int main(int argc, char **argv)
 {
@@ -80,15 +88,15 @@ int main(int argc, char **argv)
   if (argc > 7 && !dlopen(argv[7], RTLD_NOW | RTLD_GLOBAL)) { puts(dlerror()); return 2; }
   void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
   if (!lib) { puts(dlerror()); return 2; }
-  SYM(C (*)(const char *, int, const char *, const char *, const CB *, int, int), fmi2Instantiate)
-  SYM(int (*)(C, int, double, double, int, double), fmi2SetupExperiment)
-  SYM(int (*)(C), fmi2EnterInitializationMode)
-  SYM(int (*)(C), fmi2ExitInitializationMode)
-  SYM(int (*)(C, const unsigned *, size_t, const double *), fmi2SetReal)
-  SYM(int (*)(C, const unsigned *, size_t, double *), fmi2GetReal)
-  SYM(int (*)(C, double, double, int), fmi2DoStep)
-  SYM(int (*)(C), fmi2Terminate)
-  SYM(void (*)(C), fmi2FreeInstance)
+  SYM(inst_t, fmi2Instantiate)
+  SYM(setup_t, fmi2SetupExperiment)
+  SYM(mode_t_, fmi2EnterInitializationMode)
+  SYM(mode_t_, fmi2ExitInitializationMode)
+  SYM(setr_t, fmi2SetReal)
+  SYM(getr_t, fmi2GetReal)
+  SYM(step_t, fmi2DoStep)
+  SYM(mode_t_, fmi2Terminate)
+  SYM(free_t, fmi2FreeInstance)
   long n = atol(argv[5]); double dt = atof(argv[6]);
   double *hr = malloc(sizeof(double) * 8 * (n + 1));
   FILE *f = fopen(argv[4], "rb");
