@@ -5,9 +5,11 @@
 
 The FMU wraps :class:`lvsim.corner.CornerModel` (the four air-spring corners
 driven by prescribed heights) with pythonfmu; see docs/fmu.md for the interface,
-the conventions and what the host needs.
+the conventions and what the host needs. :func:`build_native_fmu` builds the same
+FMU with the corner model in C (no Python at run time; lvsim.fmu.native_build).
 """
 
 from lvsim.fmu.builder import FmuBuildError, build_fmu, variable_units
+from lvsim.fmu.native_build import build_native_fmu
 
-__all__ = ["FmuBuildError", "build_fmu", "variable_units"]
+__all__ = ["FmuBuildError", "build_fmu", "build_native_fmu", "variable_units"]
