@@ -337,6 +337,15 @@ static int compute_outputs(lv_instance *inst, double out[4][LV_N_OUT])
     }
     heights_now(s, h);
     for (i = 0; i < 4; i++) {
+        int k;
+        if (!isfinite(h[i])) {
+            lv_log(inst, fmi2Error,
+                   "lvsim FMU: corner %d: the height on the input line is not finite at t = "
+                   "%.6f s (height %g m, rate %g m/s)",
+                   i + 1, s->time, s->height_set[i], s->rate_set[i]);
+            status = 1;
+            break;
+        }
         if (lv_outputs(&s->model, &s->par[i], i, h[i], out[i])) {
             lv_log(inst, fmi2Error,
                    "lvsim FMU: corner %d: the air column height H - h2 is not positive at the "
@@ -345,6 +354,18 @@ static int compute_outputs(lv_instance *inst, double out[4][LV_N_OUT])
             status = 1;
             break;
         }
+        for (k = 0; k < LV_N_OUT; k++) {
+            if (!isfinite(out[i][k])) {
+                lv_log(inst, fmi2Error,
+                       "lvsim FMU: corner %d: output %s is not finite at the height %.6g m "
+                       "(t = %.6f s)",
+                       i + 1, OUTPUT_NAMES[k], h[i], s->time);
+                status = 1;
+                break;
+            }
+        }
+        if (status)
+            break;
     }
     lv_free(inst, preview);
     return status;
@@ -908,6 +929,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     for (i = 0; i < 4; i++) {
         h1[i] = h0[i] + s->rate_set[i] * dt;
         r1[i] = s->rate_set[i];
+        if (!isfinite(h0[i]) || !isfinite(h1[i]))
+            FAIL(inst, "fmi2DoStep: corner %d: the height line is not finite over the step from "
+                       "t = %.6f s (height %g m, rate %g m/s)",
+                 i + 1, s->time, s->height_set[i], s->rate_set[i]);
     }
     next = s->model;
     status = lv_advance(&next, s->par, s->time, dt, h0, s->rate_set, h1, r1,

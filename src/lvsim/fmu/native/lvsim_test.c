@@ -225,6 +225,13 @@ int main(int argc, char **argv)
         bad = href[0] - 0.003; /* back near the reference height */
         check(fmi2SetReal(c, &vr, 1, &bad) == fmi2OK, "height set back");
         check(fmi2DoStep(c, t_end, dt, fmi2True) == fmi2OK, "instance usable after errors");
+        {
+            fmi2ValueReference vrate = VR_INPUT + 1; /* corner1.height_rate */
+            double huge = 1e308, zero = 0.0;
+            check(fmi2SetReal(c, &vrate, 1, &huge) == fmi2OK, "huge rate accepted");
+            check_error(fmi2DoStep(c, t_end + dt, 10.0, fmi2True), "overflowing line refused");
+            check(fmi2SetReal(c, &vrate, 1, &zero) == fmi2OK, "rate set back");
+        }
         vr = 999;
         check_error(fmi2GetReal(c, &vr, 1, &f), "unknown value reference refused");
         check_error(fmi2GetReal(c, NULL, 1, &f), "NULL value references refused");
