@@ -399,6 +399,47 @@ def measure_venv(work: Path, native: Path) -> str:
     return f"venv + pip install fmpy: {t_install:.1f} s; {proc.stdout.strip()}"
 
 
+# ------------------------------------------------------------------ 5b. FMPy builds sources/
+def measure_fmpy_source_build(work: Path) -> str:
+    """An FMU with sources only, compiled by FMPy's own CMake project, then simulated."""
+    import fmpy
+    from fmpy.build import build_platform_binary
+
+    if shutil.which("cmake") is None:
+        return "cmake is not installed"
+    fmu = build_native_fmu(work / "sources_only.fmu", platforms=())
+    unz = (work / "sources_only").resolve()
+    fmpy.extract(str(fmu), str(unz))
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            f"from fmpy.build import build_platform_binary as b; b({str(unz)!r})",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    t_build = time.perf_counter() - t0
+    del build_platform_binary
+    if proc.returncode != 0:
+        return f"FMPy could not build the sources: {proc.stderr.strip().splitlines()[-1:]}"
+    href = float(lvsim.corner.reference_heights(lvsim.Vehicle.default())[0])
+    res = fmpy.simulate_fmu(
+        str(unz),
+        stop_time=20.0,
+        output_interval=0.01,
+        start_values={"corner1.height": href - 0.008},
+        output=["corner1.valve_state"],
+    )
+    t_open = res["time"][res["corner1.valve_state"] == 1][0]
+    return (
+        f"FMPy {fmpy.__version__} `fmpy.build.build_platform_binary` compiled `sources/` "
+        f"(its own CMake project, the system C compiler) in {t_build:.1f} s; the FMU it made "
+        f"simulates (valve 1 opens at {t_open:.2f} s, one dead time after the start)."
+    )
+
+
 # ------------------------------------------------------------------ 6. valgrind
 def measure_valgrind(work: Path) -> str:
     valgrind = shutil.which("valgrind")
@@ -562,6 +603,8 @@ def main(argv=None) -> int:
                 measure_venv(work, native),
                 "",
             ]
+        print("sources ...", flush=True)
+        lines += ["## sources/ built by an importer", "", measure_fmpy_source_build(work), ""]
         print("valgrind ...", flush=True)
         lines += [
             "## valgrind (C test driver, 200 s history, state and malformed-input checks)",

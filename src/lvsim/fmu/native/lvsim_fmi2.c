@@ -628,23 +628,14 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (k = 0; k < nvr; k++) {
         unsigned int r = vr[k];
         double x = value[k];
-        value_name(r, name, sizeof name);
-        if (r < VR_INPUT) {
-            if (r >= VR_CORNER_PAR && (r - VR_CORNER_PAR) % 3 == 2)
-                FAIL(inst, "fmi2SetReal: %s is a calculated parameter", name);
-            if (inst->mode != MODE_INSTANTIATED && inst->mode != MODE_INIT)
-                FAIL(inst, "fmi2SetReal: %s is a fixed parameter, settable only before the "
-                           "end of initialization", name);
-            if (check_value(r, x, why, sizeof why))
-                FAIL(inst, "fmi2SetReal: invalid parameters: %s = %s", name, why);
-            inst->s.values[r] = x;
-            inst->s.started = 0;
-        } else if (r < VR_OUTPUT) {
+        if (r >= VR_INPUT && r < VR_OUTPUT) { /* inputs: the common case, no formatting */
             lv_snapshot *s = &inst->s;
             int i = (int)(r - VR_INPUT) / 2;
-            if (!isfinite(x))
+            if (!isfinite(x)) {
+                value_name(r, name, sizeof name);
                 FAIL(inst, "fmi2SetReal: %s = %g at t = %.6f s: must be a finite number", name,
                      x, s->time);
+            }
             if ((r - VR_INPUT) % 2 == 0) {
                 s->height_set[i] = x;
                 s->time_set[i] = s->time;
@@ -653,9 +644,20 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                 s->time_set[i] = s->time;
                 s->rate_set[i] = x;
             }
-        } else {
-            FAIL(inst, "fmi2SetReal: %s is not an input or parameter", name);
+            continue;
         }
+        value_name(r, name, sizeof name);
+        if (r >= VR_INPUT)
+            FAIL(inst, "fmi2SetReal: %s is not an input or parameter", name);
+        if (r >= VR_CORNER_PAR && (r - VR_CORNER_PAR) % 3 == 2)
+            FAIL(inst, "fmi2SetReal: %s is a calculated parameter", name);
+        if (inst->mode != MODE_INSTANTIATED && inst->mode != MODE_INIT)
+            FAIL(inst, "fmi2SetReal: %s is a fixed parameter, settable only before the end of "
+                       "initialization", name);
+        if (check_value(r, x, why, sizeof why))
+            FAIL(inst, "fmi2SetReal: invalid parameters: %s = %s", name, why);
+        inst->s.values[r] = x;
+        inst->s.started = 0;
     }
     return fmi2OK;
 }
