@@ -41,11 +41,15 @@ import zipfile
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import TYPE_CHECKING
 from xml.etree import ElementTree as ET
 
 import lvsim
 from lvsim.fmu import slave
 from lvsim.fmu.builder import FmuBuildError, _patch_model_description
+
+if TYPE_CHECKING:
+    from lvsim import Vehicle
 
 __all__ = [
     "NATIVE_DIR",
@@ -100,8 +104,6 @@ def vehicle_parameter_table() -> list[tuple[str, float, float, bool]]:
 
 def _check_parameter_table() -> None:
     """The C table must be lvsim's list of corner parameters, in order, with its bounds."""
-    from lvsim.params import Vehicle
-
     table = vehicle_parameter_table()
     names = [row[0] for row in table]
     expected = list(slave.vehicle_parameters())
@@ -115,7 +117,7 @@ def _check_parameter_table() -> None:
             f"the native FMU's parameter table (lvsim_params.h) does not match lvsim's "
             f"vehicle fields: {detail}"
         )
-    bounds = Vehicle.numeric_fields()
+    bounds = lvsim.Vehicle.numeric_fields()
     for name, lo, hi, _ in table:
         low, high, _ = bounds[name]
         if low != lo or high != hi:
@@ -377,7 +379,7 @@ def _documentation(vehicle, rods_mm: Sequence[float], platforms: Sequence[str]) 
 # ------------------------------------------------------------------ the FMU
 def build_native_fmu(
     out: str | Path = "lvsim_suspension.fmu",
-    vehicle=None,
+    vehicle: Vehicle | str | Path | None = None,
     rods_mm: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
     platforms: Sequence[str] | None = None,
 ) -> Path:
@@ -417,7 +419,6 @@ def build_native_fmu(
     lvsim.simulation.ScenarioError
         ``rods_mm`` is not four finite offsets within +-100 mm.
     """
-    from lvsim.params import Vehicle
     from lvsim.simulation import validate_rods
 
     out = Path(out)
@@ -429,7 +430,7 @@ def build_native_fmu(
         raise FmuBuildError(
             f"unknown FMI platform {', '.join(unknown)}: choose from {', '.join(PLATFORMS)}"
         )
-    vehicle = vehicle if isinstance(vehicle, Vehicle) else Vehicle.load(vehicle)
+    vehicle = vehicle if isinstance(vehicle, lvsim.Vehicle) else lvsim.Vehicle.load(vehicle)
     rods = validate_rods(rods_mm)
     _check_parameter_table()
     if platforms:
