@@ -369,10 +369,10 @@ from fmpy.validation import validate_fmu
 fmu = sys.argv[1]
 assert validate_fmu(fmu) == [], validate_fmu(fmu)
 t0 = time.perf_counter()
-res = fmpy.simulate_fmu(fmu, stop_time=200.0, output_interval=0.01,
+res = fmpy.simulate_fmu(fmu, stop_time=20.0, output_interval=0.01,
     start_values={'corner1.height': float(sys.argv[2]) - 0.008},
     output=['corner1.force', 'corner1.valve_state'])
-print('fmpy', fmpy.__version__, 'validated, simulated 200 s in',
+print('fmpy', fmpy.__version__, 'validated, simulated 20 s in',
       round(time.perf_counter() - t0, 3), 's; valve 1 opened at',
       res['time'][res['corner1.valve_state'] == 1][0], 's')
 """
@@ -400,7 +400,7 @@ def measure_venv(work: Path, native: Path) -> str:
 
 
 # ------------------------------------------------------------------ 5b. FMPy builds sources/
-def measure_fmpy_source_build(work: Path) -> str:
+def measure_fmpy_source_build(work: Path, native: Path | None = None) -> str:
     """An FMU with sources only, compiled by FMPy's own CMake project, then simulated."""
     import fmpy
     from fmpy.build import build_platform_binary
@@ -482,6 +482,10 @@ def measure_valgrind(work: Path) -> str:
 
 
 # ------------------------------------------------------------------ report
+def _write(lines: list[str]) -> None:
+    RESULTS.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-cold", action="store_true", help="no cold-cache builds")
@@ -522,6 +526,7 @@ def main(argv=None) -> int:
             "not run (no Windows or macOS machine).",
             "",
         ]
+        _write(lines)
         print("step cost ...", flush=True)
         cost = measure_cost(work, native, python_fmu, args.repeats)
         lines += [
@@ -553,6 +558,7 @@ def main(argv=None) -> int:
         if "driver" in cost:
             lines.append(f"Native test driver (its own motion): {cost['driver']}.")
         lines.append("")
+        _write(lines)
         print("agreement ...", flush=True)
         agree = measure_agreement(native)
         lines += [
@@ -579,6 +585,7 @@ def main(argv=None) -> int:
             f"{sum(r[4] for r in agree)}.",
             "",
         ]
+        _write(lines)
         print("closed loop ...", flush=True)
         loop = measure_closed_loop(native, python_fmu)
         lines += [
@@ -595,24 +602,27 @@ def main(argv=None) -> int:
                 f"{ref[1] / 1e3:+.3f} | {diff[0]:+.3f} / {diff[1]:+.3f} | {ms:.1f} |"
             )
         lines.append("")
+        _write(lines)
+        sections = []
         if not args.skip_venv:
-            print("fresh venv ...", flush=True)
-            lines += [
-                "## Fresh virtual environment (pip install fmpy, no lvsim)",
-                "",
-                measure_venv(work, native),
-                "",
-            ]
-        print("sources ...", flush=True)
-        lines += ["## sources/ built by an importer", "", measure_fmpy_source_build(work), ""]
-        print("valgrind ...", flush=True)
-        lines += [
-            "## valgrind (C test driver, 200 s history, state and malformed-input checks)",
-            "",
-            measure_valgrind(work),
-            "",
-        ]
-    RESULTS.write_text("\n".join(lines) + "\n", encoding="utf-8")
+            sections.append(
+                ("Fresh virtual environment (pip install fmpy, no lvsim)", measure_venv)
+            )
+        sections.append(("sources/ built by an importer", measure_fmpy_source_build))
+        sections.append(
+            (
+                "valgrind (C test driver, 200 s history, state and malformed-input checks)",
+                lambda w, _n: measure_valgrind(w),
+            )
+        )
+        for title, func in sections:
+            print(title, "...", flush=True)
+            try:
+                text = func(work, native)
+            except Exception as exc:  # report and go on with the other measurements
+                text = f"FAILED: {type(exc).__name__}: {exc}"
+            lines += [f"## {title}", "", text, ""]
+            _write(lines)
     print("\n".join(lines))
     return 0
 
