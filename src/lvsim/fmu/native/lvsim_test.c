@@ -131,7 +131,7 @@ static int run(fmi2Component c, const double href[4], long k0, long k1, double d
     long k;
     int last[4] = {0, 0, 0, 0}, i;
     for (k = k0; k < k1; k++) {
-        double t = k * dt;
+        double t = (double)k * dt;
         if (exchange(c, t, href, out, valves) != fmi2OK)
             return 1;
         for (i = 0; i < 4; i++) {
@@ -145,7 +145,7 @@ static int run(fmi2Component c, const double href[4], long k0, long k1, double d
         if (fmi2DoStep(c, t, dt, fmi2True) != fmi2OK)
             return 3;
     }
-    return exchange(c, k1 * dt, href, out, valves) != fmi2OK;
+    return exchange(c, (double)k1 * dt, href, out, valves) != fmi2OK;
 }
 
 int main(int argc, char **argv)
@@ -214,7 +214,7 @@ int main(int argc, char **argv)
         int before = n_logged_errors;
         check_error(fmi2SetReal(c, &vr, 1, &nan_value), "NaN height refused");
         check_error(fmi2SetReal(c, &vp, 1, &bad), "parameter after initialisation refused");
-        double t_end = n_total * dt;
+        double t_end = (double)n_total * dt;
         check_error(fmi2DoStep(c, 12.0, dt, fmi2True), "wrong communication point refused");
         check_error(fmi2DoStep(c, t_end, -dt, fmi2True), "negative step refused");
         check_error(fmi2DoStep(c, t_end, NAN, fmi2True), "NaN step refused");
@@ -296,7 +296,7 @@ int main(int argc, char **argv)
         run(c, href, 0, n_bench, dt, out, valves, NULL);
         secs = (double)(clock() - t0) / CLOCKS_PER_SEC;
         printf("bench: %ld steps of %g s in %.3f s: %.3f us per communication step\n", n_bench,
-               dt, secs, 1e6 * secs / n_bench);
+               dt, secs, 1e6 * secs / (double)n_bench);
         fmi2Terminate(c);
         fmi2FreeInstance(c);
     }
