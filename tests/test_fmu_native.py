@@ -190,9 +190,7 @@ def test_model_description_is_valid_and_the_python_fmus(native_fmu, tmp_path):
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
     assert not cs.needsExecutionTool
     assert md.guid.startswith("{")
-    pythonfmu = pytest.importorskip("pythonfmu")
-    del pythonfmu
-    from lvsim.fmu import build_fmu
+    from lvsim.fmu import build_fmu  # the Python FMU of the same vehicle and rods
 
     py = read_model_description(str(build_fmu(tmp_path / "python.fmu")))
 
