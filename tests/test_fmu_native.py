@@ -41,6 +41,7 @@ import lvsim.corner
 
 fmpy = pytest.importorskip("fmpy")
 pytest.importorskip("ziglang")
+pytest.importorskip("pythonfmu")  # lvsim.fmu imports it (and the Python FMU is compared)
 
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
