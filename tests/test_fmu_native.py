@@ -384,6 +384,57 @@ def test_malformed_parameters_and_heights_give_fmi2error(native_fmu, capsys):
     fmu.close()
 
 
+def test_random_parameters_and_heights_never_give_nan_or_crash(native_fmu):
+    """Random (seeded) parameters within their ranges, heights +-50 mm, rates +-0.5 m/s and
+    step sizes 0.1 ms to 1 s: every call returns OK or fmi2Error, no output is NaN."""
+    import math
+    import random
+
+    from lvsim.fmu.native_build import vehicle_parameter_table
+
+    rng = random.Random(14)
+    md = read_model_description(str(native_fmu))
+    outputs = [
+        v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"
+    ]
+    counts = {"stepped": 0, "refused": 0}
+    for _ in range(40):
+        f = _Fmu(native_fmu)
+        f.fmu.setupExperiment(startTime=0.0)
+        f.fmu.enterInitializationMode()
+        for name, lo, hi, _ in vehicle_parameter_table():
+            if rng.random() < 0.2:
+                x = math.exp(rng.uniform(math.log(max(lo, 1e-12)), math.log(hi)))
+                try:
+                    f.fmu.setReal([f.vr[name]], [x])
+                except FMICallException:
+                    counts["refused"] += 1
+        href = f.corner("reference_height")
+        try:
+            f.fmu.setReal(f.inputs, list(href + rng.uniform(-0.05, 0.05)) + [0.0] * 4)
+            f.fmu.exitInitializationMode()
+        except FMICallException:
+            counts["refused"] += 1
+            f.fmu.freeInstance()
+            continue
+        t = 0.0
+        for _ in range(20):
+            heights = [h + rng.uniform(-0.05, 0.05) for h in href]
+            rates = [rng.uniform(-0.5, 0.5) for _ in range(4)]
+            try:
+                f.fmu.setReal(f.inputs, heights + rates)
+                assert all(map(math.isfinite, f.fmu.getReal(outputs)))
+                dt = 10 ** rng.uniform(-4, 0)
+                f.fmu.doStep(t, dt)
+                t += dt
+                counts["stepped"] += 1
+            except FMICallException:
+                counts["refused"] += 1
+                break
+        f.close()
+    assert counts["stepped"] > 50, counts  # some instances run, the rest are refused
+
+
 # ------------------------------------------------------------------ C driver, valgrind
 def test_sources_build_and_the_driver_is_valgrind_clean(native_fmu, tmp_path):
     src = tmp_path / "src"
