@@ -334,6 +334,25 @@ def test_step_repeated_from_a_saved_state_is_bit_identical(native_fmu):
     fmu.close()
 
 
+def test_instances_are_independent(native_fmu):
+    """Two instances in one process (no global state): a rod offset set in one changes
+    nothing in the other, whose outputs are those of an instance run alone."""
+    alone, a, b = _Fmu(native_fmu, "alone"), _Fmu(native_fmu, "a"), _Fmu(native_fmu, "b")
+    href = alone.corner("reference_height")
+    alone.start(href, np.zeros(4))
+    a.start(href, np.zeros(4))
+    b.start(href, np.zeros(4), {"corner1.rod_offset": 0.0049, "corner4.rod_offset": 0.0049})
+    ra, rb = [], []
+    for k in range(1500):  # interleaved, step by step
+        ra.append(_run_steps(a, href, k, k + 1))
+        rb.append(_run_steps(b, href, k, k + 1))
+    ra, rb = np.vstack(ra), np.vstack(rb)
+    assert np.array_equal(ra, _run_steps(alone, href, 0, 1500))
+    assert not np.array_equal(ra, rb)
+    for f in (alone, a, b):
+        f.close()
+
+
 # ------------------------------------------------------------------ malformed input
 def test_malformed_parameters_and_heights_give_fmi2error(native_fmu, capsys):
     fmu = _Fmu(native_fmu)
