@@ -7,7 +7,9 @@
   relative (it is a port of the same integrator: observed 1e-13);
 - a step sequence repeated from a saved state (get/set and serialised) gives
   bit-identical outputs;
-- malformed parameters and heights give fmi2Error with a logged message;
+- malformed parameters and heights give fmi2Error with a logged message, and
+  random parameters, heights, rates and step sizes never a NaN output or a crash;
+- instances in one process are independent;
 - the C test driver, built from the FMU's ``sources/`` (CMake, or the C compiler),
   passes and is clean under valgrind;
 - a clean virtual environment with FMPy and without lvsim validates and simulates
