@@ -643,3 +643,50 @@ def test_closed_loop_through_native_fmu_reproduces_lvsim_run_seed(native_fmu):
 def test_native_sources_are_package_data():
     for name in ("lvsim_fmi2.c", "lvsim_params.h", "fmi2Functions.h", "CMakeLists.txt"):
         assert (NATIVE_DIR / name).is_file()
+
+
+@pytest.mark.parametrize("case", [2, 8])
+def test_closed_loop_with_offset_rods_reproduces_lvsim_run_seed(native_fmu, case):
+    """The diagonal and single-rod cases of Table 3 at 5 ms communication steps.
+
+    At 10 ms the example's explicit coupling of body and corners is off by about 1 %
+    for these cases (the Python FMU to the same digits); halving the step cuts it to
+    about 0.1 % (observed case 8: -0.06 / +0.06 %, case 2: -0.13 / +0.09 %).
+    """
+    example = _load_example()
+    res = example.compare_with_lvsim_run(
+        TABLE3[case], fmu=native_fmu, dt=0.005, measure_cost=False, vehicle=SEED
+    )
+    assert np.all(np.abs(res["difference_pct"]) < 0.5), res
+
+
+def test_cli_builds_the_native_fmu(tmp_path):
+    """``lvsim fmu --native --platforms linux64``: a valid FMU with the linux binary and
+    the C sources; ``--platforms`` is refused without --native or with an unknown name."""
+    from typer.testing import CliRunner
+
+    from lvsim.cli import app
+
+    out = tmp_path / "car.fmu"
+    res = CliRunner().invoke(
+        app,
+        ["fmu", "--native", "--platforms", "linux64", "--rods", "4.9,0,0,4.9", "--out", str(out)],
+    )
+    assert res.exit_code == 0, res.output
+    assert "self-contained binaries for linux64" in res.output
+    md = read_model_description(str(out))
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+    with zipfile.ZipFile(out) as z:
+        names = set(z.namelist())
+    assert "binaries/linux64/lvsim_suspension.so" in names
+    assert not any(n.startswith("binaries/win64") for n in names)
+    assert any(n.startswith("sources/") and n.endswith(".c") for n in names)
+    rods = {v.name: v.start for v in md.modelVariables if v.name.endswith(".rod_offset")}
+    assert float(rods["corner1.rod_offset"]) == pytest.approx(4.9e-3)
+    for argv, message in (
+        (["fmu", "--platforms", "linux64"], "only with --native"),
+        (["fmu", "--native", "--platforms", "linux32"], "choose from linux64, win64, darwin64"),
+    ):
+        res = CliRunner().invoke(app, [*argv, "--out", str(tmp_path / "x.fmu")])
+        assert res.exit_code == 2 and message in res.output
+        assert not (tmp_path / "x.fmu").exists()
