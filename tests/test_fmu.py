@@ -34,7 +34,6 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim.model import geometry, layout
 from lvsim.model.corner import CornerError, CornerModel, simulate_corners
 
 fmpy = pytest.importorskip("fmpy")
@@ -101,22 +100,10 @@ def seed_laminar_run():
 
 
 def _heights_and_rates(res):
-    """Total spring heights H_i of an lvsim run and their rates, from its velocity states.
+    """Total spring heights H_i of an lvsim run [m] and their rates [m/s]."""
+    from lvsim.model.geometry import spring_height_rates
 
-    dH_i/dt is the state-linear height change (:func:`lvsim.model.geometry.lever_stroke_of`)
-    applied to the rates: body bounce, roll, pitch and twist minus the frame's bounce
-    and roll on its primary (zero with fixed frames); the stationary test's seats
-    do not move.
-    """
-    s = res.states
-    v = np.zeros_like(s)
-    v[:, layout.IX : layout.IYAW + 1] = s[:, layout.IVEL : layout.IVEL + 6]
-    v[:, layout.ITWIST] = s[:, layout.ITWIST_RATE]
-    v[:, layout.IFRAME : layout.IFRAME + 4] = s[:, layout.IFRAME_RATE : layout.IFRAME_RATE + 4]
-    rates = np.array(
-        [[geometry.lever_stroke_of(row, res.parameters, i) for i in range(4)] for row in v]
-    )
-    return res.spring_heights, rates
+    return res.spring_heights, spring_height_rates(res.states, res.parameters)
 
 
 class _Fmu:

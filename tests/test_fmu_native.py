@@ -84,18 +84,10 @@ def _default_reference_height() -> float:
 
 
 def _heights_and_rates(res):
-    """Total spring heights H_i of an lvsim run and their rates, from its velocity states."""
-    from lvsim.model import geometry, layout
+    """Total spring heights H_i of an lvsim run [m] and their rates [m/s]."""
+    from lvsim.model.geometry import spring_height_rates
 
-    s = res.states
-    v = np.zeros_like(s)
-    v[:, layout.IX : layout.IYAW + 1] = s[:, layout.IVEL : layout.IVEL + 6]
-    v[:, layout.ITWIST] = s[:, layout.ITWIST_RATE]
-    v[:, layout.IFRAME : layout.IFRAME + 4] = s[:, layout.IFRAME_RATE : layout.IFRAME_RATE + 4]
-    rates = np.array(
-        [[geometry.lever_stroke_of(row, res.parameters, i) for i in range(4)] for row in v]
-    )
-    return res.spring_heights, rates
+    return res.spring_heights, spring_height_rates(res.states, res.parameters)
 
 
 class _Fmu:

@@ -132,3 +132,22 @@ def test_integrator_event_buffer_grows(case8):
     assert np.array_equal(events[:n_events], case8.events)
     openings = np.bincount(case8.events[case8.events[:, 2] != 0, 1].astype(int), minlength=4)
     assert np.array_equal(case8.valve_openings(), openings)
+
+
+def test_spring_height_rates_are_the_derivative_of_the_heights():
+    """dH_i/dt from the velocity states equals the central difference of H_i(t) (both vehicles)."""
+    from lvsim.model.geometry import spring_height_rates
+
+    for veh in (lvsim.Vehicle.default(), lvsim.Vehicle.seed()):
+        res = lvsim.simulate(
+            veh,
+            lvsim.LateralLoadTest(duration=40.0),
+            (4.9, 0, 0, 4.9),
+            lvsim.SolverOptions(output_step=0.005),
+        )
+        h, t = res.spring_heights, res.time
+        rates = spring_height_rates(res.states, res.parameters)
+        fd = (h[2:] - h[:-2]) / (t[2:, None] - t[:-2, None])
+        scale = np.max(np.abs(rates))
+        assert scale > 1e-4  # the body moves: at least 0.1 mm/s
+        assert np.max(np.abs(fd - rates[1:-1])) < 0.005 * scale  # observed 0.11 %, 0.012 %

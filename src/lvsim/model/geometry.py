@@ -157,3 +157,28 @@ def _axis_lateral(par, drive, b):
     """
     track_roll = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
     return drive[D_SEAT_Y + 2 * b] + (par[P_HSEAT] - par[P_HA]) * track_roll
+
+
+def spring_height_rates(states: np.ndarray, parameters: np.ndarray) -> np.ndarray:
+    """dH_i/dt of the four air springs along a run with fixed seats [m/s], (n, 4).
+
+    The state-linear height change (:func:`lever_stroke_of`) applied to the
+    velocity states: body bounce, roll, pitch and twist rates minus each frame's
+    bounce and roll rate on its primary (zero with fixed frames). The seats'
+    own motion (track input) is not included: exact for the stationary test.
+
+    Parameters
+    ----------
+    states : ndarray, shape (n, N_STATE)
+        States of a run (:attr:`lvsim.Result.states`).
+    parameters : ndarray
+        The run's parameter vector (:attr:`lvsim.Result.parameters`).
+    """
+    from lvsim.model.layout import IFRAME_RATE, ITWIST_RATE, IVEL, IX, IYAW
+
+    s = np.asarray(states, dtype=float)
+    v = np.zeros_like(s)
+    v[:, IX : IYAW + 1] = s[:, IVEL : IVEL + 6]
+    v[:, ITWIST] = s[:, ITWIST_RATE]
+    v[:, IFRAME : IFRAME + 4] = s[:, IFRAME_RATE : IFRAME_RATE + 4]
+    return np.array([[lever_stroke_of(row, parameters, i) for i in range(4)] for row in v])
