@@ -75,10 +75,15 @@ def stopper_base_lateral(y: np.ndarray, par: np.ndarray, drive: np.ndarray, b: i
 
 
 @njit(cache=True)
+def track_roll(par: np.ndarray, drive: np.ndarray, b: int) -> float:
+    """Roll of bogie b's seats given by the track [rad]: (z_seat,L - z_seat,R)/(2 b)."""
+    return (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
+
+
+@njit(cache=True)
 def bogie_roll(y: np.ndarray, par: np.ndarray, drive: np.ndarray, b: int) -> float:
-    """Roll of bogie frame b [rad]: the track's (z_seat,L - z_seat,R)/(2 b) plus phi_f."""
-    track = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
-    return track + frame_roll(y, b)
+    """Roll of bogie frame b [rad]: the track's roll (:func:`track_roll`) plus phi_f."""
+    return track_roll(par, drive, b) + frame_roll(y, b)
 
 
 @njit(cache=True)
@@ -155,8 +160,7 @@ def _axis_lateral(par, drive, b):
     The track turns the frame about the rail level, so the axis moves by the
     seat's lateral input plus (h_seat - h_a) times the track roll.
     """
-    track_roll = (drive[D_SEAT_Z + 2 * b] - drive[D_SEAT_Z + 2 * b + 1]) / (2.0 * par[P_B])
-    return drive[D_SEAT_Y + 2 * b] + (par[P_HSEAT] - par[P_HA]) * track_roll
+    return drive[D_SEAT_Y + 2 * b] + (par[P_HSEAT] - par[P_HA]) * track_roll(par, drive, b)
 
 
 def spring_height_rates(states: np.ndarray, parameters: np.ndarray) -> np.ndarray:
