@@ -226,8 +226,24 @@ def _model_description(
     values: dict[str, float], rods_m: Sequence[float], loads: Sequence[float], guid: str
 ) -> bytes:
     """The model description: the Python FMU's variables, in its order, with units."""
+    root = _description_root(guid)
+    _co_simulation(root)
+    _log_categories(root)
+    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="200.0", stepSize="0.01")
+    variables = _Variables(ET.SubElement(root, "ModelVariables"))
+    _add_parameters(variables, values, rods_m, loads)
+    _add_inputs_and_outputs(variables, values, loads)
+    if variables.count != 74:  # the value references of lvsim_params.h
+        raise FmuBuildError(
+            f"the native FMU has 74 variables; lvsim's list gives {variables.count}"
+        )
+    ET.SubElement(root, "ModelStructure")
+    return _patch_model_description(root)
+
+
+def _description_root(guid: str) -> ET.Element:
     now = datetime.datetime.now(datetime.UTC).replace(microsecond=0)
-    root = ET.Element(
+    return ET.Element(
         "fmiModelDescription",
         {
             "fmiVersion": "2.0",
@@ -242,6 +258,10 @@ def _model_description(
             "version": lvsim.__version__,
         },
     )
+
+
+def _co_simulation(root: ET.Element) -> None:
+    """The CoSimulation element: capabilities (state get/set/serialize) and source files."""
     cs = ET.SubElement(
         root,
         "CoSimulation",
@@ -261,6 +281,9 @@ def _model_description(
     files = ET.SubElement(cs, "SourceFiles")
     for name in _LIBRARY:
         ET.SubElement(files, "File", name=name)
+
+
+def _log_categories(root: ET.Element) -> None:
     cats = ET.SubElement(root, "LogCategories")
     for name, text in (
         ("logStatusWarning", "Log messages with fmi2Warning status."),
@@ -270,18 +293,22 @@ def _model_description(
         ("logAll", "Log all messages."),
     ):
         ET.SubElement(cats, "Category", name=name, description=text)
-    ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="200.0", stepSize="0.01")
-    mv = ET.SubElement(root, "ModelVariables")
-    vr = 0
 
-    def add(name, causality, variability, doc, start=None, kind="Real"):
-        nonlocal vr
+
+class _Variables:
+    """The ModelVariables element; value references in the order of :meth:`add`."""
+
+    def __init__(self, element: ET.Element) -> None:
+        self.element = element
+        self.count = 0
+
+    def add(self, name, causality, variability, doc, start=None, kind="Real") -> None:
         sv = ET.SubElement(
-            mv,
+            self.element,
             "ScalarVariable",
             {
                 "name": name,
-                "valueReference": str(vr),
+                "valueReference": str(self.count),
                 "description": doc,
                 "causality": causality,
                 "variability": variability,
@@ -289,72 +316,66 @@ def _model_description(
         )
         attrib = {} if start is None else {"start": _fmt(start)}
         ET.SubElement(sv, kind, attrib)
-        vr += 1
+        self.count += 1
 
+
+def _reference_height(values: dict[str, float], load: float) -> float:
+    """h1_ref + h02 - static_load/k [m]: the total height at which the lever is centred."""
+    return (
+        values["air_spring.air_column_height"]
+        + values["air_spring.rubber_free_height"]
+        - load / values["air_spring.rubber_stiffness"]
+    )
+
+
+def _add_parameters(
+    variables: _Variables,
+    values: dict[str, float],
+    rods_m: Sequence[float],
+    loads: Sequence[float],
+) -> None:
+    """Vehicle and solver parameters, then per corner rod offset, static load, H_ref."""
     for name, (_, _, doc) in slave.vehicle_parameters().items():
-        add(name, "parameter", "fixed", doc, values[name])
+        variables.add(name, "parameter", "fixed", doc, values[name])
     for name, (start, _, doc) in slave.SOLVER_PARAMETERS.items():
-        add(name, "parameter", "fixed", doc, start)
-    href = []
+        variables.add(name, "parameter", "fixed", doc, start)
     for n in slave.CORNERS:
-        add(
-            f"corner{n}.rod_offset",
-            "parameter",
-            "fixed",
-            slave.CORNER_PARAMETERS["rod_offset"][1],
-            rods_m[n - 1],
-        )
-        add(
-            f"corner{n}.static_load",
-            "parameter",
-            "fixed",
-            slave.CORNER_PARAMETERS["static_load"][1],
-            loads[n - 1],
-        )
-        add(
+        doc = slave.CORNER_PARAMETERS["rod_offset"][1]
+        variables.add(f"corner{n}.rod_offset", "parameter", "fixed", doc, rods_m[n - 1])
+        doc = slave.CORNER_PARAMETERS["static_load"][1]
+        variables.add(f"corner{n}.static_load", "parameter", "fixed", doc, loads[n - 1])
+        variables.add(
             f"corner{n}.reference_height",
             "calculatedParameter",
             "fixed",
             "total height at which the lever (nominal rod) is centred, "
             "h1_ref + h02 - static_load/k",
         )
-        href.append(
-            values["air_spring.air_column_height"]
-            + values["air_spring.rubber_free_height"]
-            - loads[n - 1] / values["air_spring.rubber_stiffness"]
-        )
+
+
+def _add_inputs_and_outputs(
+    variables: _Variables, values: dict[str, float], loads: Sequence[float]
+) -> None:
+    """Heights and rates (starting at H_ref, at rest), then each corner's outputs."""
     for n in slave.CORNERS:
-        add(
-            f"corner{n}.height",
-            "input",
-            "continuous",
-            slave.CORNER_INPUTS["height"][1],
-            href[n - 1],
-        )
-        add(
-            f"corner{n}.height_rate",
-            "input",
-            "continuous",
-            slave.CORNER_INPUTS["height_rate"][1],
-            0.0,
-        )
+        href = _reference_height(values, loads[n - 1])
+        doc = slave.CORNER_INPUTS["height"][1]
+        variables.add(f"corner{n}.height", "input", "continuous", doc, href)
+        doc = slave.CORNER_INPUTS["height_rate"][1]
+        variables.add(f"corner{n}.height_rate", "input", "continuous", doc, 0.0)
     for n in slave.CORNERS:
         for suffix, (_, doc) in slave.CORNER_OUTPUTS.items():
-            add(f"corner{n}.{suffix}", "output", "continuous", doc)
-        add(
+            variables.add(f"corner{n}.{suffix}", "output", "continuous", doc)
+        variables.add(
             f"corner{n}.valve_state",
             "output",
             "discrete",
             "LV state: +1 inlet, 0 closed, -1 exhaust",
             kind="Integer",
         )
-    add(
+    variables.add(
         "air_from_main_tank", "output", "continuous", "air drawn from the main tank by all four LVs"
     )
-    if vr != 74:  # the value references of lvsim_params.h
-        raise FmuBuildError(f"the native FMU has 74 variables; lvsim's list gives {vr}")
-    ET.SubElement(root, "ModelStructure")
-    return _patch_model_description(root)
 
 
 def _documentation(vehicle, rods_mm: Sequence[float], platforms: Sequence[str]) -> str:
@@ -440,17 +461,7 @@ def build_native_fmu(
     rods_m = [r * 1e-3 for r in rods]
     load = vehicle.car_body.mass * vehicle.gravity / 4.0
     loads = [load] * 4
-    key = json.dumps([lvsim.__version__, values, rods_m, loads], sort_keys=True)
-    key += "".join(p.read_text(encoding="utf-8") for p in native_sources())
-    guid = (
-        "{"
-        + str(
-            uuid.uuid5(
-                uuid.NAMESPACE_URL, "lvsim-native:" + hashlib.sha256(key.encode()).hexdigest()
-            )
-        )
-        + "}"
-    )
+    guid = _guid(values, rods_m, loads)
     md = _model_description(values, rods_m, loads, guid)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="lvsim_native_fmu_") as tmp:
@@ -462,19 +473,7 @@ def build_native_fmu(
         (src / "lvsim_start.h").write_text(
             _start_header(values, rods_m, loads, guid), encoding="utf-8"
         )
-        jobs = [(p, t) for p in platforms for t in PLATFORMS[p]]
-        built: dict[tuple[str, str], Path] = {}
-        if jobs:
-            workers = max(1, min(len(jobs), os.cpu_count() or 1))
-            with ThreadPoolExecutor(max_workers=workers) as pool:
-                futures = {}
-                for platform, target in jobs:
-                    folder = tmp_dir / "build" / target
-                    folder.mkdir(parents=True)
-                    lib = folder / (MODEL_IDENTIFIER + _SUFFIX[platform])
-                    futures[(platform, target)] = pool.submit(compile_binary, target, src, lib)
-                for job, fut in futures.items():
-                    built[job] = fut.result()
+        built = _compile_all(platforms, src, tmp_dir / "build")
         config = {
             "lvsim_version": lvsim.__version__,
             "native": True,
@@ -489,15 +488,39 @@ def build_native_fmu(
                 z.write(path, f"sources/{path.name}")
             for platform in platforms:
                 name = MODEL_IDENTIFIER + _SUFFIX[platform]
-                if platform == "darwin64":
-                    fat = _universal_macho(
-                        [built[(platform, t)] for t in PLATFORMS[platform]], tmp_dir / name
-                    )
-                    z.write(fat, f"binaries/{platform}/{name}")
-                else:
-                    z.write(
-                        built[(platform, PLATFORMS[platform][0])], f"binaries/{platform}/{name}"
-                    )
+                thin = [built[(platform, target)] for target in PLATFORMS[platform]]
+                # darwin64 carries x86_64 and arm64 in one file (FMI 2.0 has one folder)
+                lib = _universal_macho(thin, tmp_dir / name) if len(thin) > 1 else thin[0]
+                z.write(lib, f"binaries/{platform}/{name}")
             z.writestr(f"resources/{slave.CONFIG_FILE}", json.dumps(config, indent=1))
             z.writestr("documentation/index.html", _documentation(vehicle, rods, platforms))
     return out
+
+
+def _guid(values: dict[str, float], rods_m: Sequence[float], loads: Sequence[float]) -> str:
+    """A GUID from the version, the parameter values and the C sources (same build, same GUID)."""
+    key = json.dumps([lvsim.__version__, values, rods_m, loads], sort_keys=True)
+    key += "".join(p.read_text(encoding="utf-8") for p in native_sources())
+    digest = hashlib.sha256(key.encode()).hexdigest()
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "lvsim-native:" + digest)) + "}"
+
+
+def _compile_all(
+    platforms: Sequence[str], src: Path, build_dir: Path
+) -> dict[tuple[str, str], Path]:
+    """Compile the library for every target of ``platforms`` in parallel threads."""
+    jobs = [(p, target) for p in platforms for target in PLATFORMS[p]]
+    built: dict[tuple[str, str], Path] = {}
+    if not jobs:
+        return built
+    workers = max(1, min(len(jobs), os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = {}
+        for platform, target in jobs:
+            folder = build_dir / target
+            folder.mkdir(parents=True)
+            lib = folder / (MODEL_IDENTIFIER + _SUFFIX[platform])
+            futures[(platform, target)] = pool.submit(compile_binary, target, src, lib)
+        for job, fut in futures.items():
+            built[job] = fut.result()
+    return built
