@@ -88,3 +88,43 @@ def test_numeric_fields_have_bounds_and_units():
     for name, (lo, hi, doc) in fields.items():
         assert lo is not None and hi is not None, name
         assert "[" in doc, f"{name} documents no unit"
+
+
+def test_bounds_included_say_what_validation_accepts():
+    """A bound marked included is accepted as a value, one marked excluded is refused.
+
+    (Alone, without the vehicle's consistency checks: each value on its own section.)
+    """
+    fields = Vehicle.numeric_fields()
+    included = Vehicle.bounds_included()
+    assert set(included) == set(fields)
+    assert included["car_body.mass"] == (False, True)
+    assert included["car_body.cg_height"] == (True, True)
+    from lvsim.model.vehicle_parts import _SECTIONS
+
+    checked = 0
+    for name, (lo, hi, _) in fields.items():
+        if "." not in name:
+            continue
+        section, field = name.split(".", 1)
+        model = _SECTIONS[section]
+        for bound, inside in ((lo, included[name][0]), (hi, included[name][1])):
+            try:
+                model(**{field: bound})
+                accepted = True
+            except ValueError:  # pydantic's ValidationError
+                accepted = False
+            assert accepted == inside, f"{name} = {bound}: accepted {accepted}, included {inside}"
+            checked += 1
+    assert checked > 80
+
+
+def test_params_prints_open_and_closed_intervals():
+    from typer.testing import CliRunner
+
+    from lvsim.cli import app
+
+    out = CliRunner().invoke(app, ["params"]).output
+    line = {ln.split()[0]: ln for ln in out.splitlines()}
+    assert "(0, 1e+06]" in line["car_body.mass"]
+    assert "[0, 5]" in line["car_body.cg_height"]

@@ -111,6 +111,17 @@ def _warn(message: str) -> None:
     typer.echo(f"lvsim: warning: {' '.join(str(message).split())}", err=True)
 
 
+def _silence_stdout() -> None:
+    """After a broken pipe: no further output (nor Python's flush error at exit)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a file (a test runner's buffer)
+        pass
+
+
 def handle_errors(func):
     """Turn user mistakes into exit code 2, failed simulations and writes into exit code 1."""
 
@@ -122,6 +133,8 @@ def handle_errors(func):
             _fail(str(exc), EXIT_INVALID)
         except LvsimError as exc:  # a failed simulation, write or build
             _fail(str(exc), EXIT_FAILED)
+        except BrokenPipeError:  # stdout closed by the reader (`lvsim params | head`)
+            _silence_stdout()
         except UnicodeDecodeError as exc:  # a reader that did not name its file
             _fail(f"an input file is not UTF-8 text ({exc.reason})", EXIT_INVALID)
         except OSError as exc:  # reading an input (writes raise OutputWriteError)

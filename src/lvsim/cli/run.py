@@ -173,19 +173,23 @@ def params_cmd(
 
     The value column is the chosen vehicle's (--vehicle; default: the built-in
     default). In --json, "default" is the built-in default vehicle's value and
-    "value" the chosen vehicle's; switches have "lower" and "upper" null and
+    "value" the chosen vehicle's, "lower_included" and "upper_included" whether a
+    bound itself is allowed; switches have "lower" and "upper" null and
     "kind" "switch".
     """
     fields = Vehicle.numeric_fields()
     switches = Vehicle.switch_fields()
     default = Vehicle.default()
     veh = load_vehicle(vehicle)
+    included = Vehicle.bounds_included()
     if as_json:
         data: dict[str, dict] = {
             k: {
                 "default": default.value(k),
                 "lower": lo,
                 "upper": hi,
+                "lower_included": included[k][0],
+                "upper_included": included[k][1],
                 "doc": doc,
                 "value": veh.value(k),
                 "kind": "number",
@@ -206,7 +210,9 @@ def params_cmd(
     if vehicle is not None:
         typer.echo(f"# vehicle: {veh.name}")
     for name, (lo, hi, doc) in fields.items():
-        typer.echo(f"{name:40s} {veh.value(name):<12g} [{lo:g}, {hi:g}]  {doc}")
+        lo_in, hi_in = included[name]
+        interval = f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
+        typer.echo(f"{name:40s} {veh.value(name):<12g} {interval}  {doc}")
     for name, doc in switches.items():
         value = "true" if _switch_value(veh, name) else "false"
         typer.echo(f"{name:40s} {value:<12s} [true, false]  {doc}")

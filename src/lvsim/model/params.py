@@ -265,6 +265,20 @@ class Vehicle(BaseModel):
         return out
 
     @staticmethod
+    def bounds_included() -> dict[str, tuple[bool, bool]]:
+        """Whether each numeric parameter's lower and upper bound is itself allowed.
+
+        ``dotted name -> (lower included, upper included)``, e.g. ``car_body.mass``
+        -> (False, True): the mass must be > 0 and may be 1e6 kg.
+        """
+        out = {"gravity": _bounds_included(Vehicle.model_fields["gravity"])}
+        for section, model in _SECTIONS.items():
+            for field_name, info in model.model_fields.items():
+                if info.annotation is float:
+                    out[f"{section}.{field_name}"] = _bounds_included(info)
+        return out
+
+    @staticmethod
     def switch_fields() -> dict[str, str]:
         """Every on/off (bool) parameter as ``dotted name -> description``."""
         return {
@@ -305,6 +319,16 @@ def _bounds(info: Any) -> tuple[float | None, float | None, str]:
             if getattr(meta, attr, None) is not None:
                 upper = float(getattr(meta, attr))
     return lower, upper, info.description or ""
+
+
+def _bounds_included(info: Any) -> tuple[bool, bool]:
+    lower = upper = True
+    for meta in info.metadata:
+        if getattr(meta, "gt", None) is not None:
+            lower = False
+        if getattr(meta, "lt", None) is not None:
+            upper = False
+    return lower, upper
 
 
 def _check_name(dotted: str) -> None:
