@@ -197,6 +197,12 @@ int main(int argc, char **argv)
     memset(out2, 0, sizeof out2);
     check(run(c, href, k1, k2, dt, out2, valves2, NULL) == 0, "repeat after serialising");
     check(memcmp(out, out2, sizeof out) == 0, "bit-identical after serialising");
+    /* the outputs after the history in hexadecimal: the same on every platform if the
+     * build is IEEE-exact (compared across linux64 and win64 by lvsim's benchmark) */
+    printf("outputs:");
+    for (i = 0; i < 29; i++)
+        printf(" %a", out[i]);
+    printf("\n");
     /* a corrupt buffer is refused */
     bytes[size - 3] ^= 0x5a;
     check_error(fmi2DeSerializeFMUstate(c, bytes, size, &state2), "corrupt state refused");
