@@ -39,12 +39,12 @@ from lvsim.model.corner import CornerError, CornerModel, simulate_corners
 fmpy = pytest.importorskip("fmpy")
 pytest.importorskip("pythonfmu")
 
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from lvsim.fmu import build_fmu  # noqa: E402
+from tests.fmu_support import Fmu, heights_and_rates  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "fmu_closed_loop.py"
@@ -99,57 +99,6 @@ def seed_laminar_run():
     return _diagonal_run(SEED_LAMINAR)
 
 
-def _heights_and_rates(res):
-    """Total spring heights H_i of an lvsim run [m] and their rates [m/s]."""
-    from lvsim.model.geometry import spring_height_rates
-
-    return res.spring_heights, spring_height_rates(res.states, res.parameters)
-
-
-class _Fmu:
-    """Thin FMPy wrapper: instantiate, set inputs by name, step."""
-
-    def __init__(self, path: Path, name: str = "lvsim") -> None:
-        self.md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.fmu = FMU2Slave(
-            guid=self.md.guid,
-            unzipDirectory=extract(str(path)),
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.fmu.instantiate()
-        self.inputs = [self.vr[f"corner{n}.height"] for n in range(1, 5)] + [
-            self.vr[f"corner{n}.height_rate"] for n in range(1, 5)
-        ]
-
-    def real(self, names):
-        return np.array(self.fmu.getReal([self.vr[n] for n in names]))
-
-    def corner(self, suffix):
-        return self.real([f"corner{n}.{suffix}" for n in range(1, 5)])
-
-    def valves(self):
-        return np.array(
-            self.fmu.getInteger([self.vr[f"corner{n}.valve_state"] for n in range(1, 5)])
-        )
-
-    def start(self, heights, rates, parameters=None):
-        self.fmu.setupExperiment(startTime=0.0)
-        if parameters:
-            self.fmu.setReal([self.vr[k] for k in parameters], list(parameters.values()))
-        self.fmu.enterInitializationMode()
-        self.fmu.setReal(self.inputs, list(heights) + list(rates))
-        self.fmu.exitInitializationMode()
-
-    def set_inputs(self, heights, rates):
-        self.fmu.setReal(self.inputs, list(heights) + list(rates))
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-
-
 # ------------------------------------------------------------------ corner model
 @pytest.mark.parametrize("run", ["seed_run", "seed_laminar_run", "diagonal_run"])
 def test_corner_model_reproduces_lvsim_pneumatics(run, request):
@@ -160,7 +109,7 @@ def test_corner_model_reproduces_lvsim_pneumatics(run, request):
     and the car as built (laminar term, frames on the primary inside the LV loop).
     """
     res = request.getfixturevalue(run)
-    heights, rates = _heights_and_rates(res)
+    heights, rates = heights_and_rates(res)
     out = simulate_corners(res.time, heights, rates, res.vehicle, DIAGONAL)
     # 20 Pa (7.5e-5 of the 267 kPa static pressure): lvsim integrates to rtol 1e-6 and the
     # corners see its body motion as cubic pieces between 10 ms samples; observed 3.8 Pa
@@ -284,7 +233,7 @@ def test_corner_model_pure_python_path_agrees(tmp_path):
 
 def test_corner_air_mass_balances_valve_flows(diagonal_run):
     res = diagonal_run
-    heights, rates = _heights_and_rates(res)
+    heights, rates = heights_and_rates(res)
     model = CornerModel(res.vehicle, DIAGONAL)
     model.start(0.0, heights[0])
     m0 = model.air_masses_kg()
@@ -461,7 +410,7 @@ def test_fmu_matches_corner_model_on_prescribed_heights(nominal_fmu, diagonal_ru
     slopes = np.diff(hb, axis=0) / np.diff(tb)[:, None]
     ref = simulate_corners(tb, hb, None, res.vehicle, DIAGONAL)
     tight = simulate_corners(tb, hb, None, res.vehicle, DIAGONAL, rtol=1e-9)
-    fmu = _Fmu(nominal_fmu)
+    fmu = Fmu(nominal_fmu)
     rods = {f"corner{n}.rod_offset": e * 1e-3 for n, e in zip(range(1, 5), DIAGONAL, strict=True)}
     fmu.start(hb[0], slopes[0], parameters=rods)
     dt = 0.01
@@ -497,7 +446,7 @@ def test_fmu_matches_corner_model_on_prescribed_heights(nominal_fmu, diagonal_ru
 
 
 def test_fmu_outputs_follow_a_newly_set_height(nominal_fmu, vehicle):
-    fmu = _Fmu(nominal_fmu)
+    fmu = Fmu(nominal_fmu)
     href = fmu.corner("reference_height")
     fmu.start(href, np.zeros(4))
     f0 = fmu.corner("force")
@@ -543,8 +492,8 @@ def test_fmu_runs_under_fmpys_own_master(nominal_fmu, vehicle):
 
 
 def test_fmu_instances_keep_their_own_parameters(nominal_fmu, diagonal_fmu):
-    a = _Fmu(nominal_fmu, "a")
-    b = _Fmu(diagonal_fmu, "b")
+    a = Fmu(nominal_fmu, "a")
+    b = Fmu(diagonal_fmu, "b")
     assert a.corner("rod_offset") == pytest.approx(np.zeros(4))
     assert b.corner("rod_offset") == pytest.approx(np.array(DIAGONAL) * 1e-3)
     href = a.corner("reference_height")
@@ -564,26 +513,26 @@ def _slave_class():
 
 
 def test_fmu_reports_bad_parameters_and_heights(nominal_fmu):
-    fmu = _Fmu(nominal_fmu)
+    fmu = Fmu(nominal_fmu)
     href = fmu.corner("reference_height")
     fmu.start(href, np.zeros(4))
     fmu.close()
     gc.collect()
     refs = sys.getrefcount(_slave_class())  # after a clean instance life
     # invalid parameter: exitInitializationMode fails (fmi2Fatal, reason logged)
-    fmu = _Fmu(nominal_fmu)
+    fmu = Fmu(nominal_fmu)
     with pytest.raises(FMICallException):
         fmu.start(href, np.zeros(4), parameters={"sub_tank.volume": -1.0})
     fmu.fmu.freeInstance()
     # a height that leaves no air column: the output call fails
-    fmu = _Fmu(nominal_fmu)
+    fmu = Fmu(nominal_fmu)
     fmu.start(href, np.zeros(4))
     fmu.set_inputs(href - [0.0, 0.3, 0.0, 0.0], np.zeros(4))
     with pytest.raises(FMICallException):
         fmu.corner("force")
     fmu.fmu.freeInstance()
     # a corner that collapses within the step: doStep fails
-    fmu = _Fmu(nominal_fmu)
+    fmu = Fmu(nominal_fmu)
     fmu.start(href, np.zeros(4))
     fmu.set_inputs(href, [0.0, -1.0, 0.0, 0.0])
     with pytest.raises(FMICallException):
@@ -597,7 +546,7 @@ def test_fmu_reports_bad_parameters_and_heights(nominal_fmu):
 
 
 def test_fmu_registers_the_exit_fix(nominal_fmu):
-    fmu = _Fmu(nominal_fmu)
+    fmu = Fmu(nominal_fmu)
     lib = os.path.realpath(fmu.fmu.dll._name)
     fixed = sys.modules["lvsim_suspension"]._EXIT_FIXED
     if sys.platform.startswith("linux"):

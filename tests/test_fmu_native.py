@@ -46,14 +46,14 @@ fmpy = pytest.importorskip("fmpy")
 pytest.importorskip("ziglang")
 pytest.importorskip("pythonfmu")  # lvsim.fmu imports it (and the Python FMU is compared)
 
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from lvsim.fmu.builder import FmuBuildError  # noqa: E402
 from lvsim.fmu.native_build import NATIVE_DIR, build_native_fmu  # noqa: E402
 from lvsim.model.corner import CornerModel  # noqa: E402
+from tests.fmu_support import Fmu, heights_and_rates  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "fmu_closed_loop.py"
@@ -83,59 +83,6 @@ def _default_reference_height() -> float:
     return float(lvsim.model.corner_parameters.reference_heights(lvsim.Vehicle.default())[0])
 
 
-def _heights_and_rates(res):
-    """Total spring heights H_i of an lvsim run [m] and their rates [m/s]."""
-    from lvsim.model.geometry import spring_height_rates
-
-    return res.spring_heights, spring_height_rates(res.states, res.parameters)
-
-
-class _Fmu:
-    """Thin FMPy wrapper of the FMU: instantiate, set inputs, read outputs, step."""
-
-    def __init__(self, path: Path, name: str = "native") -> None:
-        self.md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.fmu = FMU2Slave(
-            guid=self.md.guid,
-            unzipDirectory=extract(str(path)),
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=name,
-        )
-        self.fmu.instantiate()
-        ids = range(1, 5)
-        self.inputs = [self.vr[f"corner{n}.height"] for n in ids] + [
-            self.vr[f"corner{n}.height_rate"] for n in ids
-        ]
-        self.outputs = [
-            self.vr[f"corner{n}.{s}"]
-            for s in ("pressure", "force", "sub_tank_pressure", "air_from_main_tank")
-            for n in ids
-        ]
-        self.valve_vr = [self.vr[f"corner{n}.valve_state"] for n in ids]
-
-    def start(self, heights, rates, parameters=None):
-        self.fmu.setupExperiment(startTime=0.0)
-        if parameters:
-            self.fmu.setReal([self.vr[k] for k in parameters], list(parameters.values()))
-        self.fmu.enterInitializationMode()
-        self.fmu.setReal(self.inputs, list(heights) + list(rates))
-        self.fmu.exitInitializationMode()
-
-    def exchange(self, heights, rates):
-        """Set the inputs; (pressures, forces, sub tank pressures, air in) (4, 4), valves."""
-        self.fmu.setReal(self.inputs, list(heights) + list(rates))
-        out = np.array(self.fmu.getReal(self.outputs)).reshape(4, 4)
-        return out, np.array(self.fmu.getInteger(self.valve_vr))
-
-    def corner(self, suffix):
-        return np.array(self.fmu.getReal([self.vr[f"corner{n}.{suffix}"] for n in range(1, 5)]))
-
-    def close(self):
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-
-
 def _lockstep(fmu_path, vehicle, rods, rtol):
     """Drive the FMU and lvsim.model.corner with the same heights of an lvsim run.
 
@@ -148,9 +95,9 @@ def _lockstep(fmu_path, vehicle, rods, rtol):
     res = lvsim.simulate(
         vehicle, lvsim.LateralLoadTest(), rods, lvsim.SolverOptions(output_step=0.01, rtol=1e-6)
     )
-    heights, rates = _heights_and_rates(res)
+    heights, rates = heights_and_rates(res)
     t = res.time
-    fmu = _Fmu(fmu_path)
+    fmu = Fmu(fmu_path, "native")
     # the vehicle's values (the FMU was built for ``default``), the rods, the tolerance
     fields = vehicle.numeric_fields()
     params = {
@@ -308,7 +255,7 @@ def _run_steps(fmu, href, k0, k1, dt=0.01):
 
 
 def test_step_repeated_from_a_saved_state_is_bit_identical(native_fmu):
-    fmu = _Fmu(native_fmu)
+    fmu = Fmu(native_fmu)
     href = fmu.corner("reference_height")
     fmu.start(href, np.zeros(4))
     _run_steps(fmu, href, 0, 1000)
@@ -337,7 +284,7 @@ def test_step_repeated_from_a_saved_state_is_bit_identical(native_fmu):
 def test_instances_are_independent(native_fmu):
     """Two instances in one process (no global state): a rod offset set in one changes
     nothing in the other, whose outputs are those of an instance run alone."""
-    alone, a, b = _Fmu(native_fmu, "alone"), _Fmu(native_fmu, "a"), _Fmu(native_fmu, "b")
+    alone, a, b = Fmu(native_fmu, "alone"), Fmu(native_fmu, "a"), Fmu(native_fmu, "b")
     href = alone.corner("reference_height")
     alone.start(href, np.zeros(4))
     a.start(href, np.zeros(4))
@@ -355,7 +302,7 @@ def test_instances_are_independent(native_fmu):
 
 # ------------------------------------------------------------------ malformed input
 def test_malformed_parameters_and_heights_give_fmi2error(native_fmu, capsys):
-    fmu = _Fmu(native_fmu)
+    fmu = Fmu(native_fmu)
     href = fmu.corner("reference_height")
     fmu.fmu.setupExperiment(startTime=0.0)
     for name, value in (
@@ -418,7 +365,7 @@ def test_random_parameters_and_heights_never_give_nan_or_crash(native_fmu):
     ]
     counts = {"stepped": 0, "refused": 0}
     for _ in range(40):
-        f = _Fmu(native_fmu)
+        f = Fmu(native_fmu)
         f.fmu.setupExperiment(startTime=0.0)
         f.fmu.enterInitializationMode()
         for name, lo, hi, _ in vehicle_parameter_table():
