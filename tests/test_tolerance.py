@@ -84,3 +84,24 @@ def test_cli_tolerance_resume_and_bad_input(tmp_path):
     assert bad.exit_code == 2 and "--distribution" in bad.output
     neg = runner.invoke(app, ["tolerance", "--rod-tolerance", "-1", "--out", str(out)])
     assert neg.exit_code == 2 and "--rod-tolerance" in neg.output
+
+
+def test_tolerance_report_shows_the_json_numbers(vehicle, tmp_path):
+    """``tolerance.html``: the quantiles and exceedance of tolerance.json, and the figure."""
+    import html
+    import re
+
+    out = tmp_path / "tol"
+    res = run_tolerance(3.0, 4, vehicle=vehicle, seed=2, out_dir=out, workers=1, duration=130.0)
+    page = (out / "tolerance.html").read_text(encoding="utf-8")
+    data = json.loads((out / "tolerance.json").read_text())
+    assert data == json.loads(json.dumps(res.summary))
+    text = html.unescape(re.sub(r"<[^>]+>", " ", page))
+    q50 = data["worst_imbalance"]["q50"] * 100.0
+    assert f"q50 {q50:.3g}" in text
+    assert f"P(exceed) {data['p_exceed_imbalance']:.3f}" in text
+    assert f"{data['n_ok']} of {data['n_cases']} cases ok" in text
+    assert page.count("data:image/png;base64,") == 1  # the figure, embedded
+    # the notebook view shows the same rows
+    for row in ("worst axle imbalance [%]", "|warp variation| [kPa]", "dQ/Q0 [-]"):
+        assert row in text and row in html.unescape(res._repr_html_())

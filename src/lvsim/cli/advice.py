@@ -236,9 +236,9 @@ def tolerance_cmd(
     """Rod tolerances: the wheel load imbalance, warp variation and dQ/Q0 of random rods.
 
     Writes DIR/tolerance.json (quantiles, p_exceed_imbalance, with --find
-    tolerance_99_mm), DIR/cases.parquet (the sweep's table) and
-    DIR/tolerance.png. Runs on the sweep machinery: --workers, --scheduler
-    (Dask), --resume.
+    tolerance_99_mm), DIR/cases.parquet (the sweep's table), DIR/tolerance.png
+    and DIR/tolerance.html (the report). Runs on the sweep machinery: --workers,
+    --scheduler (Dask), --resume.
     """
     from lvsim.studies import sweep, tolerance
 

@@ -51,7 +51,9 @@ __all__ = [
     "ToleranceResult",
     "print_summary",
     "run_tolerance",
+    "summary_rows",
     "tolerance_cases",
+    "tolerance_html",
     "tolerance_summary",
 ]
 
@@ -60,7 +62,13 @@ QUANTILES = (0.5, 0.9, 0.95, 0.99)
 #: Largest tolerance the search tries [mm] (beyond it the levers start outside the dead zone).
 MAX_SEARCH_MM = 25.0
 #: What ``lvsim tolerance`` writes into its folder.
-TOLERANCE_OUTPUTS = (*SWEEP_OUTPUTS, "tolerance.json", "tolerance.png", "find")
+TOLERANCE_OUTPUTS = (
+    *SWEEP_OUTPUTS,
+    "tolerance.json",
+    "tolerance.png",
+    "tolerance.html",
+    "find",
+)
 _TARGET = 0.01
 
 
@@ -161,37 +169,84 @@ class ToleranceResult:
         from lvsim.output.report import repr_html
 
         s = self.summary
-        rows = []
-        for key, label, scale, limit, p in (
-            (
-                "worst_imbalance",
-                "worst axle imbalance [%]",
-                100.0,
-                "imbalance_limit",
-                "p_exceed_imbalance",
-            ),
-            ("warp_variation_pa", "|warp variation| [kPa]", 1e-3, None, None),
-            ("max_unloading", "dQ/Q0 [-]", 1.0, "unloading_limit", "p_exceed_unloading"),
-        ):
-            q = s[key]
-            value = ", ".join(
-                f"{k} {'n/a' if v is None else format(v * scale, '.3g')}" for k, v in q.items()
-            )
-            row = {"quantity": label, "value": value}
-            if limit is not None:
-                row["limit"] = f"{s[limit] * scale:g}"
-                row["verdict"] = "n/a" if s[p] is None else f"P(exceed) {s[p]:.3f}"
-            rows.append(row)
-        if "tolerance_99_mm" in s:
-            t99 = s["tolerance_99_mm"]
-            rows.append(
-                {
-                    "quantity": "tolerance for 99 %",
-                    "value": "n/a" if t99 is None else f"+-{t99:.3f} mm",
-                }
-            )
-        title = f"lvsim tolerance: {s['n_ok']} of {s['n_cases']} cases ok"
-        return repr_html(title, rows)
+        return repr_html(_title(s), summary_rows(s))
+
+
+def _title(s: dict[str, Any]) -> str:
+    return f"lvsim tolerance: {s['n_ok']} of {s['n_cases']} cases ok"
+
+
+def summary_rows(s: dict[str, Any]) -> list[dict[str, str]]:
+    """The key numbers of a tolerance summary as report rows (quantity, value, limit, verdict).
+
+    One row each for the worst axle imbalance [%], the warp variation [kPa] and
+    dQ/Q0, with their quantiles, the vehicle's limit and P(exceed); and the
+    99 % tolerance when it was searched.
+    """
+    rows = []
+    for key, label, scale, limit, p in (
+        (
+            "worst_imbalance",
+            "worst axle imbalance [%]",
+            100.0,
+            "imbalance_limit",
+            "p_exceed_imbalance",
+        ),
+        ("warp_variation_pa", "|warp variation| [kPa]", 1e-3, None, None),
+        ("max_unloading", "dQ/Q0 [-]", 1.0, "unloading_limit", "p_exceed_unloading"),
+    ):
+        q = s[key]
+        value = ", ".join(
+            f"{k} {'n/a' if v is None else format(v * scale, '.3g')}" for k, v in q.items()
+        )
+        row = {"quantity": label, "value": value}
+        if limit is not None:
+            row["limit"] = f"{s[limit] * scale:g}"
+            row["verdict"] = "n/a" if s[p] is None else f"P(exceed) {s[p]:.3f}"
+        rows.append(row)
+    if "tolerance_99_mm" in s:
+        t99 = s["tolerance_99_mm"]
+        rows.append(
+            {"quantity": "tolerance for 99 %", "value": "n/a" if t99 is None else f"+-{t99:.3f} mm"}
+        )
+    return rows
+
+
+def tolerance_html(summary: dict[str, Any], figure: Any, search: pd.DataFrame | None) -> str:
+    """The self-contained ``tolerance.html`` page: the summary rows, the figure, the search."""
+    from lvsim.output.report import ReportFigure, render_report
+
+    s = summary
+    what = (
+        f"lvsim tolerance: rods {s['distribution']} within +-{s['rod_tolerance_mm']:g} mm, "
+        f"{s['n_cases']} cases (seed {s['seed']}), peak force {s['peak_force_n'] / 1e3:g} kN"
+    )
+    caption = (
+        "Worst axle imbalance at the end of each case, with the vehicle's limit; the warp "
+        "variation against e_diag"
+        + (
+            "; the share of cases above the limit in the search for the 99 % tolerance"
+            if search is not None
+            else ""
+        )
+    )
+    sections = []
+    if search is not None:
+        sections.append(("Search for the 99 % tolerance", [search]))
+    settings = [
+        {"setting": k, "value": str(s[k])}
+        for k in ("rod_tolerance_mm", "distribution", "seed", "peak_force_n", "rate_n_per_s")
+    ]
+    return render_report(
+        _title(s),
+        what=what,
+        vehicle=str(s["vehicle"]),
+        summary=summary_rows(s),
+        figures=[ReportFigure(figure, caption=caption, id="tolerance")],
+        sections=sections,
+        parameters=[pd.DataFrame(settings)],
+        parameters_heading="Settings",
+    )
 
 
 def run_tolerance(
@@ -230,7 +285,7 @@ def run_tolerance(
     find : bool
         Also search T_99 (``tolerance_99_mm``).
     out_dir : path, optional
-        ``cases.parquet``, ``tolerance.json``, ``tolerance.png`` and the sweep's
+        ``cases.parquet``, ``tolerance.json``, ``tolerance.png``, ``tolerance.html`` and the sweep's
         ``parts/``, ``sweep.json``; ``find/`` holds the search's sweeps.
     workers, scheduler, resume, overwrite, chunk_size, progress
         As :func:`lvsim.studies.sweep.run_sweep`.
@@ -281,7 +336,9 @@ def run_tolerance(
         )
     if out is not None:
         (out / "tolerance.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
-        _figure(table, vehicle, search).savefig(out / "tolerance.png", dpi=100)
+        fig = _figure(table, vehicle, search)
+        fig.savefig(out / "tolerance.png", dpi=100)
+        (out / "tolerance.html").write_text(tolerance_html(summary, fig, search), "utf-8")
     return ToleranceResult(table=table, summary=summary, search=search, out_dir=out)
 
 
@@ -431,5 +488,5 @@ def print_summary(result: ToleranceResult) -> None:
     if result.out_dir is not None:
         console.print(
             f"written: {result.out_dir / 'tolerance.json'}, {result.out_dir / 'cases.parquet'}, "
-            f"{result.out_dir / 'tolerance.png'}"
+            f"{result.out_dir / 'tolerance.png'}, {result.out_dir / 'tolerance.html'}"
         )
