@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 import lvsim
 from lvsim.cli import app
 from lvsim.measured import synth
+from lvsim.output.report import find_chromium
 from lvsim.studies.advice import AdviceSettings, advise
 from lvsim.studies.rod_estimate import COMBINATIONS, RestObservation, dead_zone_mm, estimate_rods
 
@@ -141,6 +142,7 @@ def test_advice_from_a_synthetic_record(vehicle, tmp_path):
 
 
 runner = CliRunner()
+needs_chromium = pytest.mark.skipif(find_chromium() is None, reason="--pdf needs Chromium")
 
 
 def test_cli_advise_writes_json_and_html(tmp_path):
@@ -189,3 +191,21 @@ def test_cli_advise_record_without_levers_exits_2(tmp_path):
     r = runner.invoke(app, ["advise", str(path), "--out", str(tmp_path / "o")])
     assert r.exit_code == 2, r.output
     assert "lever" in r.output and "nolevers.csv" in r.output
+
+
+@needs_chromium
+def test_cli_advise_pdf_and_svg(tmp_path):
+    """--pdf prints advice.html to advice.pdf, --svg writes the loops as SVG; a rerun
+    without them (--overwrite) removes both, as the manifest says."""
+    out = tmp_path / "adv"
+    base = ["advise", "--rods", "0,4.9,4.9,0", "--samples", "2", "--duration", "130"]
+    r = runner.invoke(app, [*base, "--pdf", "--svg", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert (out / "advice.pdf").read_bytes()[:5] == b"%PDF-"
+    assert (out / "advice_loops.svg").read_text()[:200].lstrip().startswith("<?xml")
+    assert "advice.pdf" in r.output and "advice_loops.svg" in r.output
+    files = json.loads((out / "lvsim-manifest.json").read_text())["files"]
+    assert {"advice.pdf", "advice_loops.svg", "advice.html", "advice.json"} <= set(files)
+    r = runner.invoke(app, [*base, "--out", str(out), "--overwrite", "--quiet"])
+    assert r.exit_code == 0, r.output
+    assert not (out / "advice.pdf").exists() and not (out / "advice_loops.svg").exists()

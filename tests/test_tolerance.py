@@ -13,10 +13,12 @@ import pytest
 from typer.testing import CliRunner
 
 from lvsim.cli import app
+from lvsim.output.report import find_chromium
 from lvsim.studies.sweep import SweepSettings, run_sweep
 from lvsim.studies.tolerance import run_tolerance, tolerance_cases, tolerance_summary
 
 runner = CliRunner()
+needs_chromium = pytest.mark.skipif(find_chromium() is None, reason="--pdf needs Chromium")
 
 
 def test_cases_scale_one_draw_and_normal_is_two_sigma():
@@ -105,3 +107,22 @@ def test_tolerance_report_shows_the_json_numbers(vehicle, tmp_path):
     # the notebook view shows the same rows
     for row in ("worst axle imbalance [%]", "|warp variation| [kPa]", "dQ/Q0 [-]"):
         assert row in text and row in html.unescape(res._repr_html_())
+
+
+@needs_chromium
+def test_cli_tolerance_pdf_and_svg(tmp_path):
+    """--pdf prints tolerance.html to tolerance.pdf, --svg writes tolerance.svg; both are in
+    the manifest, and a rerun without them (--overwrite) removes them."""
+    out = tmp_path / "t"
+    base = ["tolerance", "--rod-tolerance", "1.5", "--cases", "3", "--duration", "130"]
+    base += ["--workers", "1", "--out", str(out), "--quiet"]
+    r = runner.invoke(app, [*base, "--pdf", "--svg"])
+    assert r.exit_code == 0, r.output
+    assert (out / "tolerance.pdf").read_bytes()[:5] == b"%PDF-"
+    assert (out / "tolerance.svg").read_text()[:200].lstrip().startswith("<?xml")
+    files = json.loads((out / "lvsim-manifest.json").read_text())["files"]
+    assert {"tolerance.pdf", "tolerance.svg", "tolerance.html"} <= set(files)
+    r = runner.invoke(app, [*base, "--overwrite"])
+    assert r.exit_code == 0, r.output
+    assert not (out / "tolerance.pdf").exists() and not (out / "tolerance.svg").exists()
+    assert (out / "tolerance.html").exists()

@@ -14,7 +14,16 @@ from typing import Annotated
 import typer
 
 from lvsim.cli.main import EXIT_FAILED, _fail, app, handle_errors
-from lvsim.cli.options import OverwriteOpt, VehicleOpt, _in_range, load_vehicle
+from lvsim.cli.options import (
+    OverwriteOpt,
+    PdfOpt,
+    SvgOpt,
+    VehicleOpt,
+    _check_pdf,
+    _in_range,
+    _write_pdf,
+    load_vehicle,
+)
 from lvsim.errors import InputError
 from lvsim.output.files import OutputFolder, write_error_message
 
@@ -90,9 +99,13 @@ def advise_cmd(
         typer.Option("--duration", help="simulated time of each model case [s] (default 200)"),
     ] = None,
     overwrite: OverwriteOpt = False,
+    pdf: PdfOpt = False,
+    svg: SvgOpt = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="print nothing on success")] = False,
 ) -> None:
     """Which LV rod to turn, by how much: writes DIR/advice.json and DIR/advice.html.
+
+    --pdf: also DIR/advice.pdf; --svg: the loops as DIR/advice_loops.svg too.
 
     Inputs (any of): RECORD... (stationary-test records), --levers (and
     --heights) measured at rest, --rods when the offsets are known. The rods
@@ -124,6 +137,7 @@ def advise_cmd(
     rd = None if rods is None else parse_four("--rods", rods, "rod offsets")
     if rd is not None and max(abs(x) for x in rd) > 100.0:
         raise InputError(f"--rods {rods!r}: offsets beyond +-100 mm are not LV rod offsets")
+    _check_pdf(pdf)
     veh = load_vehicle(vehicle)
     folder = OutputFolder(out, "advise", overwrite=overwrite)
     try:
@@ -148,9 +162,14 @@ def advise_cmd(
     except (AdviceError, RodEstimateError, SweepError) as exc:
         raise InputError(str(exc)) from None
     with folder.staging() as stage:
-        result.write(stage)
+        result.write(stage, svg=svg)
+        if pdf:
+            _write_pdf(stage, "advice.html")
     if not quiet:
         _print_advice(result, folder.path)
+        extra = [n for n, on in (("advice.pdf", pdf), ("advice_loops.svg", svg)) if on]
+        if extra:
+            typer.echo("written: " + ", ".join(str(folder.path / n) for n in extra))
 
 
 def _print_advice(advice, out: Path) -> None:
@@ -228,6 +247,8 @@ def tolerance_cmd(
         bool, typer.Option("--resume", help="continue in --out: compute only missing cases")
     ] = False,
     overwrite: OverwriteOpt = False,
+    pdf: PdfOpt = False,
+    svg: SvgOpt = False,
     chunk_size: Annotated[
         int | None, typer.Option("--chunk-size", help="cases per task (default: automatic)")
     ] = None,
@@ -237,8 +258,9 @@ def tolerance_cmd(
 
     Writes DIR/tolerance.json (quantiles, p_exceed_imbalance, with --find
     tolerance_99_mm), DIR/cases.parquet (the sweep's table), DIR/tolerance.png
-    and DIR/tolerance.html (the report). Runs on the sweep machinery: --workers,
-    --scheduler (Dask), --resume.
+    and DIR/tolerance.html (the report; --pdf: also DIR/tolerance.pdf; --svg:
+    DIR/tolerance.svg). Runs on the sweep machinery: --workers, --scheduler
+    (Dask), --resume.
     """
     from lvsim.studies import sweep, tolerance
 
@@ -260,6 +282,7 @@ def tolerance_cmd(
         _in_range("--rate", rate, "N/s", 0.0, 1e7, lower_open=True)
     if duration is not None:
         _in_range("--duration", duration, "s", 0.0, 36000.0, lower_open=True)
+    _check_pdf(pdf)
     veh = load_vehicle(vehicle)
     folder = OutputFolder(out, "tolerance", overwrite=overwrite, own_results_ok=True)
     try:
@@ -280,13 +303,19 @@ def tolerance_cmd(
             progress=not quiet,
             rate=rate,
             duration=duration,
+            svg=svg,
         )
+        if pdf:
+            _write_pdf(folder.path, "tolerance.html")
     except (sweep.SweepError, tolerance.ToleranceError) as exc:
         raise InputError(str(exc)) from None
     except sweep.SweepRunError as exc:
         _fail(str(exc), EXIT_FAILED)
     except OSError as exc:
         _fail(write_error_message(exc, folder.path), EXIT_FAILED)
-    folder.record(tolerance.TOLERANCE_OUTPUTS)
+    extra = [n for n, on in (("tolerance.pdf", pdf), ("tolerance.svg", svg)) if on]
+    folder.record([*tolerance.TOLERANCE_OUTPUTS, *extra])
     if not quiet:
         tolerance.print_summary(result)
+        if extra:
+            typer.echo("written: " + ", ".join(str(folder.path / n) for n in extra))

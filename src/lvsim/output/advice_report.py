@@ -86,8 +86,8 @@ def advice_figure(advice: Any) -> Figure:
     return fig
 
 
-def advice_html(advice: Any) -> str:
-    """The self-contained ``advice.html`` page."""
+def advice_html(advice: Any, figure: Figure | None = None) -> str:
+    """The self-contained ``advice.html`` page (``figure``: :func:`advice_figure`, made if None)."""
     d = advice.to_dict()
     est = d["estimate"]
     rods = pd.DataFrame(
@@ -136,7 +136,10 @@ def advice_html(advice: Any) -> str:
                 f"higher. Mean ride height change {d['ride_height_change_mm']:+.3f} mm.",
             ],
         ),
-        ("Before and after (model)", [prediction_table(advice), advice_figure(advice)]),
+        (
+            "Before and after (model)",
+            [prediction_table(advice), figure if figure is not None else advice_figure(advice)],
+        ),
         ("Estimated rod offsets", [rods, combos, *est["assumptions"]]),
         (
             f"Levers at rest (dead zone +-{lev['dead_zone_mm']:.2f} mm, margin "

@@ -267,6 +267,7 @@ def run_tolerance(
     progress: bool = False,
     rate: float | None = None,
     duration: float | None = None,
+    svg: bool = False,
 ) -> ToleranceResult:
     """Distribution of imbalance, warp variation and dQ/Q0 for rods within +-T (module docstring).
 
@@ -293,6 +294,8 @@ def run_tolerance(
         Constant loading rate [N/s].
     duration : float, optional
         Simulated time of each case [s].
+    svg : bool, default False
+        Also write the figure as ``tolerance.svg``.
 
     Returns
     -------
@@ -338,6 +341,8 @@ def run_tolerance(
         (out / "tolerance.json").write_text(json.dumps(summary, indent=2) + "\n", "utf-8")
         fig = _figure(table, vehicle, search)
         fig.savefig(out / "tolerance.png", dpi=100)
+        if svg:
+            fig.savefig(out / "tolerance.svg")
         (out / "tolerance.html").write_text(tolerance_html(summary, fig, search), "utf-8")
     return ToleranceResult(table=table, summary=summary, search=search, out_dir=out)
 

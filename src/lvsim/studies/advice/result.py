@@ -158,12 +158,18 @@ class Advice:
             "notes": list(self.notes),
         }
 
-    def write(self, out_dir: str | Path) -> None:
-        """Write ``advice.json`` and ``advice.html`` into ``out_dir`` (which must exist)."""
-        from lvsim.output.advice_report import advice_html
+    def write(self, out_dir: str | Path, *, svg: bool = False) -> None:
+        """Write ``advice.json`` and ``advice.html`` into ``out_dir`` (which must exist).
+
+        With ``svg``, also the before/after loops as ``advice_loops.svg``.
+        """
+        from lvsim.output.advice_report import advice_figure, advice_html
 
         out = Path(out_dir)
         (out / "advice.json").write_text(
             json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8"
         )
-        (out / "advice.html").write_text(advice_html(self), encoding="utf-8")
+        figure = advice_figure(self)  # simulates the car before and after: once
+        (out / "advice.html").write_text(advice_html(self, figure), encoding="utf-8")
+        if svg:
+            figure.savefig(out / "advice_loops.svg")
