@@ -17,14 +17,14 @@ import numpy as np
 import pytest
 
 import lvsim
-from lvsim.model.corner import (
+from lvsim.model.corner import CornerModel
+from lvsim.model.corner_model import (
     C_H01,
     C_H2,
     C_PSUB,
     N_CDYN,
     N_CSTATE,
     Q_P0,
-    CornerModel,
     corner_jacobian,
     corner_rhs,
 )

@@ -168,7 +168,7 @@ def test_corner_model_agrees_with_scipy_radau(vehicle):
     """Independent integrator: scipy Radau on corner_rhs, valve opening time by hand."""
     from scipy.integrate import solve_ivp
 
-    from lvsim.model.corner import corner_rhs
+    from lvsim.model.corner_model import corner_rhs
     from lvsim.model.corner_parameters import corner_parameters
 
     t, h = _ramp_case(vehicle)

@@ -102,7 +102,7 @@ from numba import njit
 
 from lvsim.errors import CornerError
 from lvsim.model.corner_advance import CORNER_OK, CORNER_STATUS, N_STATS, advance_corners
-from lvsim.model.corner_model import (  # noqa: F401  (the layout is part of this module's API)
+from lvsim.model.corner_model import (
     C_AIRIN,
     C_AIROUT,
     C_H01,
@@ -111,37 +111,21 @@ from lvsim.model.corner_model import (  # noqa: F401  (the layout is part of thi
     D_REGION,
     D_REQUEST,
     D_VALVE,
-    N_CDYN,
-    N_CPAR,
     N_CSTATE,
-    N_DYN4,
-    N_STATE4,
-    Q_AEX,
-    Q_AIN,
     Q_AREA,
-    Q_ASUB,
-    Q_C,
-    Q_DZ,
     Q_H02,
-    Q_H1REF,
     Q_HREF,
     Q_K,
-    Q_KAPPA,
     Q_LEVER,
-    Q_LINBAND,
     Q_LOAD,
     Q_P0,
-    Q_PMT,
     Q_R,
-    Q_RLAM,
     Q_ROD,
     Q_T0,
     Q_TD,
     Q_VSUB,
     _region,
     air_spring_force,
-    corner_jacobian,
-    corner_rhs,
     lever_angle,
 )
 from lvsim.model.corner_parameters import corner_parameters

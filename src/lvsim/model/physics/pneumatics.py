@@ -279,7 +279,7 @@ def leveling_valve_mass_flow(
     check valve stops back flow); s = -1 (exhaust): -mdot(p -> P0) <= 0; s = 0:
     closed. The nozzle law is :func:`orifice_mass_flow` (seed Eq. 2). One
     implementation for the car (:func:`lvsim.model.car.rhs`) and the corners
-    (:func:`lvsim.model.corner.corner_rhs`).
+    (:func:`lvsim.model.corner_model.corner_rhs`).
 
     Parameters
     ----------
