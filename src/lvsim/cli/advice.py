@@ -115,9 +115,7 @@ def advise_cmd(
     height and every lever inside the dead zone with --margin; a car already
     within the targets gets `none`.
     """
-    from lvsim.studies.advice import AdviceError, AdviceSettings, advise
-    from lvsim.studies.rod_estimate import RodEstimateError
-    from lvsim.studies.sweep import SweepError
+    from lvsim.studies.advice import AdviceSettings, advise
 
     if not records and levers is None and heights is None and rods is None:
         raise InputError("give records, --levers (with --heights) or --rods")
@@ -140,27 +138,24 @@ def advise_cmd(
     _check_pdf(pdf)
     veh = load_vehicle(vehicle)
     folder = OutputFolder(out, "advise", overwrite=overwrite)
-    try:
-        settings = AdviceSettings(
-            pitch_mm=pitch,
-            max_change_mm=max_change,
-            margin_mm=margin,
-            n_samples=samples,
-            seed=seed,
-            duration_s=duration,
-        )
-        result = advise(
-            veh,
-            records=list(records or []),
-            mapping=map_file,
-            levers_mm=lv,
-            heights_mm=hz,
-            rods_mm=rd,
-            settings=settings,
-            workers=workers,
-        )
-    except (AdviceError, RodEstimateError, SweepError) as exc:
-        raise InputError(str(exc)) from None
+    settings = AdviceSettings(
+        pitch_mm=pitch,
+        max_change_mm=max_change,
+        margin_mm=margin,
+        n_samples=samples,
+        seed=seed,
+        duration_s=duration,
+    )
+    result = advise(
+        veh,
+        records=list(records or []),
+        mapping=map_file,
+        levers_mm=lv,
+        heights_mm=hz,
+        rods_mm=rd,
+        settings=settings,
+        workers=workers,
+    )
     with folder.staging() as stage:
         result.write(stage, svg=svg)
         if pdf:
@@ -262,7 +257,7 @@ def tolerance_cmd(
     DIR/tolerance.svg). Runs on the sweep machinery: --workers, --scheduler
     (Dask), --resume.
     """
-    from lvsim.studies import sweep, tolerance
+    from lvsim.studies import tolerance
 
     _in_range("--rod-tolerance", rod_tolerance, "mm", 0.0, 50.0, lower_open=True)
     if not 1 <= cases <= 100_000:
@@ -307,11 +302,7 @@ def tolerance_cmd(
         )
         if pdf:
             _write_pdf(folder.path, "tolerance.html")
-    except (sweep.SweepError, tolerance.ToleranceError) as exc:
-        raise InputError(str(exc)) from None
-    except sweep.SweepRunError as exc:
-        _fail(str(exc), EXIT_FAILED)
-    except OSError as exc:
+    except OSError as exc:  # the sweep writes its parts in place
         _fail(write_error_message(exc, folder.path), EXIT_FAILED)
     extra = [n for n, on in (("tolerance.pdf", pdf), ("tolerance.svg", svg)) if on]
     folder.record([*tolerance.TOLERANCE_OUTPUTS, *extra])

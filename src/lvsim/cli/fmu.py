@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from lvsim.cli.main import EXIT_FAILED, _fail, app, handle_errors
+from lvsim.cli.main import app, handle_errors
 from lvsim.cli.options import OverwriteFileOpt, RodsOpt, VehicleOpt, load_vehicle, parse_rods
 from lvsim.errors import InputError
 from lvsim.output.files import OutputFile, output_path
@@ -56,17 +56,14 @@ def fmu_cmd(
     chosen = _platforms(platforms, native)
     veh = load_vehicle(vehicle)
     target = OutputFile(out, overwrite=overwrite)
-    from lvsim.fmu import FmuBuildError, build_fmu, build_native_fmu
+    from lvsim.fmu import build_fmu, build_native_fmu
 
-    try:
-        with target.staging() as tmp:
-            if native:
-                build_native_fmu(tmp, veh, rods_mm, platforms=chosen)
-            else:
-                build_fmu(tmp, veh, rods_mm)
-        path = target.path
-    except FmuBuildError as exc:
-        _fail(str(exc), EXIT_FAILED)
+    with target.staging() as tmp:
+        if native:
+            build_native_fmu(tmp, veh, rods_mm, platforms=chosen)
+        else:
+            build_fmu(tmp, veh, rods_mm)
+    path = target.path
     if quiet:
         return
     if native:

@@ -153,10 +153,6 @@ def sweep_cmd(
             chunk_size=chunk_size,
             progress=not quiet,
         )
-    except sweep.SweepError as exc:
-        raise InputError(str(exc)) from None
-    except sweep.SweepRunError as exc:
-        _fail(str(exc), EXIT_FAILED)
     except OSError as exc:  # the sweep writes its parts in place
         _fail(write_error_message(exc, folder.path), EXIT_FAILED)
     folder.record(sweep.SWEEP_OUTPUTS)
@@ -253,7 +249,7 @@ def paper_cmd(
     """
     import dataclasses
 
-    from lvsim.studies import paper, sweep
+    from lvsim.studies import paper
 
     if mc_cases is not None and not limits.MIN_CORRELATION_CASES <= mc_cases <= limits.MAX_CASES:
         raise InputError(
@@ -272,21 +268,18 @@ def paper_cmd(
     plan = paper.PaperPlan.quick(seed) if quick else paper.PaperPlan(seed=seed)
     if mc_cases is not None:
         plan = dataclasses.replace(plan, montecarlo_cases=mc_cases)
-    try:
-        with folder.staging() as stage:
-            study = paper.run_paper_study(
-                stage,
-                vehicle=veh,
-                simulation_vehicle=sim_veh,
-                plan=plan,
-                workers=workers,
-                progress=not quiet,
-                svg=svg,
-            )
-            if pdf:
-                _write_pdf(stage, "report.html")
-    except sweep.SweepError as exc:
-        raise InputError(str(exc)) from None
+    with folder.staging() as stage:
+        study = paper.run_paper_study(
+            stage,
+            vehicle=veh,
+            simulation_vehicle=sim_veh,
+            plan=plan,
+            workers=workers,
+            progress=not quiet,
+            svg=svg,
+        )
+        if pdf:
+            _write_pdf(stage, "report.html")
     out = folder.path
     if quiet:
         return
