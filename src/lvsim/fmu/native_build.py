@@ -223,7 +223,11 @@ def _start_header(
 
 
 def _model_description(
-    values: dict[str, float], rods_m: Sequence[float], loads: Sequence[float], guid: str
+    values: dict[str, float],
+    rods_m: Sequence[float],
+    loads: Sequence[float],
+    reference_heights_m: Sequence[float],
+    guid: str,
 ) -> bytes:
     """The model description: the Python FMU's variables, in its order, with units."""
     root = _description_root(guid)
@@ -232,7 +236,7 @@ def _model_description(
     ET.SubElement(root, "DefaultExperiment", startTime="0.0", stopTime="200.0", stepSize="0.01")
     variables = _Variables(ET.SubElement(root, "ModelVariables"))
     _add_parameters(variables, values, rods_m, loads)
-    _add_inputs_and_outputs(variables, values, loads)
+    _add_inputs_and_outputs(variables, reference_heights_m)
     if variables.count != 74:  # the value references of lvsim_params.h
         raise FmuBuildError(
             f"the native FMU has 74 variables; lvsim's list gives {variables.count}"
@@ -319,15 +323,6 @@ class _Variables:
         self.count += 1
 
 
-def _reference_height(values: dict[str, float], load: float) -> float:
-    """h1_ref + h02 - static_load/k [m]: the total height at which the lever is centred."""
-    return (
-        values["air_spring.air_column_height"]
-        + values["air_spring.rubber_free_height"]
-        - load / values["air_spring.rubber_stiffness"]
-    )
-
-
 def _add_parameters(
     variables: _Variables,
     values: dict[str, float],
@@ -353,14 +348,11 @@ def _add_parameters(
         )
 
 
-def _add_inputs_and_outputs(
-    variables: _Variables, values: dict[str, float], loads: Sequence[float]
-) -> None:
+def _add_inputs_and_outputs(variables: _Variables, reference_heights_m: Sequence[float]) -> None:
     """Heights and rates (starting at H_ref, at rest), then each corner's outputs."""
     for n in slave.CORNERS:
-        href = _reference_height(values, loads[n - 1])
         doc = slave.CORNER_INPUTS["height"][1]
-        variables.add(f"corner{n}.height", "input", "continuous", doc, href)
+        variables.add(f"corner{n}.height", "input", "continuous", doc, reference_heights_m[n - 1])
         doc = slave.CORNER_INPUTS["height_rate"][1]
         variables.add(f"corner{n}.height_rate", "input", "continuous", doc, 0.0)
     for n in slave.CORNERS:
@@ -440,6 +432,7 @@ def build_native_fmu(
     lvsim.errors.RodError
         ``rods_mm`` is not four finite offsets within +-100 mm.
     """
+    from lvsim.model.corner_parameters import reference_heights
     from lvsim.model.rods import validate_rods
 
     out = Path(out)
@@ -462,7 +455,7 @@ def build_native_fmu(
     load = vehicle.car_body.mass * vehicle.gravity / 4.0
     loads = [load] * 4
     guid = _guid(values, rods_m, loads)
-    md = _model_description(values, rods_m, loads, guid)
+    md = _model_description(values, rods_m, loads, reference_heights(vehicle, loads), guid)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="lvsim_native_fmu_") as tmp:
         tmp_dir = Path(tmp)

@@ -23,7 +23,21 @@ from lvsim.model.car_parameters import (
     P_HST,
     P_LEVER,
 )
-from lvsim.model.layout import D_SEAT_Y, D_SEAT_Z, D_STOPPER_Y, IFRAME, IPITCH, IROLL, ITWIST, IZ
+from lvsim.model.layout import (
+    D_SEAT_Y,
+    D_SEAT_Z,
+    D_STOPPER_Y,
+    IFRAME,
+    IFRAME_RATE,
+    IPITCH,
+    IROLL,
+    ITWIST,
+    ITWIST_RATE,
+    IVEL,
+    IX,
+    IYAW,
+    IZ,
+)
 from lvsim.model.physics.bogie_frame import frame_point_lateral, frame_point_vertical
 from lvsim.model.physics.leveling_valve import lever_angle
 
@@ -178,8 +192,6 @@ def spring_height_rates(states: np.ndarray, parameters: np.ndarray) -> np.ndarra
     parameters : ndarray
         The run's parameter vector (:attr:`lvsim.Result.parameters`).
     """
-    from lvsim.model.layout import IFRAME_RATE, ITWIST_RATE, IVEL, IX, IYAW
-
     s = np.asarray(states, dtype=float)
     v = np.zeros_like(s)
     v[:, IX : IYAW + 1] = s[:, IVEL : IVEL + 6]
