@@ -118,6 +118,13 @@ def run_case(case: dict[str, Any], folder: Path, workers: int | None) -> dict[st
         "cost_truth": cost_truth,
         "fit_wall_s": wall,
         "input_share": s["intervals"].get("input_share"),
+        # what recomputes the interval for another refit cost ratio (refit_ratio_table)
+        "log_scaled": [bool(res.space.log_scaled[n]) for n in names],
+        "u_fitted": [float(x) for x in res.u],
+        "variance_u_without_refits": s["intervals"].get("variance_u_without_refits"),
+        "refit_deviations_u": s["intervals"].get("input_refit_deviations_u"),
+        "refit_costs": [c[1] for c in s["intervals"].get("input_refit_costs", [])],
+        "refits_accepted": s["intervals"].get("input_refits_accepted"),
         "hac_bandwidth_bins": s["intervals"].get("hac_bandwidth_bins"),
         "lvsim_version": s["lvsim_version"],
     }
@@ -165,10 +172,68 @@ def coverage_table(cases: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def refit_interval_covers(case: dict[str, Any], ratio: float) -> dict[str, bool] | None:
+    """Whether each parameter's 90 % interval would hold the truth had the refits been
+    accepted up to ``ratio`` times the fit's cost (the fit's rule, recomputed from the
+    stored deviations; None for a case without refits or with a linearly scaled
+    parameter)."""
+    from scipy.stats import t as student_t
+
+    from lvsim.measured.fit.refits import (
+        accepted_refits,
+        refit_covariance,
+        satterthwaite_dof,
+    )
+
+    du = case.get("refit_deviations_u")
+    lin = case.get("variance_u_without_refits")
+    if not du or not lin or not all(case.get("log_scaled", [False])):
+        return None
+    du = np.asarray(du, dtype=float)
+    ok = accepted_refits(du, np.asarray(case["refit_costs"]), case["cost"], ratio)
+    names = list(case["parameters"])
+    var_lin = np.array([lin[n] for n in names])
+    if ok.sum() < 2:
+        return None
+    var_refit = np.diag(refit_covariance(du[ok]))
+    total = var_lin + var_refit
+    nu = satterthwaite_dof(total, var_refit, int(ok.sum()))
+    out = {}
+    for j, n in enumerate(names):
+        p = case["parameters"][n]
+        half = float(student_t.ppf(0.95, nu[j])) * math.sqrt(total[j])
+        out[n] = abs(math.log(p["true"] / p["fitted"])) <= half
+    return out
+
+
+def refit_ratio_table(
+    cases: list[dict[str, Any]], ratios: tuple[float, ...] = (1.5, 2.0, 3.0, 5.0, math.inf)
+) -> str:
+    """Markdown table: coverage per car and parameter for several refit cost ratios
+    (how much the refit acceptance rule matters)."""
+    head = " | ".join(f"ratio {r:g}" for r in ratios)
+    lines = [f"| car | parameter | {head} |", "|---|---|" + "---|" * len(ratios)]
+    for car, names in CARS.items():
+        mine = [c for c in cases if c["car"] == car and c.get("refit_deviations_u")]
+        if not mine:
+            continue
+        for n in names:
+            cells = []
+            for r in ratios:
+                cov = [refit_interval_covers(c, r) for c in mine]
+                got = [x[n] for x in cov if x is not None]
+                cells.append(f"{sum(got)}/{len(got)}" if got else "-")
+            lines.append(f"| {car} | {n} | {' | '.join(cells)} |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("coverage"), help="results folder")
     ap.add_argument("--fits", type=int, default=50, help="cases per car")
+    ap.add_argument(
+        "--first", type=int, default=0, help="index of the first case (fresh cases: >= 45)"
+    )
     ap.add_argument("--cars", default="default,seed", help="comma-separated: default, seed")
     ap.add_argument("--workers", type=int, default=None, help="fit worker processes")
     ap.add_argument("--table", action="store_true", help="only write the table")
@@ -181,7 +246,7 @@ def main() -> None:
     log = args.out / "cases.jsonl"
     done = {(c["car"], c["index"]) for c in load_cases(log)}
     if not args.table:
-        for i in range(args.fits):
+        for i in range(args.first, args.first + args.fits):
             for car in cars:  # interleaved: a partial study covers every car
                 if (car, i) in done:
                     continue
@@ -196,7 +261,11 @@ def main() -> None:
                     f"{car} {i}: {row['fit_wall_s']:.1f} s, covers (ours, Jacobian) {cov}",
                     flush=True,
                 )
-    table = coverage_table([c for c in load_cases(log) if c["car"] in cars])
+    mine = [c for c in load_cases(log) if c["car"] in cars]
+    table = coverage_table(mine)
+    if any(c.get("refit_deviations_u") for c in mine):
+        table += "\nCoverage by the refit cost ratio (fit option ci_refit_max_cost_ratio):\n\n"
+        table += refit_ratio_table(mine)
     (args.out / "coverage.md").write_text(table, encoding="utf-8")
     print(table)
 

@@ -315,6 +315,14 @@ def test_fit_gives_intervals_wider_than_the_jacobian_and_prediction_bands(tmp_pa
     # the Jacobian standard error is a lower bound: the interval is wider than its 1.645 se
     assert p["ci90_high"] - p["fitted"] > Z90 * p["std_error"]
     assert "lower bound" in p["std_error_kind"]
+    # the record's inputs propagated by refits on drawn inputs (12 by default), the
+    # interval with Student's t on at least as many degrees of freedom as refits counted
+    iv = s["intervals"]
+    assert iv["input_propagation"].startswith("refits on")
+    assert len(iv["input_refit_costs"]) == 12 and len(iv["input_refit_deviations_u"]) == 12
+    assert 2 <= iv["input_refits"] == iv["input_refits_accepted"] <= 12
+    assert iv["degrees_of_freedom"][AREAS[0]] >= iv["input_refits"]
+    assert iv["variance_u_without_refits"][AREAS[0]] < iv["covariance_u"][0][0]
     assert s["identifiability"]["parameters"][0]["status"] == "determined"
     pred = s["prediction"]
     assert [r["label"] for r in pred] == ["record rec", "--rods"]

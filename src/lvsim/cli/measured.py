@@ -414,6 +414,14 @@ def fit_cmd(
             "or records (record-level bootstrap, >= 2 records)",
         ),
     ] = "sandwich",
+    ci_refits: Annotated[
+        int,
+        typer.Option(
+            "--ci-refits",
+            help="sandwich intervals: refits on drawn record inputs (force pattern, load "
+            "cell zero, rods), about 30 model runs each; 0 propagates them linearly",
+        ),
+    ] = 12,
     predict_rods: Annotated[
         list[str] | None,
         typer.Option(
@@ -472,6 +480,7 @@ def fit_cmd(
         workers=workers,
         stages=tuple(st.strip() for st in stages.split(",") if st.strip()),
         ci_method=ci_method,
+        ci_refits=ci_refits,
     )
     if check:
         _fit_check(fit, records, names, veh, options, map_file, folder, quiet, accept_suspect)

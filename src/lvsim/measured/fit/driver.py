@@ -22,6 +22,7 @@ from lvsim.measured.fit.parameters import (
     insensitive_parameters,
     start_problem,
 )
+from lvsim.measured.fit.refits import accepted_refits, chord_refit, drawn_records
 from lvsim.measured.fit.residuals import rms_errors, robust_cost, simulate_target
 from lvsim.measured.fit.result import FitResult
 from lvsim.measured.fit.targets import FitTarget, prepare_target
@@ -86,6 +87,32 @@ def fit_records(
         u, r0, r_opt, j_opt = fit.run()
         j_ci = fit.central_jacobian(u, "all", o.ci_diff_step)
     warnings = [f"{t.name}: {note}" for t in targets for note in t.notes]
+    refits, refit_detail = None, {}
+    if o.ci_method == "sandwich" and o.ci_refits:
+        deviations, refit_detail = _input_refits(space, veh, targets, o, u, j_ci, workers, progress)
+        cost_fit = robust_cost(r_opt, o.loss, o.f_scale)
+        ok = accepted_refits(
+            deviations,
+            np.array([c[1] for c in refit_detail["input_refit_costs"]]),
+            cost_fit,
+            o.ci_refit_max_cost_ratio,
+        )
+        refit_detail["input_refit_deviations_u"] = deviations.tolist()
+        refit_detail["input_refits_accepted"] = int(ok.sum())
+        refit_detail["input_refit_max_cost_ratio"] = o.ci_refit_max_cost_ratio
+        if ok.sum() >= 2:
+            refits = deviations[ok]
+        else:
+            limit = (
+                "were finite"
+                if o.ci_refit_max_cost_ratio is None
+                else f"ended within {o.ci_refit_max_cost_ratio:g} times the fit's cost"
+            )
+            warnings.append(
+                f"only {int(ok.sum())} of {len(ok)} refits on drawn record inputs {limit}; the "
+                "intervals propagate the inputs linearly instead (too narrow where the model "
+                "responds nonlinearly)"
+            )
     warnings += [
         f"parameter {ALIAS_OF.get(n) or n} does not affect the model (zero sensitivity of "
         "the residuals): it is not identified, its fitted value is its start value and it "
@@ -98,9 +125,16 @@ def fit_records(
     std_error = space.std_errors(x_opt, se_u)
     fitted_vehicle = _fitted_vehicle(veh, names, fitted, targets)
     intervals = parameter_intervals(
-        space, u, r_opt, j_ci, targets, fitted_vehicle, o, method=o.ci_method
+        space, u, r_opt, j_ci, targets, fitted_vehicle, o, method=o.ci_method, input_refits=refits
     )
     intervals.detail["jacobian"] = f"central differences, relative step {o.ci_diff_step:g}"
+    intervals.detail.update(refit_detail)
+    if refit_detail.get("input_refit_failed_runs"):
+        warnings.append(
+            f"{refit_detail['input_refit_failed_runs']} model runs failed in the refits on drawn "
+            f"record inputs ({refit_detail['input_refit_first_failure']}); the intervals count "
+            "those refits as they ended"
+        )
     identifiability = identifiability_from_jacobian(names, j_opt, r_opt, targets, o, space.is_log)
     sim = [simulate_target(fitted_vehicle, t, o) for t in targets]
     sim0 = [simulate_target(veh, t, o) for t in targets]
@@ -159,9 +193,11 @@ class _StagedFit:
         evaluator: Evaluator,
         options: FitOptions,
         progress: ProgressCallback | None,
+        subset: Sequence[int] | None = None,
     ) -> None:
         self.space = space
         self.ev = evaluator
+        self.subset = subset
         self.o = options
         self.progress = progress
         self.cache: dict[tuple[str, bytes], np.ndarray] = {}
@@ -181,7 +217,11 @@ class _StagedFit:
                 seen.add(key)
         if todo:
             points = [self.space.values(u) for u in todo]
-            for u, r in zip(todo, self.ev.evaluate(points, stage), strict=True):
+            if self.subset is None:
+                found = self.ev.evaluate(points, stage)
+            else:
+                found = self.ev.evaluate(points, stage, self.subset)
+            for u, r in zip(todo, found, strict=True):
                 cache[(stage, u.tobytes())] = r
                 self.evaluations += 1
                 if self.progress is not None:
@@ -359,6 +399,60 @@ class _StagedFit:
         r_opt = self.evaluate([u], "all")[0]
         j_opt = self.jacobian(u, "all")
         return u, r0, r_opt, j_opt
+
+
+def _input_refits(
+    space: ParameterSpace,
+    veh: Vehicle,
+    targets: list[FitTarget],
+    o: FitOptions,
+    u_hat: np.ndarray,
+    jac: np.ndarray,
+    workers: int,
+    progress: ProgressCallback | None,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """The deviations ``u_k - u_hat`` (K, n) of the whole-record cost refitted from the
+    optimum on ``o.ci_refits`` drawn sets of the records' inputs
+    (:mod:`lvsim.measured.fit.refits`), each by chord Gauss-Newton steps with the fit's
+    central-difference Jacobian ``jac`` (:func:`~lvsim.measured.fit.refits.chord_refit`),
+    and what they cost.
+    """
+    draws = drawn_records(targets, o.ci_refits)
+    flat = [t for d in draws for t in d]
+    nt = len(targets)
+    out = np.empty((len(draws), u_hat.size))
+    evaluations = 0
+    costs: list[list[float]] = []
+    with Evaluator(veh, flat, o, max(1, min(workers, nt))) as ev:
+        for k in range(len(draws)):
+            report = None
+            if progress is not None:
+                label, base = f"refit {k + 1}/{len(draws)}", evaluations
+
+                def report(stage: str, n: int, cost: float, label=label, base=base) -> None:
+                    progress(label, base + n, cost)
+
+            sub = _StagedFit(space, ev, o, report, subset=range(k * nt, (k + 1) * nt))
+            r_start = sub.evaluate([u_hat], "all")[0]
+            v, cost, _ = chord_refit(
+                lambda w, sub=sub: sub.evaluate([w], "all")[0],
+                u_hat,
+                jac,
+                o.loss,
+                o.f_scale,
+                (space.u_lo, space.u_hi),
+            )
+            costs.append([robust_cost(r_start, o.loss, o.f_scale), cost])
+            evaluations += sub.evaluations
+            out[k] = v - u_hat
+    detail: dict[str, Any] = {
+        "input_refit_evaluations": evaluations,
+        "input_refit_failed_runs": ev.failed_runs,
+        "input_refit_costs": costs,
+    }
+    if ev.failed_runs:
+        detail["input_refit_first_failure"] = ev.first_failure
+    return out, detail
 
 
 def _uncertainty(r_opt: np.ndarray, j_opt: np.ndarray, n_par: int) -> tuple[np.ndarray, np.ndarray]:

@@ -85,8 +85,16 @@ class Evaluator:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
-    def evaluate(self, points: Sequence[dict[str, float]], stage: str = "all") -> list[np.ndarray]:
-        tasks = [(dict(v), k, stage) for v in points for k in range(len(self.targets))]
+    def evaluate(
+        self,
+        points: Sequence[dict[str, float]],
+        stage: str = "all",
+        subset: Sequence[int] | None = None,
+    ) -> list[np.ndarray]:
+        """One residual vector per point over the targets (or the targets ``subset``,
+        by index, in that order)."""
+        which = range(len(self.targets)) if subset is None else list(subset)
+        tasks = [(dict(v), k, stage) for v in points for k in which]
         if self._pool is not None:
             results = list(self._pool.map(_worker_eval, tasks))
         else:
@@ -96,7 +104,7 @@ class Evaluator:
         self.failed_runs += len(failures)
         if failures and not self.first_failure:
             self.first_failure = failures[0]
-        nt = len(self.targets)
+        nt = len(which)
         return [
             np.concatenate([r for r, _ in results[i * nt : (i + 1) * nt]])
             for i in range(len(points))

@@ -47,6 +47,7 @@ _CLI_OPTION = {
     "workers": "--workers",
     "stages": "--stages",
     "ci_method": "--ci-method",
+    "ci_refits": "--ci-refits",
 }
 
 
@@ -146,6 +147,18 @@ class FitOptions:
         residuals and the record's inputs propagated) or ``records`` (a
         record-level bootstrap, two records or more); see
         :mod:`lvsim.measured.fit.uncertainty`.
+    ci_refits : int, default 12
+        ``sandwich`` intervals: the record inputs (force pattern, load cell zero,
+        rods) are propagated by this many refits of the last stage on inputs drawn
+        from their distribution (:mod:`lvsim.measured.fit.refits`; about 30 model
+        evaluations each); 0 propagates them linearly, one standard deviation
+        each way (cheaper, and too narrow on ``seed``: docs/measured.md) [-].
+    ci_refit_max_cost_ratio : float or None, default None
+        If given, a refit on drawn inputs whose robust cost ends above this many
+        times the fit's own is not counted (the record is taken to contradict those
+        inputs, :func:`lvsim.measured.fit.refits.accepted_refits`); None counts every
+        refit, the plain propagation. On the coverage study's records a limit
+        lowered the coverage (docs/measured.md) [-].
     """
 
     grid_step_s: float = 0.5
@@ -172,6 +185,8 @@ class FitOptions:
     ci_diff_step: float = 0.01
     polish_diff_step: float = 0.01
     polish_factors: tuple[float, ...] = (0.97, 0.99, 1.01, 1.03)
+    ci_refits: int = 12
+    ci_refit_max_cost_ratio: float | None = None
 
     def __post_init__(self) -> None:
         positive = (
@@ -237,6 +252,20 @@ class FitOptions:
         p = self.stage_prior
         if p is not None and not (isinstance(p, int | float) and math.isfinite(p) and p > 0):
             raise FitError(f"fit option stage_prior = {p!r}: must be a number > 0 or None")
+        k = self.ci_refits
+        if isinstance(k, bool) or not isinstance(k, int) or not (k == 0 or 2 <= k <= 1000):
+            raise FitError(
+                f"{option_label('ci_refits')} = {k!r}: must be 0 (linear propagation) or an "
+                "int in 2 ... 1000"
+            )
+        ratio = self.ci_refit_max_cost_ratio
+        if ratio is not None and (
+            isinstance(ratio, bool) or not isinstance(ratio, int | float) or not ratio >= 1.0
+        ):
+            raise FitError(
+                f"fit option ci_refit_max_cost_ratio = {ratio!r}: must be a number >= 1, or "
+                "None (every refit counts)"
+            )
         if self.ci_method not in CI_METHODS:
             raise FitError(
                 f"{option_label('ci_method')} = {self.ci_method!r}: allowed {', '.join(CI_METHODS)}"

@@ -122,6 +122,20 @@ def _interval_text(result: FitResult) -> str:
                 + f"; HAC bandwidth {iv.detail.get('hac_bandwidth_bins')} bins; "
                 f"{iv.detail.get('input_model_runs', 0)} model runs."
             )
+        if "input_refits" in iv.detail:
+            ratio = iv.detail.get("input_refit_max_cost_ratio")
+            rule = (
+                ""
+                if ratio is None
+                else f"; a refit ending above {ratio:g} times the fit's cost is not counted"
+            )
+            extra += (
+                f" Inputs propagated by {iv.detail['input_refits']} refits on drawn inputs "
+                f"(of {len(iv.detail.get('input_refit_costs', []))} drawn{rule}), "
+                f"{iv.detail.get('input_refit_evaluations', 0)} evaluations."
+            )
+        elif iv.detail.get("input_propagation"):
+            extra += f" Inputs propagated: {iv.detail['input_propagation']}."
     return f"90 % intervals ({iv.method}): {INTERVAL_METHODS[iv.method]}.{extra}"
 
 

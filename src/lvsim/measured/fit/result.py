@@ -17,11 +17,13 @@ from lvsim.model.vehicle.params import Vehicle
 
 INTERVAL_METHODS = {
     "sandwich": (
-        "linearised sandwich: prewhitened HAC (VAR(1), Bartlett, Andrews bandwidth) "
-        "covariance of the per-bin scores for correlated residuals, plus the uncertainty "
-        "of each record's inputs (force pattern knots, load cell zero, rod offsets, "
-        "pressure zeros) and the model's sampling error, propagated by rerunning the "
-        "model at the optimum; normal 90 % interval in the fit's scaled parameters"
+        "sandwich: prewhitened HAC (VAR(1), Bartlett, Andrews bandwidth) covariance of "
+        "the per-bin scores for correlated residuals, plus the uncertainty of each "
+        "record's inputs: the force pattern knots, load cell zero and rod offsets by "
+        "refits of the last stage on drawn inputs (input_propagation says which), the "
+        "pressure zeros and the model's sampling error linearised at the optimum; 90 % "
+        "interval in the fit's scaled parameters (Student t with the Satterthwaite degrees "
+        "of freedom when refits count, else normal)"
     ),
     "records": (
         "record-level bootstrap of the per-record scores (one-step linearised update, "

@@ -39,7 +39,13 @@ effective-sample-size correction for correlated residuals (for white
 residuals it reduces to ``s^2 J^T J``).
 
 ``S_in``, the input part, propagates the uncertainty of each record's inputs
-(:class:`~lvsim.measured.fit.inputs.InputUncertainty`): every inner knot time
+(:class:`~lvsim.measured.fit.inputs.InputUncertainty`). By default
+(``FitOptions.ci_refits`` > 0) the force pattern, the load cell zero and the
+rods are propagated by refits on drawn inputs (:mod:`lvsim.measured.fit.refits`:
+their second moment ``C_refit`` joins as ``Cov(u) = A^-1 (S_res + S_in) A^-1 +
+C_refit``, and the interval takes a Student t quantile), and only the pressure
+zeros and the model's sampling error linearly as below. With ``ci_refits = 0``
+all of them are linear: every inner knot time
 and knot value of the force pattern and every rod offset is moved by one
 standard deviation either way, the model rerun at the optimum, and the
 central difference ``dr_q`` of the residuals gives the score change ``d_q =
@@ -55,7 +61,8 @@ instead of the fit's 20 (a systematic error, counted as one standard
 deviation). The cost: two model runs per input parameter and record (about
 31 for a record with six knots), once after the fit.
 
-The 90 % interval is ``u +- 1.645 sqrt(Cov_jj)`` (normal), back in
+The 90 % interval is ``u +- 1.645 sqrt(Cov_jj)`` (normal; with refits ``u +-
+t_0.95(nu_j) sqrt(Cov_jj)``, ``nu_j`` the Welch-Satterthwaite degrees of freedom), back in
 parameter units (``x = x_start exp(u)`` for log-scaled parameters, so the
 interval is asymmetric), clipped to the search bounds.
 
@@ -95,6 +102,7 @@ from lvsim.errors import FitError
 from lvsim.measured.fit.inputs import perturbed_pattern, shifted_pattern
 from lvsim.measured.fit.options import ALIAS_OF, CI_METHODS, SAMPLES_PER_BIN, FitOptions
 from lvsim.measured.fit.parameters import ParameterSpace, insensitive_parameters
+from lvsim.measured.fit.refits import refit_covariance, satterthwaite_dof
 from lvsim.measured.fit.residuals import residual_block
 from lvsim.measured.fit.targets import FitTarget
 from lvsim.model.vehicle.params import Vehicle
@@ -270,11 +278,15 @@ def _input_score_changes(
     r_target: np.ndarray,
     j_target: np.ndarray,
     jw_target: np.ndarray,
+    linear_pattern_and_rods: bool = True,
 ) -> tuple[list[np.ndarray], list[np.ndarray], int]:
     """Score changes ``d_q`` of the target's input parameters (one sd each).
 
     Returns the knot group (inner times then values; correlated) and the
-    independent group (rods, pressure zeros), and the model runs made.
+    independent group (rods, pressure zeros, the model's sampling), and the model
+    runs made. With ``linear_pattern_and_rods`` False the force pattern, the load
+    cell zero and the rods are left out (the refits propagate them,
+    :mod:`lvsim.measured.fit.refits`).
     """
     inp = target.inputs
     if inp is None:
@@ -296,6 +308,8 @@ def _input_score_changes(
 
     knots: list[np.ndarray] = []
     sds = np.concatenate([inp.knot_times_sd_s, inp.knot_values_sd_n])
+    if not linear_pattern_and_rods:
+        sds = sds[:0]
     for q, sd in enumerate(sds):
         if not sd > 0.0:
             knots.append(np.zeros(j_target.shape[1]))
@@ -304,7 +318,7 @@ def _input_score_changes(
         minus = dataclasses.replace(target, pattern=perturbed_pattern(target.pattern, q, -sd))
         knots.append(response(plus, minus))
     indep: list[np.ndarray] = []
-    if inp.force_zero_sd_n > 0.0:
+    if inp.force_zero_sd_n > 0.0 and linear_pattern_and_rods:
         # the knots after the rest (the first two bound it) carry the zero's error
         after = float(target.pattern.times[1])
         sd = inp.force_zero_sd_n
@@ -312,7 +326,7 @@ def _input_score_changes(
         minus = dataclasses.replace(target, pattern=shifted_pattern(target.pattern, -sd, after))
         indep.append(response(plus, minus))
     for k, sd in enumerate(inp.rods_sd_mm):
-        if not sd > 0.0:
+        if not sd > 0.0 or not linear_pattern_and_rods:
             continue
         rods_p, rods_m = list(target.rods_mm), list(target.rods_mm)
         rods_p[k] += sd
@@ -345,6 +359,7 @@ def parameter_intervals(
     vehicle: Vehicle,
     options: FitOptions,
     method: str = "sandwich",
+    input_refits: np.ndarray | None = None,
 ) -> Intervals:
     """90 % intervals of the fitted parameters (module docstring).
 
@@ -362,6 +377,12 @@ def parameter_intervals(
         The fitted vehicle (the input propagation reruns the model with it).
     options : FitOptions
     method : {"sandwich", "records"}
+    input_refits : array (K, n), optional
+        ``sandwich`` only: the deviations of K refits on drawn inputs
+        (:func:`lvsim.measured.fit.refits.refit_deviations`). Given, they propagate
+        the force pattern, the load cell zero and the rods in place of the linear
+        propagation, and the interval takes the Student t quantile of the
+        Welch-Satterthwaite degrees of freedom.
 
     Raises
     ------
@@ -382,6 +403,8 @@ def parameter_intervals(
     psi, h = loss_weights(r, options.loss, options.f_scale)
     cov = np.full((n, n), math.nan)
     detail: dict[str, Any] = {}
+    quantile = np.full(n, Z90)
+    refits = None if method != "sandwich" or input_refits is None else np.asarray(input_refits)
     if live:
         j_live = jac[:, live]
         a = (j_live * h[:, None]).T @ j_live
@@ -391,7 +414,16 @@ def parameter_intervals(
         if method == "sandwich":
             try:
                 c, detail = _sandwich(
-                    a_inv, score_rows, h, j_live, r, per_target, targets, vehicle, options
+                    a_inv,
+                    score_rows,
+                    h,
+                    j_live,
+                    r,
+                    per_target,
+                    targets,
+                    vehicle,
+                    options,
+                    None if refits is None else refits[:, live],
                 )
             except _InputRunFailed as exc:
                 c = np.full((len(live), len(live)), math.nan)
@@ -410,6 +442,20 @@ def parameter_intervals(
         share = detail.pop("_input_share", None)
         if share is not None:
             detail["input_share"] = {names[j]: share[a_i] for a_i, j in enumerate(live)}
+        lin = detail.pop("_variance_without_refits", None)
+        if lin is not None:
+            detail["variance_u_without_refits"] = {
+                names[j]: float(lin[a_i]) for a_i, j in enumerate(live)
+            }
+        dof = detail.pop("_dof", None)
+        if dof is not None:
+            from scipy.stats import t as student_t
+
+            detail["degrees_of_freedom"] = {}
+            for a_i, j in enumerate(live):
+                nu = float(dof[a_i])
+                quantile[j] = float(student_t.ppf(0.95, nu)) if math.isfinite(nu) else Z90
+                detail["degrees_of_freedom"][names[j]] = nu if math.isfinite(nu) else None
     low: dict[str, float | None] = {}
     high: dict[str, float | None] = {}
     for j, nm in enumerate(names):
@@ -418,8 +464,8 @@ def parameter_intervals(
             low[nm] = high[nm] = None
             notes.setdefault(nm, "no interval: the covariance is not finite")
             continue
-        lo_u = max(u[j] - Z90 * sd, space.u_lo[j])
-        hi_u = min(u[j] + Z90 * sd, space.u_hi[j])
+        lo_u = max(u[j] - quantile[j] * sd, space.u_lo[j])
+        hi_u = min(u[j] + quantile[j] * sd, space.u_hi[j])
         if lo_u == space.u_lo[j] or hi_u == space.u_hi[j]:
             notes[nm] = (
                 "the interval reaches the search bound (the records hardly determine "
@@ -444,6 +490,7 @@ def _sandwich(
     targets: list[FitTarget],
     vehicle: Vehicle,
     options: FitOptions,
+    refits: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     p = j_live.shape[1]
     s_res = np.zeros((p, p))
@@ -457,7 +504,7 @@ def _sandwich(
         s_res += s_g
         idx = rows[:, 0]
         knots, indep, k_runs = _input_score_changes(
-            vehicle, t, options, r[idx], j_live[idx], jw[idx]
+            vehicle, t, options, r[idx], j_live[idx], jw[idx], refits is None
         )
         runs += k_runs
         if knots and t.inputs is not None:
@@ -467,14 +514,27 @@ def _sandwich(
             s_in += np.outer(d_q, d_q)
     c_res = a_inv @ s_res @ a_inv
     c_in = a_inv @ s_in @ a_inv
+    c_refit = np.zeros((p, p)) if refits is None else refit_covariance(refits)
+    linear_var = np.diag(c_res + c_in).copy()
+    c_in = c_in + c_refit
     c = c_res + c_in
     total = np.diag(c)
     share = np.where(total > 0.0, np.diag(c_in) / np.where(total > 0.0, total, 1.0), 0.0)
-    detail = {
+    detail: dict[str, Any] = {
         "hac_bandwidth_bins": bandwidths,
         "input_model_runs": runs,
         "_input_share": [float(x) for x in share],
+        "input_propagation": "linear (one standard deviation each way)",
     }
+    if refits is not None:
+        k = refits.shape[0]
+        detail["input_propagation"] = (
+            f"refits on {k} drawn inputs (force pattern, load cell zero, rods); pressure "
+            "zeros and the model's sampling linear"
+        )
+        detail["input_refits"] = k
+        detail["_variance_without_refits"] = linear_var
+        detail["_dof"] = satterthwaite_dof(total, np.diag(c_refit), k)
     return c, detail
 
 
