@@ -225,19 +225,37 @@ def test_chord_refit_solves_its_fixed_point_equation_near_the_optimum(loss):
 
     bounds = (np.full(3, -1.0), np.full(3, 1.0))
     u, cost, n = chord_refit(
-        fun, np.zeros(3), a, loss, 0.1, bounds, max_iterations=60, step_tol=1e-8
+        fun, np.zeros(3), a, loss, 0.1, bounds, max_iterations=60, step_tol=1e-10
     )
-    assert n == len(calls)
+    assert n == len(calls) < 60
     r = fun(u)
     psi, _ = loss_weights(r, loss, 0.1)
-    # the held-Jacobian gradient nearly gone (linear loss: to round-off; soft_l1: the
-    # backtracking stops first, the chord direction not being the cost's descent there)
-    tol = 1e-9 if loss == "linear" else 1e-2
-    assert np.abs(a.T @ (psi * r)).max() < tol * np.abs(a.T @ fun(np.zeros(3))).max()
+    assert np.abs(a.T @ (psi * r)).max() < 1e-8 * np.abs(a.T @ fun(np.zeros(3))).max()
     ref = least_squares(fun, np.zeros(3), loss=loss, f_scale=0.1, xtol=1e-14, ftol=1e-14)
     assert np.linalg.norm(u - ref.x) < 0.03 * np.linalg.norm(ref.x)
     assert ref.cost <= cost < 1.001 * ref.cost
-    # a start at its own fixed point takes no step
-    calls.clear()
-    u2, _, n2 = chord_refit(fun, u, a, loss, 0.1, bounds)
-    assert u2 == pytest.approx(u, abs=1e-9) and n2 == len(calls) <= 7
+    # the default tolerance stops within 1 % of a standard deviation of the fixed point
+    u1, _, n1 = chord_refit(fun, np.zeros(3), a, loss, 0.1, bounds)
+    sd = np.sqrt(np.diag(np.linalg.inv(a.T @ a)))
+    assert np.all(np.abs(u1 - u) < 0.01 * sd) and n1 <= 9
+
+
+def test_chord_refit_stops_when_the_steps_do_not_contract():
+    # r(u) = u^3 - 1 with the slope held at 0.1 (far too small): the steps grow and
+    # alternate, so the refit keeps the point before the first growing step
+    seen = []
+
+    def fun(u):
+        seen.append(float(u[0]))
+        return np.array([u[0] ** 3 - 1.0])
+
+    u, _, n = chord_refit(
+        fun,
+        np.array([0.0]),
+        np.array([[0.1]]),
+        "linear",
+        1.0,
+        (np.array([-50.0]), np.array([50.0])),
+    )
+    assert n == len(seen) <= 3
+    assert u[0] == seen[-1]

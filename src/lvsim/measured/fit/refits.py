@@ -92,25 +92,28 @@ def chord_refit(
     loss: str,
     f_scale: float,
     bounds: tuple[np.ndarray, np.ndarray],
-    max_iterations: int = 12,
-    step_tol: float = 1e-3,
+    max_iterations: int = 8,
+    step_tol: float = 1e-2,
 ) -> tuple[np.ndarray, float, int]:
-    """Minimise the robust cost of ``residuals`` from ``u0`` by chord (fixed-Jacobian)
-    Gauss-Newton steps with backtracking.
+    """Solve ``J^T (psi(r(u)) r(u)) = 0`` from ``u0`` by chord (fixed-Jacobian)
+    Gauss-Newton steps, ``J`` the fit's central-difference Jacobian held.
 
     Each step is ``du = -(J^T diag(h) J)^+ J^T (psi r)`` (the robust loss's weights
-    ``psi = rho'``, ``h = rho' + 2 z rho''``, :func:`~lvsim.measured.fit.uncertainty.loss_weights`)
-    with the Jacobian ``J`` held at the fit's optimum, halved up to four times until the
-    cost falls, and clipped to ``bounds``. It stops when the step is below ``step_tol``
-    times the parameter's linearised standard deviation ``sqrt(diag((J^T J)^+))`` (in
-    the residuals' units) or after ``max_iterations``. Its fixed point solves
-    ``J^T (psi r) = 0`` with the held Jacobian, which differs from the drawn record's
-    optimum by a second-order term (the change of the Jacobian over the step times
-    the residuals). A drawn input moves the optimum
-    by about an interval's width, where the fit's central-difference Jacobian is the
-    right local slope; a trust-region solver started there with a fresh radius of
-    ``|u|`` (10 %) steps across valve events, gets rejected and stops without a
-    step (seen in 9 of 12 refits of one ``default`` record).
+    ``psi = rho'``, ``h = rho' + 2 z rho''``,
+    :func:`~lvsim.measured.fit.uncertainty.loss_weights`), clipped to ``bounds``. It
+    stops when a step is below ``step_tol`` times each parameter's linearised standard
+    deviation ``sqrt(diag((J^T J)^+))`` (in the residuals' units), when a step comes out
+    longer than the one before (not contracting: the last point is kept), or after
+    ``max_iterations``.
+
+    Why this and not a descent method: the equation is the fit's own optimality
+    condition with the 1 % secant slope that the intervals use; at the scale of an
+    interval (0.01-0.1 %) the valve timing makes the cost rough, so a step that
+    must lower the cost is often refused at once, and the refit ends where it
+    started (a trust-region solver: 9 of 12 refits of one ``default`` record; a
+    backtracking chord: 6 of 12 of one ``seed`` record), which understates the spread.
+    The fixed point differs from the drawn record's exact optimum by a
+    second-order term (the change of the slope over the step times the residuals).
 
     Returns
     -------
@@ -126,30 +129,24 @@ def chord_refit(
     lo, hi = bounds
     u = np.asarray(u0, dtype=float).copy()
     r = residuals(u)
-    cost = robust_cost(r, loss, f_scale)
     evaluations = 1
     sd = np.sqrt(np.clip(np.diag(np.linalg.pinv(jac.T @ jac)), 0.0, None))
+    scale = np.where(sd > 0.0, sd, np.inf)
+    previous = np.inf
     for _ in range(max_iterations):
         psi, h = loss_weights(r, loss, f_scale)
         a = (jac * h[:, None]).T @ jac
         step = -np.linalg.pinv(a) @ (jac.T @ (psi * r))
-        accepted = False
-        for _half in range(5):
-            v = np.clip(u + step, lo, hi)
-            rv = residuals(v)
-            evaluations += 1
-            cv = robust_cost(rv, loss, f_scale)
-            if cv < cost:
-                accepted = True
-                break
-            step = 0.5 * step
-        if not accepted:
+        size = float(np.max(np.abs(step) / scale))
+        if size > previous:
+            break  # not contracting: keep the point reached
+        u = np.clip(u + step, lo, hi)
+        r = residuals(u)
+        evaluations += 1
+        previous = size
+        if size <= step_tol:
             break
-        done = np.all(np.abs(v - u) <= step_tol * np.where(sd > 0.0, sd, np.inf))
-        u, r, cost = v, rv, cv
-        if done:
-            break
-    return u, cost, evaluations
+    return u, robust_cost(r, loss, f_scale), evaluations
 
 
 def accepted_refits(
