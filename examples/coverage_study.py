@@ -179,11 +179,8 @@ def refit_interval_covers(case: dict[str, Any], ratio: float) -> dict[str, bool]
     parameter)."""
     from scipy.stats import t as student_t
 
-    from lvsim.measured.fit.refits import (
-        accepted_refits,
-        refit_covariance,
-        satterthwaite_dof,
-    )
+    from lvsim.measured.fit.refits import accepted_refits
+    from lvsim.measured.fit.uncertainty import refit_covariance, satterthwaite_dof
 
     du = case.get("refit_deviations_u")
     lin = case.get("variance_u_without_refits")

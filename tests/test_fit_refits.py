@@ -23,11 +23,14 @@ from lvsim.measured.fit.refits import (
     chord_refit,
     drawn_records,
     drawn_target,
+)
+from lvsim.measured.fit.targets import FitTarget
+from lvsim.measured.fit.uncertainty import (
+    Z90,
+    parameter_intervals,
     refit_covariance,
     satterthwaite_dof,
 )
-from lvsim.measured.fit.targets import FitTarget
-from lvsim.measured.fit.uncertainty import Z90, parameter_intervals
 from lvsim.scenarios.lateral_test import ForcePattern
 
 AREAS = ["leveling_valve.inlet_area", "leveling_valve.exhaust_area"]

@@ -33,7 +33,9 @@ from collections.abc import Callable
 import numpy as np
 
 from lvsim.measured.fit.inputs import perturbed_pattern, shifted_pattern
+from lvsim.measured.fit.residuals import robust_cost
 from lvsim.measured.fit.targets import FitTarget
+from lvsim.measured.fit.uncertainty import loss_weights
 
 
 def drawn_target(target: FitTarget, rng: np.random.Generator) -> FitTarget:
@@ -123,9 +125,6 @@ def chord_refit(
     evaluations : int
         Calls of ``residuals``.
     """
-    from lvsim.measured.fit.residuals import robust_cost
-    from lvsim.measured.fit.uncertainty import loss_weights
-
     lo, hi = bounds
     u = np.asarray(u0, dtype=float).copy()
     r = residuals(u)
@@ -158,8 +157,8 @@ def accepted_refits(
     The option's idea: the valve events make the model's response to its inputs piecewise. A
     drawn force pattern can move a lever across a dead-zone edge that the record's
     own pattern does not, and the refit on it ends far from the record (one
-    ``seed`` record: cost 2.9, 33 times the fit's 0.086, while the other eleven
-    draws ended at 0.8-4.6 times). The fit's own low cost says that the record's
+    ``seed`` record: one refit at 68 times the fit's cost, the others at 1-11
+    times). The fit's own low cost says that the record's
     inputs are not of that kind, so those draws are not plausible inputs of this
     record. Against it: the intervals' coverage is over records, and a record whose
     own input error is of that kind is fitted by the same estimator; dropping such
@@ -182,20 +181,3 @@ def accepted_refits(
     if max_cost_ratio is None:
         return ok
     return ok & (c <= max_cost_ratio * fit_cost)
-
-
-def refit_covariance(deviations: np.ndarray) -> np.ndarray:
-    """Second moment about the optimum, ``(1/K) sum_k du_k du_k^T`` (n, n)."""
-    d = np.asarray(deviations, dtype=float)
-    return d.T @ d / d.shape[0]
-
-
-def satterthwaite_dof(total_var: np.ndarray, refit_var: np.ndarray, draws: int) -> np.ndarray:
-    """Degrees of freedom of a variance whose refit part is estimated from ``draws``
-    refits and the rest known: ``nu = V^2 / (V_in^2 / K)`` (Welch-Satterthwaite), inf
-    where the refit part is zero."""
-    total = np.asarray(total_var, dtype=float)
-    part = np.asarray(refit_var, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        nu = np.where(part > 0.0, total**2 / (part**2 / draws), np.inf)
-    return np.maximum(nu, float(draws))

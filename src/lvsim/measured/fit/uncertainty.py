@@ -102,7 +102,6 @@ from lvsim.errors import FitError
 from lvsim.measured.fit.inputs import perturbed_pattern, shifted_pattern
 from lvsim.measured.fit.options import ALIAS_OF, CI_METHODS, SAMPLES_PER_BIN, FitOptions
 from lvsim.measured.fit.parameters import ParameterSpace, insensitive_parameters
-from lvsim.measured.fit.refits import refit_covariance, satterthwaite_dof
 from lvsim.measured.fit.residuals import residual_block
 from lvsim.measured.fit.targets import FitTarget
 from lvsim.model.vehicle.params import Vehicle
@@ -557,6 +556,23 @@ def _records_bootstrap(
     du = -(counts @ centred) @ a_inv.T
     cov = np.cov(du, rowvar=False).reshape(a_inv.shape)
     return cov, {"bootstrap_replicates": BOOTSTRAP_REPLICATES, "records": k}
+
+
+def refit_covariance(deviations: np.ndarray) -> np.ndarray:
+    """Second moment about the optimum, ``(1/K) sum_k du_k du_k^T`` (n, n)."""
+    d = np.asarray(deviations, dtype=float)
+    return d.T @ d / d.shape[0]
+
+
+def satterthwaite_dof(total_var: np.ndarray, refit_var: np.ndarray, draws: int) -> np.ndarray:
+    """Degrees of freedom of a variance whose refit part is estimated from ``draws``
+    refits and the rest known: ``nu = V^2 / (V_in^2 / K)`` (Welch-Satterthwaite), inf
+    where the refit part is zero."""
+    total = np.asarray(total_var, dtype=float)
+    part = np.asarray(refit_var, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        nu = np.where(part > 0.0, total**2 / (part**2 / draws), np.inf)
+    return np.maximum(nu, float(draws))
 
 
 def check_ci_method(method: str, n_records: int) -> None:
