@@ -41,6 +41,14 @@ def _loop_rhs(k, y, par, valve, drive, f, work):
 
 
 @njit
+def _loop_jacobian(k, y, par, valve, drive, f0, fst, work, jac, atol, rtol, frozen):
+    n_rhs = 0
+    for _ in range(k):
+        _, n_rhs = car.jacobian(0.0, y, par, valve, drive, f0, fst, work, jac, atol, rtol, frozen)
+    return n_rhs
+
+
+@njit
 def _loop_factor(k, jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, m_a, cblk, tmp):
     mode = 0
     for i in range(k):
@@ -125,10 +133,18 @@ def profile(name: str, reps: int) -> dict:
         _loop_solve, k, jac, hg, red, vpos, m, pos, n_p, mat, piv, jrp, rv, np.empty(ns),
         np.empty(2 * n), n, ns, qrows, n_q, mode, m_a, cblk,
     )  # fmt: skip
-    rhs_ms = st["rhs_evaluations"] * t_rhs * 1e3
+    t_jac = _per_call(
+        _loop_jacobian, k, y, par, valve, drive, f0, np.empty(ns), work, jac, atol, 3e-6, frozen
+    )
+    jac_rhs = car.jacobian(
+        0.0, y, par, valve, drive, f0, np.empty(ns), work, jac, atol, 3e-6, frozen
+    )[1]
+    # the Jacobians' own rhs calls are in their cost, not in the rhs share
+    rhs_ms = (st["rhs_evaluations"] - st["jacobians"] * jac_rhs) * t_rhs * 1e3
+    jac_ms = st["jacobians"] * t_jac * 1e3
     inv_ms = st["lu_factorisations"] * t_inv * 1e3
     solve_ms = attempts * 8 * t_solve * 1e3
-    rest_ms = total * 1e3 - rhs_ms - inv_ms - solve_ms
+    rest_ms = total * 1e3 - rhs_ms - jac_ms - inv_ms - solve_ms
     per = 1e3 / attempts  # ms per run -> us per attempt
     return {
         "vehicle": name,
@@ -138,18 +154,22 @@ def profile(name: str, reps: int) -> dict:
         "attempts": attempts,
         "us_per_attempt": total * 1e6 / attempts,
         "rhs_us": t_rhs * 1e6,
+        "jacobian_us": t_jac * 1e6,
+        "jacobian_rhs": int(jac_rhs),
         "inverse_us": t_inv * 1e6,
         "stage_solve_us": t_solve * 1e6,
         "reduced_size": int(m),
         "mechanical_block": int(m_a),
         "split_ms": {
             "rhs": rhs_ms,
+            "jacobians": jac_ms,
             "inverse": inv_ms,
             "stage_solves": solve_ms,
             "rest": rest_ms,
         },
         "split_us_per_attempt": {
             "rhs": rhs_ms * per,
+            "jacobians": jac_ms * per,
             "inverse": inv_ms * per,
             "stage_solves": solve_ms * per,
             "rest": rest_ms * per,
@@ -173,9 +193,11 @@ def main(argv=None) -> None:
         s = p["split_us_per_attempt"]
         print(
             f"{name}: {p['cpu_median_ms']:.1f} ms CPU, {p['attempts']} attempts of "
-            f"{p['us_per_attempt']:.1f} us: rhs {s['rhs']:.1f}, inverse {s['inverse']:.1f}, "
+            f"{p['us_per_attempt']:.1f} us: rhs {s['rhs']:.1f}, Jacobians {s['jacobians']:.1f}, "
+            f"inverse {s['inverse']:.1f}, "
             f"stage solves {s['stage_solves']:.1f}, rest {s['rest']:.1f} us "
-            f"(rhs {p['rhs_us']:.2f} us, inverse {p['inverse_us']:.2f} us, "
+            f"(rhs {p['rhs_us']:.2f} us, Jacobian {p['jacobian_us']:.2f} us, "
+            f"inverse {p['inverse_us']:.2f} us, "
             f"solve {p['stage_solve_us']:.3f} us each)"
         )
     print(f"load average {load} -> {out['load_average_before_after'][1]}")
