@@ -1,5 +1,6 @@
 """The records' inputs propagated into the fitted parameters by refits
-(:func:`refit_deviations`).
+(:func:`drawn_records`, :func:`chord_refit`; the driver runs them,
+:mod:`lvsim.measured.fit.driver`).
 
 The fit drives the model with inputs estimated from the same noisy record: the
 force pattern fitted to the load cell (its knot times and values), the load
@@ -13,13 +14,16 @@ the intervals covered the truth in 58 % of the fits.
 
 Here the inputs are drawn ``K`` times from their distribution (knot times and
 values jointly normal with their correlation, the load cell zero and the rods
-independent normal), and the last fitting stage is rerun from the optimum on
-each drawn record: ``du_k = u_k - u_hat``. Their second moment about the optimum,
-``C_in = (1/K) sum_k du_k du_k^T``, replaces the linearised input part; it keeps
+independent normal), and on each drawn record the fit's optimality condition is
+solved again from the optimum (:func:`chord_refit`): ``du_k = u_k - u_hat``. Their
+second moment about the optimum, ``C_in = (1/K) sum_k du_k du_k^T``
+(:func:`~lvsim.measured.fit.uncertainty.refit_covariance`), replaces the
+linearised input part; it keeps
 whatever the nonlinearity does to the spread (and a shift of the mean counts as
 spread). With ``K`` draws the estimate of a variance has about ``K`` degrees of
 freedom, so the interval takes a Student t quantile with the Welch-Satterthwaite
-degrees of freedom of the total variance (the residual part counted as known).
+degrees of freedom of the total variance (the residual part counted as known,
+:func:`~lvsim.measured.fit.uncertainty.satterthwaite_dof`).
 
 The draws are seeded (``seed``) and depend only on the record's input
 uncertainty: the same fit gives the same interval.

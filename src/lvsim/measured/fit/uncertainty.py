@@ -378,7 +378,7 @@ def parameter_intervals(
     method : {"sandwich", "records"}
     input_refits : array (K, n), optional
         ``sandwich`` only: the deviations of K refits on drawn inputs
-        (:func:`lvsim.measured.fit.refits.refit_deviations`). Given, they propagate
+        (:mod:`lvsim.measured.fit.refits`). Given, they propagate
         the force pattern, the load cell zero and the rods in place of the linear
         propagation, and the interval takes the Student t quantile of the
         Welch-Satterthwaite degrees of freedom.
