@@ -177,10 +177,12 @@ def refit_interval_covers(case: dict[str, Any], ratio: float) -> dict[str, bool]
     accepted up to ``ratio`` times the fit's cost (the fit's rule, recomputed from the
     stored deviations; None for a case without refits or with a linearly scaled
     parameter)."""
-    from scipy.stats import t as student_t
-
     from lvsim.measured.fit.refits import accepted_refits
-    from lvsim.measured.fit.uncertainty import refit_covariance, satterthwaite_dof
+    from lvsim.measured.fit.uncertainty import (
+        interval_quantile,
+        refit_covariance,
+        satterthwaite_dof,
+    )
 
     du = case.get("refit_deviations_u")
     lin = case.get("variance_u_without_refits")
@@ -198,7 +200,7 @@ def refit_interval_covers(case: dict[str, Any], ratio: float) -> dict[str, bool]
     out = {}
     for j, n in enumerate(names):
         p = case["parameters"][n]
-        half = float(student_t.ppf(0.95, nu[j])) * math.sqrt(total[j])
+        half = interval_quantile(float(nu[j])) * math.sqrt(total[j])
         out[n] = abs(math.log(p["true"] / p["fitted"])) <= half
     return out
 

@@ -9,6 +9,8 @@ from lvsim.model.car import parameters as car_parameters
 from lvsim.model.car import rhs as car
 from lvsim.model.integrator import linalg
 
+from .car_support import rhs_central_column
+
 RTOL = 3e-6
 
 # the optional parts that change which states enter where: the differential pressure
@@ -178,19 +180,11 @@ def test_air_columns_equal_central_differences(label, valve):
     jac = np.zeros((layout.N_STATE, layout.N_DYN))
     masses = "differential_pressure_valve.flow_area" not in OPTIONS[label]
     car.air_columns(y, par, valve, drive, jac, frozen, np.empty(layout.N_WORK), masses)
-    work = np.empty(layout.N_WORK)
-    fp, fm = np.empty(layout.N_STATE), np.empty(layout.N_STATE)
     columns = [layout.IPSUB + i for i in range(4)]
     if masses:
         columns += [layout.IH01 + i for i in range(4)]
     for j in columns:
-        d = 1e-6 * abs(y[j])
-        yp, ym = y.copy(), y.copy()
-        yp[j] += d
-        ym[j] -= d
-        car.rhs(0.0, yp, par, valve, drive, fp, work)
-        car.rhs(0.0, ym, par, valve, drive, fm, work)
-        ref = (fp - fm) / (2 * d)
+        ref = rhs_central_column(y, j, 1e-6 * abs(y[j]), par, valve, drive)
         # 1e-6 of the column's largest entry: central differences with a 1e-6 relative
         # step are exact to about 1e-12 in truncation, round-off about 1e-9 relative
         scale = np.abs(ref).max()
@@ -219,7 +213,7 @@ def test_position_columns_equal_central_differences(label, valve):
     valve = np.array(valve)
     frozen = linalg.frozen_states(par)
     work = np.empty(layout.N_WORK)
-    f0, fp, fm = (np.empty(layout.N_STATE) for _ in range(3))
+    f0 = np.empty(layout.N_STATE)
     car.rhs(0.0, y, par, valve, drive, f0, work)
     jac = np.zeros((layout.N_STATE, layout.N_DYN))
     flag, _ = car.jacobian(
@@ -232,13 +226,7 @@ def test_position_columns_equal_central_differences(label, valve):
         assert len(bounce) == (3 if par[car_parameters.P_FRAMES] != 0.0 else 1)
         columns += bounce
     for j in columns:
-        d = 1e-7  # m
-        yp, ym = y.copy(), y.copy()
-        yp[j] += d
-        ym[j] -= d
-        car.rhs(0.0, yp, par, valve, drive, fp, work)
-        car.rhs(0.0, ym, par, valve, drive, fm, work)
-        ref = (fp - fm) / (2 * d)
+        ref = rhs_central_column(y, j, 1e-7, par, valve, drive)  # a 1e-7 m step
         # 1e-8 of the column's largest entry: a 1e-7 m step against heights of 0.1-0.3 m
         # leaves a truncation of about 1e-12 relative, round-off about 1e-10 (measured
         # 2e-10 to 6e-10); a missing term would be an error of order 1

@@ -37,7 +37,7 @@ class _FakeEvaluator:
         self.space, self.fn = space, fn
         self.failed_runs, self.first_failure, self.runs = 0, "", 0
 
-    def evaluate(self, points, stage="all"):
+    def evaluate(self, points, stage="all", subset=None):  # one target: subset ignored
         out = []
         for v in points:
             u = np.log(np.array([v[n] for n in self.space.names]) / self.space.x0)

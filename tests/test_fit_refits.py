@@ -90,7 +90,9 @@ def test_drawn_inputs_have_the_covariance_they_are_drawn_from():
                 assert g == 0.0  # an input without uncertainty is never moved
             else:
                 assert g == pytest.approx(w, rel=tol)
-    # the correlation of knot times 1 and 2; the end knots stay where the record is
+    # the correlation of knot times 1 and 2 (a sample correlation of n normal pairs has
+    # the sd (1 - rho^2) / sqrt(n) = 0.64 / sqrt(n): 4 / sqrt(n) is over 6 of them); the
+    # end knots stay where the record is
     r = np.corrcoef(dt[:, 1], dt[:, 2])[0, 1]
     assert r == pytest.approx(0.6, abs=4.0 / math.sqrt(n))
     assert np.all(dt[:, 0] == 0.0) and np.all(dt[:, -1] == 0.0)
@@ -107,7 +109,9 @@ def test_the_load_cell_zero_shifts_every_knot_after_the_rest():
     d = drawn_target(tgt, np.random.default_rng(1))
     df = np.array(d.pattern.forces) - np.array(tgt.pattern.forces)
     assert df[0] == 0.0 and df[1] == 0.0  # the rest before loading stays at zero
-    assert df[2:] == pytest.approx(np.full(4, df[2]), abs=1e-9) and df[2] != 0.0  # one shift
+    # one shift for every knot after the rest: values of 20 kN and 0 N plus the same shift
+    # differ only by round-off (an ulp of 2e4 N is 3.6e-12 N; 1e-9 N leaves room)
+    assert df[2:] == pytest.approx(np.full(4, df[2]), abs=1e-9) and df[2] != 0.0
 
 
 def _only_the_load_cell_zero(inp: InputUncertainty) -> InputUncertainty:
@@ -171,8 +175,9 @@ def test_refit_intervals_hold_90_percent_with_few_draws():
         covers += iv.low[AREAS[0]] <= x0 <= iv.high[AREAS[0]]
         sd = math.sqrt(iv.cov_u[0, 0])
         covers_z += abs(u_hat[0]) <= Z90 * sd
-    # binomial sd at 2000 replications: 0.67 %
+    # binomial sd at 2000 replications: 0.67 %; 0.025 is 3.7 of them
     assert covers / reps == pytest.approx(0.90, abs=0.025)
+    # the normal quantile's 86.8 % plus 2.5 binomial sd: below what the t interval covers
     assert covers_z / reps < 0.885
 
 
@@ -230,11 +235,13 @@ def test_chord_refit_solves_its_fixed_point_equation_near_the_optimum(loss):
     u, cost, n = chord_refit(
         fun, np.zeros(3), a, loss, 0.1, bounds, max_iterations=60, step_tol=1e-10
     )
-    assert n == len(calls) < 60
+    assert n == len(calls) < 60  # converged before the iteration limit
     r = fun(u)
     psi, _ = loss_weights(r, loss, 0.1)
     assert np.abs(a.T @ (psi * r)).max() < 1e-8 * np.abs(a.T @ fun(np.zeros(3))).max()
     ref = least_squares(fun, np.zeros(3), loss=loss, f_scale=0.1, xtol=1e-14, ftol=1e-14)
+    # about 1 % of the move (measured 0.9-1.1 %), 3 % leaves room; the cost is above the
+    # optimum's by a second-order amount (measured below 1e-4 relative)
     assert np.linalg.norm(u - ref.x) < 0.03 * np.linalg.norm(ref.x)
     assert ref.cost <= cost < 1.001 * ref.cost
     # the default tolerance stops within 1 % of a standard deviation of the fixed point

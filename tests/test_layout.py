@@ -9,6 +9,7 @@ from lvsim.model.car import layout
 from lvsim.model.car import parameters as car_parameters
 from lvsim.model.integrator import solve as integrator
 from lvsim.model.integrator import valve_logic
+from lvsim.scenarios.simulation import car_kernel_options
 
 CASE8 = (4.9, 0.0, 0.0, 4.9)
 
@@ -100,17 +101,7 @@ def _run_car(vehicle, rods_mm, events):
     y = car_parameters.static_state(vehicle)
     pt, pd = scenario.drive_table(vehicle)
     out_times = np.array([0.0, scenario.duration])
-    kernel_options = integrator.KernelOptions(
-        rtol=float(options.rtol),
-        atol=options.rtol * car_parameters.tolerance_scales(vehicle),
-        h_max=float(options.max_step),
-        event_tol=float(options.event_tol),
-        max_steps=int(options.max_steps),
-        valves_enabled=True,
-        jac_every=int(options.jacobian_age),
-        use_structure=bool(options.structured_solve),
-        record=True,
-    )
+    kernel_options = car_kernel_options(options, vehicle, record=True)
     return integrator.integrate_car(
         y,
         par,

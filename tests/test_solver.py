@@ -9,6 +9,8 @@ from lvsim.model.car import parameters as car_parameters
 from lvsim.model.car import rhs as car
 from lvsim.model.integrator import linalg, rodas5p
 
+from .car_support import rhs_central_column
+
 
 def _jacobian(vehicle, valve, y):
     par = car_parameters.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
@@ -161,8 +163,6 @@ def test_exact_rate_columns_equal_finite_differences(name):
     frozen = linalg.frozen_states(par)
     jac = np.full((layout.N_STATE, layout.N_DYN), np.nan)
     car.rate_columns(par, jac, frozen)
-    work = np.empty(layout.N_WORK)
-    fp, fm = np.empty(layout.N_STATE), np.empty(layout.N_STATE)
     checked = 0
     for j in range(layout.N_DYN):
         if not car.is_rate_state(j):
@@ -170,13 +170,7 @@ def test_exact_rate_columns_equal_finite_differences(name):
         if frozen[j]:
             assert np.all(jac[:, j] == 0.0)
             continue
-        d = 1e-6
-        yp, ym = y.copy(), y.copy()
-        yp[j] += d
-        ym[j] -= d
-        car.rhs(0.0, yp, par, valve, drive, fp, work)
-        car.rhs(0.0, ym, par, valve, drive, fm, work)
-        column = (fp - fm) / (2 * d)
+        column = rhs_central_column(y, j, 1e-6, par, valve, drive)
         # 1e-7 of the largest entry: the rhs is linear in the velocities, so central
         # differences are exact up to round-off of rates of ~1e2 over d = 1e-6
         assert np.allclose(jac[:, j], column, rtol=0, atol=1e-7 * max(1.0, np.abs(column).max()))

@@ -18,6 +18,7 @@ from lvsim.model.car import parameters as car_parameters
 from lvsim.model.corners.corner_model import CornerModel, simulate_corners
 from lvsim.model.corners.rhs import N_CSTATE, N_DYN4, N_STATE4, Q_H1REF, Q_P0
 from lvsim.model.integrator import solve as integrator
+from lvsim.scenarios.simulation import car_kernel_options
 
 CASE8 = (4.9, 0.0, 0.0, 4.9)
 
@@ -63,17 +64,7 @@ def test_car_entry_point_counters_are_result_stats(short_run):
     y = car_parameters.static_state(vehicle)
     pt, pd = scenario.drive_table(vehicle)
     stats = np.zeros(status.N_STATS, dtype=np.int64)
-    kernel_options = integrator.KernelOptions(
-        rtol=float(options.rtol),
-        atol=options.rtol * car_parameters.tolerance_scales(vehicle),
-        h_max=float(options.max_step),
-        event_tol=float(options.event_tol),
-        max_steps=int(options.max_steps),
-        valves_enabled=True,
-        jac_every=int(options.jacobian_age),
-        use_structure=bool(options.structured_solve),
-        record=False,
-    )
+    kernel_options = car_kernel_options(options, vehicle, record=False)
     code, t_reached, n_out, _, n_events, _, n_sol = integrator.integrate(
         integrator.CAR,
         y,

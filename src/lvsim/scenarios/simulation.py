@@ -177,23 +177,12 @@ def integrate_scenario(
     y0 = car_parameters.static_state(vehicle)
     pt, pd = scenario.drive_table(vehicle)
     out_times = _output_times(scenario, options)
-    atol = options.rtol * car_parameters.tolerance_scales(vehicle)
     y = y0.copy()
     y_out = np.full((out_times.shape[0], layout.N_STATE), np.nan)
     valve_out = np.zeros((out_times.shape[0], 4), dtype=np.int8)
     stats = np.zeros(status_codes.N_STATS, dtype=np.int64)
-    kernel_options = integrator.KernelOptions(
-        rtol=float(options.rtol),
-        atol=atol,
-        h_max=float(options.max_step),
-        event_tol=float(options.event_tol),
-        max_steps=int(options.max_steps),
-        # deflated springs take no air
-        valves_enabled=bool(options.valves_enabled) and not deflated,
-        jac_every=int(options.jacobian_age),
-        use_structure=bool(options.structured_solve),
-        record=True,
-    )
+    # deflated springs take no air
+    kernel_options = car_kernel_options(options, vehicle, valves_enabled=not deflated)
     status, t_stop, n_filled, events, n_events, sol, n_sol = integrator.integrate_car(
         y,
         par,
@@ -231,6 +220,30 @@ def integrate_scenario(
         sol,
     )
     return ScenarioRun(fields, int(status), float(t_stop))
+
+
+def car_kernel_options(
+    options: SolverOptions,
+    vehicle: Vehicle,
+    *,
+    valves_enabled: bool = True,
+    record: bool = True,
+) -> integrator.KernelOptions:
+    """The car kernel's settings for a run with ``options``: absolute tolerances
+    ``rtol`` times each state's typical size (:func:`~lvsim.model.car.parameters.tolerance_scales`),
+    the valves on unless ``options`` or ``valves_enabled`` switch them off, the solution
+    recorded on the solver's own steps when ``record``."""
+    return integrator.KernelOptions(
+        rtol=float(options.rtol),
+        atol=options.rtol * car_parameters.tolerance_scales(vehicle),
+        h_max=float(options.max_step),
+        event_tol=float(options.event_tol),
+        max_steps=int(options.max_steps),
+        valves_enabled=bool(options.valves_enabled) and valves_enabled,
+        jac_every=int(options.jacobian_age),
+        use_structure=bool(options.structured_solve),
+        record=record,
+    )
 
 
 def _checked_arguments(vehicle, scenario, options) -> tuple[Vehicle, Scenario, SolverOptions]:

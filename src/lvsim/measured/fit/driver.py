@@ -217,10 +217,7 @@ class _StagedFit:
                 seen.add(key)
         if todo:
             points = [self.space.values(u) for u in todo]
-            if self.subset is None:
-                found = self.ev.evaluate(points, stage)
-            else:
-                found = self.ev.evaluate(points, stage, self.subset)
+            found = self.ev.evaluate(points, stage, self.subset)
             for u, r in zip(todo, found, strict=True):
                 cache[(stage, u.tobytes())] = r
                 self.evaluations += 1

@@ -306,33 +306,32 @@ def _input_score_changes(
         return j_target.T @ (0.5 * (psi_p * rp - psi_m * rm))
 
     knots: list[np.ndarray] = []
-    sds = np.concatenate([inp.knot_times_sd_s, inp.knot_values_sd_n])
-    if not linear_pattern_and_rods:
-        sds = sds[:0]
-    for q, sd in enumerate(sds):
-        if not sd > 0.0:
-            knots.append(np.zeros(j_target.shape[1]))
-            continue
-        plus = dataclasses.replace(target, pattern=perturbed_pattern(target.pattern, q, sd))
-        minus = dataclasses.replace(target, pattern=perturbed_pattern(target.pattern, q, -sd))
-        knots.append(response(plus, minus))
     indep: list[np.ndarray] = []
-    if inp.force_zero_sd_n > 0.0 and linear_pattern_and_rods:
-        # the knots after the rest (the first two bound it) carry the zero's error
-        after = float(target.pattern.times[1])
-        sd = inp.force_zero_sd_n
-        plus = dataclasses.replace(target, pattern=shifted_pattern(target.pattern, sd, after))
-        minus = dataclasses.replace(target, pattern=shifted_pattern(target.pattern, -sd, after))
-        indep.append(response(plus, minus))
-    for k, sd in enumerate(inp.rods_sd_mm):
-        if not sd > 0.0 or not linear_pattern_and_rods:
-            continue
-        rods_p, rods_m = list(target.rods_mm), list(target.rods_mm)
-        rods_p[k] += sd
-        rods_m[k] -= sd
-        plus = dataclasses.replace(target, rods_mm=tuple(rods_p))
-        minus = dataclasses.replace(target, rods_mm=tuple(rods_m))
-        indep.append(response(plus, minus))
+    if linear_pattern_and_rods:
+        sds = np.concatenate([inp.knot_times_sd_s, inp.knot_values_sd_n])
+        for q, sd in enumerate(sds):
+            if not sd > 0.0:
+                knots.append(np.zeros(j_target.shape[1]))
+                continue
+            plus = dataclasses.replace(target, pattern=perturbed_pattern(target.pattern, q, sd))
+            minus = dataclasses.replace(target, pattern=perturbed_pattern(target.pattern, q, -sd))
+            knots.append(response(plus, minus))
+        if inp.force_zero_sd_n > 0.0:
+            # the knots after the rest (the first two bound it) carry the zero's error
+            after = float(target.pattern.times[1])
+            sd = inp.force_zero_sd_n
+            plus = dataclasses.replace(target, pattern=shifted_pattern(target.pattern, sd, after))
+            minus = dataclasses.replace(target, pattern=shifted_pattern(target.pattern, -sd, after))
+            indep.append(response(plus, minus))
+        for k, sd in enumerate(inp.rods_sd_mm):
+            if not sd > 0.0:
+                continue
+            rods_p, rods_m = list(target.rods_mm), list(target.rods_mm)
+            rods_p[k] += sd
+            rods_m[k] -= sd
+            plus = dataclasses.replace(target, rods_mm=tuple(rods_p))
+            minus = dataclasses.replace(target, rods_mm=tuple(rods_m))
+            indep.append(response(plus, minus))
     # the model's own sampling error: its bin means from SAMPLES_PER_BIN samples per
     # bin, against four times as many (a systematic error, counted as one sd)
     r_fine, msg = residual_block(vehicle, target, options, samples_per_bin=FINE_SAMPLES_PER_BIN)
@@ -448,12 +447,10 @@ def parameter_intervals(
             }
         dof = detail.pop("_dof", None)
         if dof is not None:
-            from scipy.stats import t as student_t
-
             detail["degrees_of_freedom"] = {}
             for a_i, j in enumerate(live):
                 nu = float(dof[a_i])
-                quantile[j] = float(student_t.ppf(0.95, nu)) if math.isfinite(nu) else Z90
+                quantile[j] = interval_quantile(nu)
                 detail["degrees_of_freedom"][names[j]] = nu if math.isfinite(nu) else None
     low: dict[str, float | None] = {}
     high: dict[str, float | None] = {}
@@ -556,6 +553,16 @@ def _records_bootstrap(
     du = -(counts @ centred) @ a_inv.T
     cov = np.cov(du, rowvar=False).reshape(a_inv.shape)
     return cov, {"bootstrap_replicates": BOOTSTRAP_REPLICATES, "records": k}
+
+
+def interval_quantile(dof: float) -> float:
+    """Half-width of the two-sided 90 % interval in standard deviations: Student's t
+    quantile t_0.95(dof), the normal :data:`Z90` for infinite ``dof``."""
+    if not math.isfinite(dof):
+        return Z90
+    from scipy.stats import t as student_t
+
+    return float(student_t.ppf(0.95, dof))
 
 
 def refit_covariance(deviations: np.ndarray) -> np.ndarray:
