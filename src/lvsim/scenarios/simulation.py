@@ -51,9 +51,10 @@ class SolverOptions:
     rtol : float, default 3e-6
         Relative tolerance of the step control; absolute tolerances are
         ``rtol`` times each state's typical magnitude (10 mm for body motion,
-        h1_ref for the air mass, P0 for the sub tank pressure). At 3e-6 every
-        Table 3 variation lies within 0.11 % of the largest one of a run at
-        rtol 1e-8, on both built-in vehicles (``benchmarks/run.py``).
+        63 mm/s for its rates, h1_ref for the air mass, P0 for the sub tank
+        pressure; :func:`lvsim.model.car.parameters.tolerance_scales`). At 3e-6
+        every Table 3 variation lies within 0.5 % of the largest one of a run at
+        rtol 1e-8, on both built-in vehicles (``benchmarks/run.py`` measures it).
     output_step : float, default 0.05
         Sampling interval of the time series [s].
     max_step : float, default 2.0

@@ -287,17 +287,31 @@ def static_state(vehicle) -> np.ndarray:
     return y
 
 
+#: Angular frequency [rad/s] that turns a position's tolerance scale into its rate's:
+#: 2 pi x 1 Hz, the middle of the body's modes (0.5-1.5 Hz).
+RATE_SCALE_OMEGA = 2.0 * math.pi * 1.0
+
+
 def tolerance_scales(vehicle) -> np.ndarray:
-    """Typical magnitude of each dynamic state, atol_i = rtol * scale_i (SI units)."""
+    """Typical magnitude of each dynamic state, atol_i = rtol * scale_i (SI units).
+
+    Positions: 10 mm, 10 mrad (body, frames, damper elongations), 1 mrad for
+    the body twist. Rates: the position scale times ``RATE_SCALE_OMEGA``
+    (2 pi x 1 Hz), so that a rate error of atol_v moves its position by about
+    atol_x over the body's motion, whose modes lie at 0.5-1.5 Hz (docs/model.md
+    section 12): v_scale = omega x_scale, 63 mm/s and 63 mrad/s (6.3 mrad/s
+    for the twist). Rubber heights 10 mm, no-load heights h1_ref, sub tank
+    pressures P0.
+    """
     scale = np.empty(N_DYN)
     scale[0:6] = 1e-2  # 10 mm, 10 mrad
-    scale[6:12] = 1e-2  # 10 mm/s, 10 mrad/s
+    scale[6:12] = RATE_SCALE_OMEGA * 1e-2  # 63 mm/s, 63 mrad/s
     scale[IH2 : IH2 + 4] = 1e-2
     scale[IH01 : IH01 + 4] = vehicle.air_spring.air_column_height
     scale[IPSUB : IPSUB + 4] = vehicle.pneumatics.atmospheric_pressure
     scale[ITWIST] = 1e-3  # 1 mrad
-    scale[ITWIST_RATE] = 1e-2  # 10 mrad/s
+    scale[ITWIST_RATE] = RATE_SCALE_OMEGA * 1e-3  # 6.3 mrad/s
     scale[IDAMP : IDAMP + 2] = 1e-2  # 10 mm
     scale[IFRAME : IFRAME + 4] = 1e-2  # 10 mm, 10 mrad
-    scale[IFRAME_RATE : IFRAME_RATE + 4] = 1e-2  # 10 mm/s, 10 mrad/s
+    scale[IFRAME_RATE : IFRAME_RATE + 4] = RATE_SCALE_OMEGA * 1e-2  # 63 mm/s, 63 mrad/s
     return scale
