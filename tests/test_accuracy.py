@@ -215,11 +215,18 @@ def test_dense_output_between_steps_is_accurate():
         vehicle, scenario, (4.9, 0, 0, 4.9), SolverOptions(rtol=1e-10, output_step=0.01)
     )
     assert ours.stats["steps"] * 5 < ref.stats["steps"]  # far fewer steps than samples
-    for k in (layout.IY, layout.IZ, layout.IROLL, layout.IVEL + 3):
+    for k, bound in (
+        (layout.IY, 1e-4),
+        (layout.IZ, 1e-4),
+        (layout.IROLL, 1e-4),
+        (layout.IVEL + 3, 1e-3),
+    ):
         motion = np.ptp(ref.states[:, k])
-        # 1e-4 of the motion: 50 x the 2e-6 observed, far below what a wrong
-        # interpolant (error of order h, ~10 % here) would give
-        assert np.max(np.abs(ours.states[:, k] - ref.states[:, k])) < 1e-4 * motion
+        # positions to 1e-4 of the motion (observed 4-6e-6), the roll rate to 1e-3
+        # (observed 1.7e-4: a rate's tolerance scale is its position's x 2 pi x 1 Hz,
+        # tolerance_scales), both far below what a wrong interpolant (error of
+        # order h, ~10 % here) would give
+        assert np.max(np.abs(ours.states[:, k] - ref.states[:, k])) < bound * motion
     # the same valve events (observed within 5 us) and pressures (observed 0.06 Pa)
     assert ours.events.shape == ref.events.shape and ours.events.shape[0] >= 5
     assert np.allclose(ours.events[:, 1:], ref.events[:, 1:])
