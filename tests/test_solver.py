@@ -176,3 +176,17 @@ def test_exact_rate_columns_equal_finite_differences(name):
         assert np.allclose(jac[:, j], column, rtol=0, atol=1e-7 * max(1.0, np.abs(column).max()))
         checked += 1
     assert checked == (11 if name == "default" else 7)  # 6 body, twist, 4 frame rates
+
+
+def test_rodas5p_is_stiffly_accurate_as_the_kernel_assumes():
+    """The kernel takes the solution as the last stage's point plus its increment and the
+    error as that increment alone: the tableau's solution weights must be the last row of
+    A with 1 for the last stage, the error weights the last stage's unit vector, and the
+    last stage's point must sit at the end of the step (c_8 = 1)."""
+    last = rodas5p.N_STAGES - 1
+    assert np.array_equal(rodas5p.SOLUTION_M[:last], rodas5p.STAGE_A[last, :last])
+    assert rodas5p.SOLUTION_M[last] == 1.0
+    unit = np.zeros(rodas5p.N_STAGES)
+    unit[last] = 1.0
+    assert np.array_equal(rodas5p.ERROR_E, unit)
+    assert rodas5p.STAGE_TIME[last] == 1.0

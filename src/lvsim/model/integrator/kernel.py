@@ -32,11 +32,9 @@ from lvsim.model.integrator.models import (
 )
 from lvsim.model.integrator.rodas5p import (
     DENSE_H,
-    ERROR_E,
     GAMMA,
     METHOD_ORDER,
     N_STAGES,
-    SOLUTION_M,
     STAGE_TIME,
     dense_output,
     solve_stage,
@@ -405,11 +403,13 @@ def integrate_kernel(
             stats[STAT_REJECTED] += 1
             continue
         # ---- solution and error estimate
+        # stiffly accurate: the solution is the last stage's point plus its increment
+        # (SOLUTION_M is the last row of STAGE_A and 1), and the embedded one's
+        # difference is that increment alone (ERROR_E = e_8); ytmp holds that point
         finite = True
+        last = N_STAGES - 1
         for r in range(ns):
-            acc = y[r]
-            for j in range(N_STAGES):
-                acc += SOLUTION_M[j] * u[j, r]
+            acc = ytmp[r] + u[last, r]
             y1[r] = acc
             if not math.isfinite(acc):
                 finite = False
@@ -422,10 +422,7 @@ def integrate_kernel(
             continue
         err = 0.0
         for r in range(n):
-            e = 0.0
-            for j in range(N_STAGES):
-                e += ERROR_E[j] * u[j, r]
-            e /= atol[r] + rtol * max(abs(y[r]), abs(y1[r]))
+            e = u[last, r] / (atol[r] + rtol * max(abs(y[r]), abs(y1[r])))
             err += e * e
         err = math.sqrt(err / n)
         if err > 1.0:
@@ -448,10 +445,19 @@ def integrate_kernel(
         stats[STAT_STEPS] += 1
         jac_age += 1
         since_reject += 1
+        # ---- dense output coefficients K_q = sum_j H_qj u_j (the lever search, the
+        # record and the samples need them; a step with none of these skips them)
+        if valves_enabled or record or (i_out < n_out_total and out_times[i_out] <= t + h + 1e-12):
+            for q in range(3):
+                for r in range(ns):
+                    acc = 0.0
+                    for j in range(N_STAGES):
+                        acc += DENSE_H[q, j] * u[j, r]
+                    kd[q, r] = acc
         # ---- lever crossings inside the accepted step
         s_cut = 2.0
         if valves_enabled:
-            lever_coefficients(kind, t, h, y, y1, u, par, pt, pd, drv_probe, lc)
+            lever_coefficients(kind, t, h, y, y1, kd, par, pt, pd, drv_probe, lc)
             for i in range(4):
                 region = logic[i, 0]
                 dz = model_dead_zone(kind, par, i)
@@ -477,15 +483,6 @@ def integrate_kernel(
                 if s_hi < s_cut:
                     s_cut = s_hi
         cut = s_cut < 1.0
-        t_new = t + s_cut * h if cut else t + h
-        if record or cut or (i_out < n_out_total and out_times[i_out] <= t_new + 1e-12):
-            # dense output coefficients K_r = sum_j H_rj u_j
-            for q in range(3):
-                for r in range(ns):
-                    acc = 0.0
-                    for j in range(N_STAGES):
-                        acc += DENSE_H[q, j] * u[j, r]
-                    kd[q, r] = acc
         if cut:
             for r in range(ns):
                 ycut[r] = dense_output(y, y1, kd, s_cut, r)

@@ -13,7 +13,6 @@ from lvsim.model.car import drive_table, geometry, layout
 from lvsim.model.car import parameters as car_parameters
 from lvsim.model.car import rhs as car
 from lvsim.model.corners import rhs as cr
-from lvsim.model.integrator.rodas5p import DENSE_H, N_STAGES
 from lvsim.model.jit import njit
 from lvsim.model.physics.leveling_valve import lever_angle
 from lvsim.model.status import RHS_OK, STAT_RHS
@@ -46,13 +45,13 @@ def model_drive(kind, pt, pd, t, drv):
 
 
 @njit(cache=True, inline="always")
-def lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
+def lever_coefficients(kind, t, h, y0, y1, kd, par, pt, pd, drv, lc):
     """Per lever, what its angle along an accepted step needs, into ``lc`` (4, 7).
 
     Car: the lever stroke is linear in the state, so along the dense output it
-    is the same polynomial in theta of the strokes of y0, y1 and the dense
-    coefficients K_r (the strokes of the stage increments combined with H);
-    the track seat moves linearly within a step (steps end on breakpoints):
+    is the same polynomial in theta of the strokes of y0, y1 and of the dense
+    output's coefficients ``kd`` (3, ns); the track seat moves linearly within
+    a step (steps end on breakpoints):
     lc[i] = (q(y0), q(y1), q(K1), q(K2), q(K3), seat(t), seat(t + h)).
     Corners: the height curve is known, nothing to prepare.
     """
@@ -67,10 +66,7 @@ def lever_coefficients(kind, t, h, y0, y1, u, par, pt, pd, drv, lc):
         lc[i, 0] = geometry.lever_stroke_of(y0, par, i)
         lc[i, 1] = geometry.lever_stroke_of(y1, par, i)
         for q in range(3):
-            acc = 0.0
-            for j in range(N_STAGES):
-                acc += DENSE_H[q, j] * geometry.lever_stroke_of(u[j], par, i)
-            lc[i, 2 + q] = acc
+            lc[i, 2 + q] = geometry.lever_stroke_of(kd[q], par, i)
 
 
 @njit(cache=True, inline="always")
