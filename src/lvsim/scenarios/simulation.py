@@ -68,7 +68,7 @@ class SolverOptions:
         them in a 64-bit integer).
     valves_enabled : bool, default True
         False freezes every LV closed (the passive suspension).
-    jacobian_age : int, default 8
+    jacobian_age : int, default 16
         The finite-difference Jacobian is reused for up to this many accepted
         steps, and renewed at once after a rejected step or a valve switch
         (1 renews it at every step).
@@ -85,7 +85,7 @@ class SolverOptions:
     first_step: float = 1e-3
     max_steps: int = 1_000_000
     valves_enabled: bool = True
-    jacobian_age: int = 8
+    jacobian_age: int = 16
     structured_solve: bool = True
 
     def __post_init__(self) -> None:
