@@ -113,11 +113,11 @@ def test_dpv_below_its_setting_changes_nothing(vehicle, seed_case8):
         lvsim.simulate(vehicle, LateralLoadTest(), rods, options=tight),
         lvsim.simulate(_dpv(vehicle, 100e3), LateralLoadTest(), rods, options=tight),
     )
-    # rtol 3e-6 with its absolute tolerances: 2.3e-4 measured (3.5e-5 before the rates'
-    # tolerance scales were made consistent with their positions, issue 23); the
-    # seed's valve decisions are knife-edge events, and a step sequence changed at the
-    # tolerance's level moves a crossing
-    assert at_default < 1e-3
+    # rtol 3e-6 with its absolute tolerances: 1.8e-3 measured (3.5e-5 before the rates'
+    # tolerance scales were made consistent with their positions and the Jacobian
+    # kept for 16 steps, issue 23); the seed's valve decisions are knife-edge events,
+    # and a step sequence changed at the tolerance's level moves a crossing
+    assert at_default < 5e-3
     assert at_tight < 1e-6 and at_tight < at_default / 20  # 1.7e-7 measured
 
 

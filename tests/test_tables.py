@@ -460,15 +460,24 @@ def test_step_load_reports_the_held_dp_at_peak(tmp_path):
 
 
 def test_trapezoid_dp_at_peak_is_the_mean_over_the_end_of_its_hold(seed_case8):
-    """Independent quadrature of dP over 90..100 s on a fine grid of the solution."""
-    res = seed_case8
+    """Independent quadrature of dP over 90..100 s on a fine grid of the solution: the
+    summary (taken from the solver's own points) against the trapezoid rule on 2 ms
+    samples of the dense output."""
+    fine = lvsim.simulate(
+        seed_case8.vehicle,
+        seed_case8.scenario,
+        seed_case8.rods_mm,
+        lvsim.SolverOptions(output_step=0.002),
+    )
+    # the summary does not depend on the sampling
+    assert fine.summary()["dp_peak_pa"] == seed_case8.summary()["dp_peak_pa"]
     t = np.linspace(90.0, 100.0, 200_001)
     for b in range(2):
-        dp = np.interp(t, res.time, res.pressure_differences[:, b])
-        # trapezoid rule on 2e5 steps of the piecewise-linear interpolant: exact up to
-        # the interpolant's kinks inside a step, ~1e-6 relative; 1e-5 holds it
+        dp = np.interp(t, fine.time, fine.pressure_differences[:, b])
+        # the seed's body rings (~390 Pa of sub tank ripple at 0.5-1 Hz): 50 ms samples
+        # miss the mean by 1e-5, 2 ms samples agree with the summary to 5e-7
         mean = np.trapezoid(dp, t) / 10.0
-        assert res.summary()["dp_peak_pa"][b] == pytest.approx(mean, rel=1e-5)
+        assert seed_case8.summary()["dp_peak_pa"][b] == pytest.approx(mean, rel=3e-6)
 
 
 def test_step_load_through_the_cli(tmp_path):
