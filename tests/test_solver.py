@@ -190,3 +190,33 @@ def test_rodas5p_is_stiffly_accurate_as_the_kernel_assumes():
     unit[last] = 1.0
     assert np.array_equal(rodas5p.ERROR_E, unit)
     assert rodas5p.STAGE_TIME[last] == 1.0
+
+
+def test_lever_angle_bounds_hold_every_angle_along_a_step():
+    """The kernel skips the crossing search of a lever whose bounds lie on one side of
+    the dead zone: the angle at 2001 points of a step (the dense polynomial the search
+    evaluates) must lie within them, for random coefficients of every size, and the
+    bounds must be tight enough to skip a quiet step."""
+    from lvsim.model.integrator.models import CAR, lever_angle_at, lever_angle_bounds
+
+    vehicle = lvsim.Vehicle.builtin("default")
+    par = car_parameters.pack_parameters(vehicle, [0.0049, 0.0, 0.0, 0.0049])
+    rng = np.random.default_rng(7)
+    thetas = np.linspace(0.0, 1.0, 2001)
+    pt = np.array([0.0, 1.0])  # inputs of the right types (the car's branch reads none)
+    pd = np.zeros((2, layout.N_DRIVE))
+    drv = np.zeros(layout.N_DRIVE)
+    for trial in range(300):
+        lc = np.zeros((4, 7))
+        lc[:, :2] = rng.normal(0.0, 1e-3, (4, 2))
+        lc[:, 2:5] = rng.normal(0.0, 10.0 ** rng.uniform(-9, -2), (4, 3))
+        lc[:, 5:7] = rng.normal(0.0, 1e-4, (4, 2)) * (trial % 2)
+        for i in range(4):
+            low, high = lever_angle_bounds(CAR, i, lc, par)
+            angles = [lever_angle_at(CAR, i, s, 0.0, 0.1, lc, par, pt, pd, drv) for s in thetas]
+            assert low <= min(angles) and max(angles) <= high
+    # a quiet step (the stroke moves by 1 um, no bubble): bounds 1 um / L apart
+    lc = np.zeros((4, 7))
+    lc[:, 1] = 1e-6
+    low, high = lever_angle_bounds(CAR, 0, lc, par)
+    assert high - low < 1.01e-6 / vehicle.leveling_valve.lever_length

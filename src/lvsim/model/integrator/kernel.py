@@ -21,6 +21,7 @@ from lvsim.model.integrator import linalg
 from lvsim.model.integrator.models import (
     CAR,
     lever_angle_at,
+    lever_angle_bounds,
     lever_angles_now,
     lever_coefficients,
     model_dead_zone,
@@ -461,6 +462,9 @@ def integrate_kernel(
             for i in range(4):
                 region = logic[i, 0]
                 dz = model_dead_zone(kind, par, i)
+                a_low, a_high = lever_angle_bounds(kind, i, lc, par)
+                if lever_region(a_low, dz) == region and lever_region(a_high, dz) == region:
+                    continue  # the whole step on the side it started: no crossing to find
                 s_lo = 0.0
                 s_hi = -1.0
                 for m in range(1, N_PROBE + 1):

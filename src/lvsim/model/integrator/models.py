@@ -9,6 +9,8 @@ compiled entry point keeps only its own model's branch).
 
 from __future__ import annotations
 
+import numpy as np
+
 from lvsim.model.car import drive_table, geometry, layout
 from lvsim.model.car import parameters as car_parameters
 from lvsim.model.car import rhs as car
@@ -81,6 +83,31 @@ def lever_angle_at(kind, i, theta, t, h, lc, par, pt, pd, drv):
         return lever_angle(stroke - seat, par[car_parameters.P_E1 + i], par[car_parameters.P_LEVER])
     cr.path_at(pt, pd, t + theta * h, drv)
     return cr.corner_lever_angle(drv[i], par, i)
+
+
+@njit(cache=True, inline="always")
+def lever_angle_bounds(kind, i, lc, par):
+    """Bounds (low, high) of lever i's angle [rad] over an accepted step (``lc`` of
+    :func:`lever_coefficients`); the corners' (-inf, inf): always probe.
+
+    The stroke less the seat along the step is the line between its end values
+    plus theta (1 - theta) (K1 + theta K2 + theta^2 K3), and theta (1 - theta) <= 1/4
+    on [0, 1], so it lies within the end values widened by
+    (|K1| + |K2| + |K3|) / 4 (and a relative 1e-12 for rounding); the lever
+    angle is increasing in it (:func:`lever_angle`, L > 0).
+    """
+    if kind != CAR:
+        return -np.inf, np.inf
+    x0 = lc[i, 0] - lc[i, 5]
+    x1 = lc[i, 1] - lc[i, 6]
+    bubble = 0.25 * (abs(lc[i, 2]) + abs(lc[i, 3]) + abs(lc[i, 4]))
+    bubble += 1e-12 * (abs(lc[i, 0]) + abs(lc[i, 1]) + abs(lc[i, 5]) + abs(lc[i, 6]))
+    e = par[car_parameters.P_E1 + i]
+    length = par[car_parameters.P_LEVER]
+    return (
+        lever_angle(min(x0, x1) - bubble, e, length),
+        lever_angle(max(x0, x1) + bubble, e, length),
+    )
 
 
 @njit(cache=True, inline="always")
