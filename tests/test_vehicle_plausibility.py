@@ -324,6 +324,17 @@ def test_builtin_labels_and_sources():
     }  # fmt: skip
 
 
+def test_provenance_follows_the_values_of_a_copy():
+    """The flat values behind the provenance are cached on the vehicle; a pydantic copy
+    with other fields carries that cache along and must not reuse it."""
+    veh = Vehicle.seed()
+    assert veh.changed_fields() == ()  # fills the cache
+    sub_tank = veh.sub_tank.model_copy(update={"volume": 0.05})
+    copy = veh.model_copy(update={"sub_tank": sub_tank})
+    assert copy.changed_fields() == ("sub_tank.volume",)
+    assert veh.changed_fields() == () and veh.source == "built-in seed (the paper's model)"
+
+
 def test_seed_with_changes_is_not_labelled_as_the_seed():
     veh = Vehicle.seed().with_values({"bogie.primary_damping": 1e4, "sub_tank.volume": 0.05})
     assert veh.changed_fields() == ("sub_tank.volume", "bogie.primary_damping")
