@@ -452,15 +452,18 @@ class Result:
         window = self._window(end_window)
         s = self.states
         last = s[-1]
-        warp, roll = warp_and_roll(self.variation(window))
+        dp_start = self.dp_start()
+        dp_end = self.dp_end(window)
+        variation = dp_end - dp_start  # :meth:`variation`, from the values at hand
+        warp, roll = warp_and_roll(variation)
         return {
             "rods_mm": [float(r) for r in self.rods_mm],
             "e_lr_deg": float(e_lr),
             "e_diag_deg": float(e_diag),
-            "dp_start_pa": _floats(self.dp_start()),
+            "dp_start_pa": _floats(dp_start),
             "dp_peak_pa": _floats(self.dp_peak(window)),
-            "dp_end_pa": _floats(self.dp_end(window)),
-            "variation_pa": _floats(self.variation(window)),
+            "dp_end_pa": _floats(dp_end),
+            "variation_pa": _floats(variation),
             "variation_warp_pa": float(warp),
             "variation_roll_pa": float(roll),
             "max_roll_deg": float(np.degrees(np.max(np.abs(s[:, layout.IROLL])))),

@@ -201,7 +201,13 @@ def unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
 def max_unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
     """Largest unloading dQ/Q0 of the four wheels of each bogie at each sample [-] (..., 2)."""
     du = unloading(q, q0)
-    return np.stack([du[..., 0:4].max(axis=-1), du[..., 4:8].max(axis=-1)], axis=-1)
+    out = np.empty(du.shape[:-1] + (2,))
+    for b in range(2):  # pairwise maxima: a reduction over a 4-wide last axis is 5 x slower
+        w = 4 * b
+        out[..., b] = np.maximum(
+            np.maximum(du[..., w], du[..., w + 1]), np.maximum(du[..., w + 2], du[..., w + 3])
+        )
+    return out
 
 
 def _broadcast(value, shape: tuple[int, ...], width: int) -> np.ndarray:
