@@ -49,6 +49,7 @@ from __future__ import annotations
 import numpy as np
 
 from lvsim.model.car import parameters as car_parameters
+from lvsim.model.jit import njit
 from lvsim.model.vehicle.params import Vehicle
 
 __all__ = [
@@ -129,50 +130,77 @@ def wheel_loads(
     """
     f = np.asarray(forces, dtype=float)
     shape = f.shape[:-2]
-    acc = _broadcast(lateral_acceleration, shape, 2)
-    delta = _broadcast(bogie_roll, shape, 2)
-    roll = _broadcast(wheelset_roll, shape, 4)
-    alpha = _broadcast(roll_acceleration, shape, 2)
     bg, cb = vehicle.bogie, vehicle.car_body
-    g = vehicle.gravity
     h_c = body_cg_height_above_rail(vehicle)
-    h_a = bg.axle_height
-    h_f = bg.frame_cg_height
-    bp = bg.primary_half_spacing
-    half_w = 0.5 * bg.wheelbase
-    s = bg.wheel_contact_spacing
-    fixed = not bg.frames_on_primary
-    out = np.empty(shape + (8,))
-    for k in range(2):
-        fb = f[..., k, :]
-        a_y = acc[..., k]
-        al = alpha[..., k]
-        primary_moment = fb[..., _MP]
-        frame_lateral = fb[..., _Y] - fb[..., _V] * delta[..., k] + bg.frame_mass * a_y
-        if fixed:
-            primary_moment = (
-                primary_moment + (bg.frame_roll_inertia + bg.frame_mass * h_f * (h_f - h_a)) * al
-            )
-            frame_lateral = frame_lateral + bg.frame_mass * h_f * al
-        if f.shape[-1] > _N:
-            pitch = fb[..., _N]
-        else:
-            pitch = (h_c - cb.cg_height - h_a) * fb[..., _X]
-        twist = bg.primary_stiffness * bp * 0.5 * (roll[..., 2 * k] - roll[..., 2 * k + 1])
-        lateral = 0.5 * frame_lateral
-        for axle, x_sign, t_left in ((0, 1.0, 1.0), (1, -1.0, -1.0)):
-            p_common = 0.25 * fb[..., _P] + x_sign * half_w * pitch / (4.0 * half_w**2)
-            p_roll = bp * primary_moment / (4.0 * bp**2)
-            p_left = p_common + p_roll + t_left * twist
-            p_right = p_common - p_roll - t_left * twist
-            total = p_left + p_right + bg.wheelset_mass * g
-            diff = (
-                2.0 * bp * (p_left - p_right) + 2.0 * h_a * (lateral + bg.wheelset_mass * a_y)
-            ) / s
-            j = 4 * k + 2 * axle
-            out[..., j] = 0.5 * (total + diff)
-            out[..., j + 1] = 0.5 * (total - diff)
-    return out
+    rows = int(np.prod(shape, dtype=np.int64))
+    out = np.empty((rows, 8))
+    _wheel_loads_rows(
+        np.ascontiguousarray(f.reshape((rows,) + f.shape[-2:])),
+        _rows(lateral_acceleration, shape, 2, rows),
+        _rows(bogie_roll, shape, 2, rows),
+        _rows(wheelset_roll, shape, 4, rows),
+        _rows(roll_acceleration, shape, 2, rows),
+        np.array(
+            [
+                vehicle.gravity,
+                bg.axle_height,
+                bg.frame_cg_height,
+                bg.primary_half_spacing,
+                0.5 * bg.wheelbase,
+                bg.wheel_contact_spacing,
+                bg.frame_mass,
+                bg.frame_roll_inertia,
+                bg.wheelset_mass,
+                bg.primary_stiffness,
+                h_c - cb.cg_height - bg.axle_height,  # spring tops above the axles
+                0.0 if bg.frames_on_primary else 1.0,
+            ]
+        ),
+        out,
+    )
+    return out.reshape(shape + (8,))
+
+
+def _rows(value, shape: tuple[int, ...], width: int, rows: int) -> np.ndarray:
+    """An optional input of :func:`wheel_loads` as (rows, width) (0 where not given)."""
+    if value is None:
+        return np.zeros((rows, width))
+    full = np.broadcast_to(np.asarray(value, dtype=float), shape + (width,))
+    return np.ascontiguousarray(full.reshape(rows, width))
+
+
+@njit(cache=True)
+def _wheel_loads_rows(f, acc, delta, roll, alpha, c, out):
+    """The equations of :func:`wheel_loads` (module docstring) row by row into ``out``
+    (rows, 8); ``c`` the vehicle's constants in the order :func:`wheel_loads` packs them."""
+    g, h_a, h_f, bp, half_w, s, m_f, i_f, m_w, k_p, top, fixed = (
+        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11] != 0.0
+    )  # fmt: skip
+    with_pitch = f.shape[2] > _N
+    for r in range(f.shape[0]):
+        for k in range(2):
+            a_y = acc[r, k]
+            al = alpha[r, k]
+            primary_moment = f[r, k, _MP]
+            frame_lateral = f[r, k, _Y] - f[r, k, _V] * delta[r, k] + m_f * a_y
+            if fixed:
+                primary_moment = primary_moment + (i_f + m_f * h_f * (h_f - h_a)) * al
+                frame_lateral = frame_lateral + m_f * h_f * al
+            pitch = f[r, k, _N] if with_pitch else top * f[r, k, _X]
+            twist = k_p * bp * 0.5 * (roll[r, 2 * k] - roll[r, 2 * k + 1])
+            lateral = 0.5 * frame_lateral
+            for axle in range(2):
+                x_sign = 1.0 if axle == 0 else -1.0
+                t_left = x_sign
+                p_common = 0.25 * f[r, k, _P] + x_sign * half_w * pitch / (4.0 * half_w**2)
+                p_roll = bp * primary_moment / (4.0 * bp**2)
+                p_left = p_common + p_roll + t_left * twist
+                p_right = p_common - p_roll - t_left * twist
+                total = p_left + p_right + m_w * g
+                diff = (2.0 * bp * (p_left - p_right) + 2.0 * h_a * (lateral + m_w * a_y)) / s
+                j = 4 * k + 2 * axle
+                out[r, j] = 0.5 * (total + diff)
+                out[r, j + 1] = 0.5 * (total - diff)
 
 
 def static_wheel_loads(vehicle: Vehicle) -> np.ndarray:
@@ -208,9 +236,3 @@ def max_unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
             np.maximum(du[..., w], du[..., w + 1]), np.maximum(du[..., w + 2], du[..., w + 3])
         )
     return out
-
-
-def _broadcast(value, shape: tuple[int, ...], width: int) -> np.ndarray:
-    if value is None:
-        return np.zeros(shape + (width,))
-    return np.broadcast_to(np.asarray(value, dtype=float), shape + (width,))
