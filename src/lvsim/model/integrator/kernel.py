@@ -32,11 +32,11 @@ from lvsim.model.integrator.models import (
     model_time_derivative,
 )
 from lvsim.model.integrator.rodas5p import (
-    DENSE_H,
     GAMMA,
     METHOD_ORDER,
     N_STAGES,
     STAGE_TIME,
+    dense_coefficients,
     dense_output,
     solve_stage,
     stage_rhs,
@@ -446,15 +446,15 @@ def integrate_kernel(
         stats[STAT_STEPS] += 1
         jac_age += 1
         since_reject += 1
-        # ---- dense output coefficients K_q = sum_j H_qj u_j (the lever search, the
-        # record and the samples need them; a step with none of these skips them)
-        if valves_enabled or record or (i_out < n_out_total and out_times[i_out] <= t + h + 1e-12):
-            for q in range(3):
-                for r in range(ns):
-                    acc = 0.0
-                    for j in range(N_STAGES):
-                        acc += DENSE_H[q, j] * u[j, r]
-                    kd[q, r] = acc
+        # ---- dense output coefficients: the car's lever search, the record and the
+        # samples need them; the corners' search does not (their cut takes them below)
+        have_kd = (
+            record
+            or (valves_enabled and kind == CAR)
+            or (i_out < n_out_total and out_times[i_out] <= t + h + 1e-12)
+        )
+        if have_kd:
+            dense_coefficients(u, kd, ns)
         # ---- lever crossings inside the accepted step
         s_cut = 2.0
         if valves_enabled:
@@ -488,6 +488,8 @@ def integrate_kernel(
                     s_cut = s_hi
         cut = s_cut < 1.0
         if cut:
+            if not have_kd:
+                dense_coefficients(u, kd, ns)
             for r in range(ns):
                 ycut[r] = dense_output(y, y1, kd, s_cut, r)
             t_new = t + s_cut * h

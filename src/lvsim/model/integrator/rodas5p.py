@@ -132,6 +132,17 @@ DENSE_H = np.array(
 
 
 @njit(cache=True)
+def dense_coefficients(u, kd, ns):
+    """Dense output coefficients K_q = sum_j H_qj u_j (q = 1..3) of an accepted step into ``kd``."""
+    for q in range(3):
+        for r in range(ns):
+            acc = 0.0
+            for j in range(N_STAGES):
+                acc += DENSE_H[q, j] * u[j, r]
+            kd[q, r] = acc
+
+
+@njit(cache=True)
 def dense_output(y0, y1, kd, theta, r):
     """Rodas5P dense output of component r at fraction theta of the step."""
     t1 = 1.0 - theta
