@@ -140,22 +140,18 @@ def wheel_loads(
         _rows(bogie_roll, shape, 2, rows),
         _rows(wheelset_roll, shape, 4, rows),
         _rows(roll_acceleration, shape, 2, rows),
-        np.array(
-            [
-                vehicle.gravity,
-                bg.axle_height,
-                bg.frame_cg_height,
-                bg.primary_half_spacing,
-                0.5 * bg.wheelbase,
-                bg.wheel_contact_spacing,
-                bg.frame_mass,
-                bg.frame_roll_inertia,
-                bg.wheelset_mass,
-                bg.primary_stiffness,
-                h_c - cb.cg_height - bg.axle_height,  # spring tops above the axles
-                0.0 if bg.frames_on_primary else 1.0,
-            ]
-        ),
+        vehicle.gravity,
+        bg.axle_height,
+        bg.frame_cg_height,
+        bg.primary_half_spacing,
+        0.5 * bg.wheelbase,
+        bg.wheel_contact_spacing,
+        bg.frame_mass,
+        bg.frame_roll_inertia,
+        bg.wheelset_mass,
+        bg.primary_stiffness,
+        h_c - cb.cg_height - bg.axle_height,  # spring tops above the axles
+        not bg.frames_on_primary,
         out,
     )
     return out.reshape(shape + (8,))
@@ -170,12 +166,13 @@ def _rows(value, shape: tuple[int, ...], width: int, rows: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _wheel_loads_rows(f, acc, delta, roll, alpha, c, out):
+def _wheel_loads_rows(
+    f, acc, delta, roll, alpha, g, h_a, h_f, bp, half_w, s, m_f, i_f, m_w, k_p, top, fixed, out
+):
     """The equations of :func:`wheel_loads` (module docstring) row by row into ``out``
-    (rows, 8); ``c`` the vehicle's constants in the order :func:`wheel_loads` packs them."""
-    g, h_a, h_f, bp, half_w, s, m_f, i_f, m_w, k_p, top, fixed = (
-        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11] != 0.0
-    )  # fmt: skip
+    (rows, 8): g, the axle and frame CG heights, b_p, w/2, the contact spacing, the
+    frame's mass and roll inertia, the wheelset mass, k_p, the spring tops above the
+    axles [SI]; ``fixed`` for frames without a primary."""
     with_pitch = f.shape[2] > _N
     for r in range(f.shape[0]):
         for k in range(2):
