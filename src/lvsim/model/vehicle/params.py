@@ -126,10 +126,10 @@ class Vehicle(BaseModel):
     # where the values came from (not a field: equal values are equal vehicles)
     _base: str | None = PrivateAttr(None)
     _file: str | None = PrivateAttr(None)
-    # the flat values (:func:`_flat`) and the field objects they were taken from: the
+    # the flat values (:func:`_flat`) and the field values they were taken from: the
     # summary of every run asks for the provenance, and model_dump costs ~0.5 ms; a
     # copy with other fields (model_copy(update=...)) carries the private attributes
-    # along, so the cache is used only while the field objects are the same
+    # along, so the cache is used only while the fields are the same
     _flat_values: tuple[tuple[Any, ...], dict[str, Any]] | None = PrivateAttr(None)
 
     @model_validator(mode="after")
@@ -544,14 +544,9 @@ def _builtin_values(key: str) -> dict[str, Any]:
 def _changed(vehicle: Vehicle, reference: dict[str, Any]) -> tuple[str, ...]:
     fields = tuple(vehicle.__dict__.values())
     cached = vehicle._flat_values
-    if (
-        cached is None
-        or len(cached[0]) != len(fields)
-        or any(a is not b for a, b in zip(cached[0], fields, strict=True))
-    ):
+    if cached is None or cached[0] != fields:  # the same objects compare by identity first
         cached = vehicle._flat_values = (fields, _flat(vehicle))
-    flat = cached[1]
-    return tuple(k for k, v in flat.items() if k != "name" and reference.get(k) != v)
+    return tuple(k for k, v in cached[1].items() if k != "name" and reference.get(k) != v)
 
 
 def _changed_words(changed: tuple[str, ...], shown: int = 5) -> str:
