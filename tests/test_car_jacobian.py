@@ -136,21 +136,10 @@ def test_rubber_column_identity_is_exact_for_an_exact_derivative():
     """d f/d h2_i = (h01_i/h1_i) d f/d h01_i - (k/c) e_h2i, checked by central differences."""
     _, par, y, drive, atol = _case("all_parts")
     valve = np.array([1, 0, -1, 0])
-    work = np.empty(layout.N_WORK)
-    fp, fm = np.empty(layout.N_STATE), np.empty(layout.N_STATE)
-
-    def column(j, d):
-        yp, ym = y.copy(), y.copy()
-        yp[j] += d
-        ym[j] -= d
-        car.rhs(0.0, yp, par, valve, drive, fp, work)
-        car.rhs(0.0, ym, par, valve, drive, fm, work)
-        return (fp - fm) / (2 * d)
-
     for i in range(4):
         h1 = car.spring_height(y, par, drive, i) - y[layout.IH2 + i]
-        d_h01 = column(layout.IH01 + i, 1e-7)
-        d_h2 = column(layout.IH2 + i, 1e-7)
+        d_h01 = rhs_central_column(y, layout.IH01 + i, 1e-7, par, valve, drive)
+        d_h2 = rhs_central_column(y, layout.IH2 + i, 1e-7, par, valve, drive)
         k_over_c = par[car_parameters.P_K] / par[car_parameters.P_C]
         predicted = y[layout.IH01 + i] / h1 * d_h01
         predicted[layout.IH2 + i] -= k_over_c

@@ -215,7 +215,8 @@ def test_lever_angle_bounds_hold_every_angle_along_a_step():
             low, high = lever_angle_bounds(CAR, i, lc, par)
             angles = [lever_angle_at(CAR, i, s, 0.0, 0.1, lc, par, pt, pd, drv) for s in thetas]
             assert low <= min(angles) and max(angles) <= high
-    # a quiet step (the stroke moves by 1 um, no bubble): bounds 1 um / L apart
+    # a quiet step (the stroke moves by 1 um, no bubble): bounds 1 um / L apart, the 1 %
+    # leaving room for the relative 1e-12 rounding margin and nothing of a bubble term
     lc = np.zeros((4, 7))
     lc[:, 1] = 1e-6
     low, high = lever_angle_bounds(CAR, 0, lc, par)

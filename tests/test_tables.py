@@ -475,7 +475,8 @@ def test_trapezoid_dp_at_peak_is_the_mean_over_the_end_of_its_hold(seed_case8):
     for b in range(2):
         dp = np.interp(t, fine.time, fine.pressure_differences[:, b])
         # the seed's body rings (~390 Pa of sub tank ripple at 0.5-1 Hz): 50 ms samples
-        # miss the mean by 1e-5, 2 ms samples agree with the summary to 5e-7
+        # miss the mean by 1e-5, 2 ms samples agree with the summary to 5e-7; 3e-6 is
+        # 6 x that and a third of what the 50 ms samples miss by
         mean = np.trapezoid(dp, t) / 10.0
         assert seed_case8.summary()["dp_peak_pa"][b] == pytest.approx(mean, rel=3e-6)
 
