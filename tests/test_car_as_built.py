@@ -95,13 +95,9 @@ def test_seed_case_8_has_the_papers_signs(seed_vehicle, seed_case8):
 
 
 # ------------------------------------------------------------------ damping
-def _lower_roll_mode(veh):
-    """Frequency [Hz] and damping ratio of the lower sway-roll mode, linearised at rest.
-
-    The Jacobian of the model's right-hand side at the static equilibrium (valves
-    closed), by central differences; the mode is the oscillatory eigenvalue below 0.8 Hz
-    whose eigenvector moves the body's roll the most.
-    """
+def _jacobian_at_rest(veh):
+    """The Jacobian of the model's right-hand side at the static equilibrium (valves
+    closed), by central differences, (N_DYN, N_DYN)."""
     par = car_parameters.pack_parameters(veh)
     y = car_parameters.static_state(veh)
     drive = np.zeros(layout.N_DRIVE)
@@ -119,13 +115,51 @@ def _lower_roll_mode(veh):
         yy[j] -= 2 * d
         car.rhs(0.0, yy, par, valve, drive, fm, work)
         jac[:, j] = (fp[:n] - fm[:n]) / (2 * d)
-    lam, vec = np.linalg.eig(jac)
+    return jac
+
+
+def _lower_roll_mode(veh):
+    """Frequency [Hz] and damping ratio of the lower sway-roll mode, linearised at rest.
+
+    The oscillatory eigenvalue of :func:`_jacobian_at_rest` below 0.8 Hz whose
+    eigenvector moves the body's roll the most.
+    """
+    lam, vec = np.linalg.eig(_jacobian_at_rest(veh))
+    n = layout.N_DYN
     best, best_roll = None, 0.0
     for k in range(n):
         f = lam[k].imag / (2 * math.pi)
         if 0.2 < f < 0.8 and abs(vec[layout.IROLL, k]) > best_roll:
             best, best_roll = k, abs(vec[layout.IROLL, k])
     return lam[best].imag / (2 * math.pi), -lam[best].real / abs(lam[best])
+
+
+def test_frame_mode_omegas_match_the_linearised_car():
+    """The frame alone on its primary (the frames' rate tolerance scales) against the
+    frame modes of the whole car linearised at rest (6.7 and 8.3 Hz undamped, 8 % and 6 %
+    above): the air springs above a frame stiffen it a little, more than the frame's own
+    P-delta softens its roll."""
+    veh = lvsim.Vehicle.default()
+    omega_bounce, omega_roll = car_parameters.frame_mode_omegas(veh)
+    lam, vec = np.linalg.eig(_jacobian_at_rest(veh))
+    found = {}
+    for label, row in (("bounce", layout.IFRAME), ("roll", layout.IFRAME + 1)):
+        k = int(np.argmax(np.abs(vec[row]) * (np.abs(lam.imag) > 1.0)))
+        found[label] = abs(lam[k])  # undamped angular frequency of that mode
+    assert 1.0 <= found["bounce"] / omega_bounce < 1.15
+    assert 0.9 < found["roll"] / omega_roll < 1.1
+    assert omega_bounce / (2 * math.pi) == pytest.approx(6.24, abs=0.01)  # docs/model.md
+    scale = car_parameters.tolerance_scales(veh)
+    assert scale[layout.IFRAME_RATE] == pytest.approx(1e-2 * omega_bounce, rel=1e-15)
+    assert scale[layout.IFRAME_RATE + 3] == pytest.approx(1e-2 * omega_roll, rel=1e-15)
+    # a soft primary never makes a frame's rate scale looser than the body's
+    # (a copy past the plausibility checks, which refuse a primary this soft)
+    soft_bogie = veh.bogie.model_copy(update={"primary_stiffness": 1e3})  # 0.1 Hz
+    soft = veh.model_copy(update={"bogie": soft_bogie})
+    soft_scale = car_parameters.tolerance_scales(soft)
+    assert soft_scale[layout.IFRAME_RATE] == pytest.approx(
+        1e-2 * car_parameters.RATE_SCALE_OMEGA, rel=1e-15
+    )
 
 
 def test_the_car_as_built_damps_its_roll_and_the_seed_does_not():

@@ -300,8 +300,12 @@ def tolerance_scales(vehicle) -> np.ndarray:
     (2 pi x 1 Hz), so that a rate error of atol_v moves its position by about
     atol_x over the body's motion, whose modes lie at 0.5-1.5 Hz (docs/model.md
     section 12): v_scale = omega x_scale, 63 mm/s and 63 mrad/s (6.3 mrad/s
-    for the twist). Rubber heights 10 mm, no-load heights h1_ref, sub tank
-    pressures P0.
+    for the twist). The frames' rates take their own modes' frequencies
+    instead (:func:`frame_mode_omegas`, the frame alone on its primary): a
+    frame rate error is forgotten within a period of those well damped 6-8 Hz
+    modes, so it moves the frame by about atol_v / omega_f; never below the
+    body's ``RATE_SCALE_OMEGA``. Rubber heights 10 mm, no-load heights h1_ref,
+    sub tank pressures P0.
     """
     scale = np.empty(N_DYN)
     scale[0:6] = 1e-2  # 10 mm, 10 mrad
@@ -313,5 +317,28 @@ def tolerance_scales(vehicle) -> np.ndarray:
     scale[ITWIST_RATE] = RATE_SCALE_OMEGA * 1e-3  # 6.3 mrad/s
     scale[IDAMP : IDAMP + 2] = 1e-2  # 10 mm
     scale[IFRAME : IFRAME + 4] = 1e-2  # 10 mm, 10 mrad
-    scale[IFRAME_RATE : IFRAME_RATE + 4] = RATE_SCALE_OMEGA * 1e-2  # 63 mm/s, 63 mrad/s
+    omega_bounce, omega_roll = frame_mode_omegas(vehicle)
+    for b in range(2):
+        scale[IFRAME_RATE + 2 * b] = max(RATE_SCALE_OMEGA, omega_bounce) * 1e-2
+        scale[IFRAME_RATE + 2 * b + 1] = max(RATE_SCALE_OMEGA, omega_roll) * 1e-2
     return scale
+
+
+def frame_mode_omegas(vehicle) -> tuple[float, float]:
+    """Undamped angular frequencies [rad/s] of a bogie frame alone on its primary.
+
+    Bounce omega_z = sqrt(4 k_p / m_f), roll omega_phi = sqrt(4 k_p b_p^2 / I_f)
+    (four axle-box springs k_p at +-b_p; docs/model.md section 13.1); 0 where a
+    mass or stiffness is not positive. 39 and 49 rad/s (6.2 and 7.8 Hz) for the
+    built-in ``default``.
+    """
+    bogie = vehicle.bogie
+    k4 = 4.0 * bogie.primary_stiffness
+    omega_bounce = math.sqrt(k4 / bogie.frame_mass) if k4 > 0.0 and bogie.frame_mass > 0.0 else 0.0
+    inertia = bogie.frame_roll_inertia
+    omega_roll = (
+        math.sqrt(k4 * bogie.primary_half_spacing**2 / inertia)
+        if k4 > 0.0 and inertia > 0.0
+        else 0.0
+    )
+    return omega_bounce, omega_roll
