@@ -68,6 +68,12 @@ MAX_DRIVE = layout.N_DRIVE
 # (CPU time, same run): 3 -> -5 % / -6 %, 4 -> -7 % / -10 %, 8 -> +9 % / -12 %
 # (default / seed vehicle) against renewing only at the rejected step itself.
 FRESH_AFTER_REJECT = 4
+# The first step after a valve switch is no longer than the last switch's first accepted
+# step, times the growth its error allowed: a switch excites the same fast transient
+# (the frames, the rubber, the sub tank flow) each time, which the step proposed before
+# it, sized for the quiet motion, overshoots. On the default case the proposal was
+# 2-9 x the step accepted (0.035-0.05 s); learning it takes the rejections from 103 to
+# about 45 (`default`; 88 -> 33 and 11.7 % fewer rhs a Table 3 case; `seed` 956 -> 881).
 
 
 class KernelOptions(NamedTuple):
@@ -292,6 +298,8 @@ def integrate_kernel(
     n_attempts = 0
     just_rejected = False
     since_reject = 1 << 30
+    h_restart = -1.0  # first step accepted after the last valve switch, grown [s]
+    after_switch = False
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         if n_attempts >= max_steps:
             h_prop_io[0] = h_prop
@@ -305,6 +313,8 @@ def integrate_kernel(
             if t + 1e-12 < pending[i] < t_target:
                 t_target = pending[i]
         h_prop = min(h_prop, h_max)
+        if after_switch and 0.0 < h_restart < h_prop:
+            h_prop = h_restart
         h = h_prop
         if t + h >= t_target - 1e-12:
             h = t_target - t
@@ -443,6 +453,9 @@ def integrate_kernel(
             stats[STAT_REJECTED] += 1
             continue
         last_fail = OK
+        if after_switch and h == h_prop:  # not shortened by a breakpoint or an opening
+            h_restart = h * (5.0 if err < 1e-12 else min(5.0, max(1.0, 0.9 * err ** (-expo))))
+        after_switch = False
         stats[STAT_STEPS] += 1
         jac_age += 1
         since_reject += 1
@@ -527,6 +540,7 @@ def integrate_kernel(
                 valve[i] = logic[i, 2]
         if changed:
             jac_age = -1
+            after_switch = True
         if changed or cut:
             model_drive(kind, pt, pd, t, drv)
             flag = model_rhs(kind, t, y, par, valve, drv, f0, work)
