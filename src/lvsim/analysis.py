@@ -18,6 +18,7 @@ __all__ = [
     "rod_angles_deg",
     "rods_from_lever_rest",
     "window_mean",
+    "window_rows",
     "pressure_differences",
 ]
 
@@ -102,7 +103,28 @@ def window_mean(t: np.ndarray, values: np.ndarray, t_start: float, t_stop: float
     The exact mean of the piecewise-linear interpolant of the samples (the
     trapezoid rule with the window's edges interpolated), so it does not
     depend on where the samples fall. Works along axis 0; a window of zero
-    length returns the value there.
+    length returns the value there. It reads only the rows
+    :func:`window_rows` gives, so ``window_mean(t[rows], values[rows], ...)``
+    with those rows is the same number.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        Sample times, nondecreasing [s].
+    values : ndarray (n, ...)
+        Samples at ``t`` (any unit; the mean has the same).
+    t_start, t_stop : float
+        The window [s].
+
+    Returns
+    -------
+    ndarray (...)
+        The mean over the window, in the unit of ``values``.
+
+    Raises
+    ------
+    ValueError
+        The window lies outside the samples.
     """
     t = np.asarray(t, dtype=float)
     v = np.asarray(values, dtype=float)
@@ -110,17 +132,56 @@ def window_mean(t: np.ndarray, values: np.ndarray, t_start: float, t_stop: float
     b = min(float(t_stop), float(t[-1]))
     if b < a - 1e-9:
         raise ValueError(f"no samples in the window [{t_start:g}, {t_stop:g}] s")
+    k_a = int(np.searchsorted(t, a, side="right"))  # first sample after a
     if b - a <= 1e-12:
-        return _interp_rows(a, t, v)
-    inside = (t > a) & (t < b)
-    tw = np.concatenate([[a], t[inside], [b]])
-    vw = np.concatenate([_interp_rows(a, t, v)[None], v[inside], _interp_rows(b, t, v)[None]])
+        return _interp_rows(a, t, v, k_a)
+    k_b = int(np.searchsorted(t, b, side="right"))  # first sample after b
+    inner = int(np.searchsorted(t, b, side="left"))  # samples k_a .. inner - 1: a < t < b
+    m = inner - k_a
+    tw = np.empty(m + 2)
+    tw[0] = a
+    tw[1:-1] = t[k_a:inner]
+    tw[-1] = b
+    vw = np.empty((m + 2,) + v.shape[1:])
+    vw[0] = _interp_rows(a, t, v, k_a)
+    vw[1:-1] = v[k_a:inner]
+    vw[-1] = _interp_rows(b, t, v, k_b)
     return np.trapezoid(vw, tw, axis=0) / (b - a)
 
 
-def _interp_rows(tq: float, t: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Linear interpolation of the rows of ``v`` (samples at ``t``) at time tq."""
-    k = int(np.searchsorted(t, tq, side="right"))
+def window_rows(t: np.ndarray, t_start: float, t_stop: float) -> slice:
+    """The rows of ``t`` that :func:`window_mean` and :func:`numpy.interp` read for a window.
+
+    From the last sample at or before ``t_start`` (or the first sample) to the
+    first sample after ``t_stop`` (or the last sample; the two swapped if
+    ``t_stop < t_start``), so that, for a
+    quantity computed row by row, ``window_mean(t[rows], values[rows], t_start,
+    t_stop)`` equals ``window_mean(t, values, t_start, t_stop)`` exactly (and
+    ``np.interp(x, t[rows], f[rows])`` equals ``np.interp(x, t, f)`` for
+    ``x = t_start = t_stop``) without the values of the other rows.
+
+    Parameters
+    ----------
+    t : ndarray (n,)
+        Sample times, nondecreasing [s].
+    t_start, t_stop : float
+        The window [s].
+
+    Returns
+    -------
+    slice
+        ``slice(lo, hi)`` with 0 <= lo < hi <= n (n >= 1).
+    """
+    t = np.asarray(t, dtype=float)
+    first, last = min(t_start, t_stop), max(t_start, t_stop)
+    lo = max(int(np.searchsorted(t, first, side="right")) - 1, 0)
+    hi = min(int(np.searchsorted(t, last, side="right")) + 1, t.size)
+    return slice(lo, hi)
+
+
+def _interp_rows(tq: float, t: np.ndarray, v: np.ndarray, k: int) -> np.ndarray:
+    """Linear interpolation of the rows of ``v`` (samples at ``t``) at time tq, ``k`` the
+    first sample after tq (``np.searchsorted(t, tq, side="right")``)."""
     if k <= 0:
         return v[0].copy()
     if k >= t.size:

@@ -19,7 +19,13 @@ from typing import Any
 import numpy as np
 
 from lvsim import checks
-from lvsim.analysis import pressure_differences, rod_angles_deg, rod_indicators, window_mean
+from lvsim.analysis import (
+    pressure_differences,
+    rod_angles_deg,
+    rod_indicators,
+    window_mean,
+    window_rows,
+)
 from lvsim.errors import OutputError, ScenarioError
 from lvsim.model.car import layout
 from lvsim.model.car import parameters as car_parameters
@@ -168,11 +174,16 @@ class Result:
     @cached_property
     def spring_pressures_abs(self) -> np.ndarray:
         """Absolute air spring pressure P0 h01/h1 [Pa] (n, 4); P0 when deflated."""
+        return self._pressures_abs(self.states, self.air_column_heights)
+
+    def _pressures_abs(self, states: np.ndarray, h1: np.ndarray) -> np.ndarray:
+        """Absolute air spring pressure P0 h01/h1 [Pa] (m, 4) of the rows ``states`` (m,
+        N_STATE) with air column heights ``h1`` [m] (m, 4); P0 when deflated."""
         p0 = self.vehicle.pneumatics.atmospheric_pressure
         if self.deflated:
-            return np.full(self.air_column_heights.shape, p0)
+            return np.full(h1.shape, p0)
         return python_function(air_spring_pressure)(
-            self.states[:, layout.IH01 : layout.IH01 + 4], self.air_column_heights, p0
+            states[:, layout.IH01 : layout.IH01 + 4], h1, p0
         )
 
     @cached_property
@@ -295,6 +306,30 @@ class Result:
         """dP_1 = p_1 - p_2 and dP_2 = p_3 - p_4 [Pa] (n, 2)."""
         return pressure_differences(self.spring_pressures)
 
+    def _pressure_differences_at(self, rows: slice) -> np.ndarray:
+        """``pressure_differences[rows]`` [Pa] (m, 2), from those rows alone unless the
+        series is at hand.
+
+        Every step of the series (the corners, P0 h01/h1, the gauge pressure, the
+        differences) is taken row by row, so the rows alone give the same numbers;
+        the summary needs a few windows of a run, not its whole series.
+        """
+        if "pressure_differences" in self.__dict__:
+            return self.pressure_differences[rows]
+        states = self.states[rows]
+        if "_corners" in self.__dict__:
+            h1 = self.air_column_heights[rows]
+        else:
+            h1 = car.corner_series(states, self.parameters, self.drive[rows])[:, :, 2]
+        gauge = self._pressures_abs(states, h1) - self.vehicle.pneumatics.atmospheric_pressure
+        return pressure_differences(gauge)
+
+    def _window_mean_dp(self, t_start: float, t_stop: float) -> np.ndarray:
+        """Mean dP per bogie over [t_start, t_stop] [Pa] (:func:`lvsim.analysis.window_mean`),
+        from the window's rows (:func:`lvsim.analysis.window_rows`)."""
+        rows = window_rows(self.time, t_start, t_stop)
+        return window_mean(self.time[rows], self._pressure_differences_at(rows), t_start, t_stop)
+
     # ------------------------------------------------------------------ labels
     #: Name of each column of ``states``, units in it (``lvsim.model.car.layout.STATE_LABELS``).
     state_labels = layout.STATE_LABELS
@@ -374,35 +409,37 @@ class Result:
 
     # ------------------------------------------------------------------ summary
     def valve_openings(self) -> np.ndarray:
-        """Number of openings (inlet or exhaust) of each valve."""
-        counts = np.zeros(4, dtype=int)
-        for _, i, state in self.events:
+        """Number of openings (inlet or exhaust) of each valve (4,)."""
+        counts = [0, 0, 0, 0]
+        for _, i, state in np.asarray(self.events, dtype=float).tolist():  # floats: fast loop
             if state != 0:
                 counts[int(i)] += 1
-        return counts
+        return np.array(counts, dtype=int)
 
     def valve_open_time(self) -> np.ndarray:
-        """Total time each valve was open [s]."""
-        total = np.zeros(4)
-        opened = np.full(4, np.nan)
-        for t, i, state in self.events:
+        """Total time each valve was open [s] (4,): from each opening (the first event with
+        a state other than 0 while closed) to the next closing (state 0), the last
+        opening of a valve still open to the end of the run."""
+        total = [0.0, 0.0, 0.0, 0.0]
+        opened = [math.nan, math.nan, math.nan, math.nan]
+        for t, i, state in np.asarray(self.events, dtype=float).tolist():  # floats: fast loop
             i = int(i)
             if state != 0 and math.isnan(opened[i]):
                 opened[i] = t
             elif state == 0 and not math.isnan(opened[i]):
                 total[i] += t - opened[i]
-                opened[i] = np.nan
+                opened[i] = math.nan
         t_end = float(self.time[-1])
         for i in range(4):
             if not math.isnan(opened[i]):
                 total[i] += t_end - opened[i]
-        return total
+        return np.array(total)
 
     def dp_start(self) -> np.ndarray:
         """dP per bogie before the force is applied (t = 0) [Pa]."""
         if self.on_solution is not self:
             return self.on_solution.dp_start()
-        return self.pressure_differences[0].copy()
+        return self._pressure_differences_at(slice(0, 1))[0].copy()
 
     def dp_end(self, end_window: float | None = None) -> np.ndarray:
         """Mean dP per bogie over the last ``end_window`` seconds of the run [Pa]."""
@@ -410,7 +447,7 @@ class Result:
             return self.on_solution.dp_end(end_window)
         window = self._window(end_window)
         t_end = float(self.time[-1])
-        return window_mean(self.time, self.pressure_differences, t_end - window, t_end)
+        return self._window_mean_dp(t_end - window, t_end)
 
     def dp_peak(self, end_window: float | None = None) -> np.ndarray:
         """Mean dP per bogie over the last ``end_window`` seconds of the hold at peak force [Pa].
@@ -432,10 +469,10 @@ class Result:
         stop = min(stop, float(self.time[-1]))
         t0 = max(start, stop - window)
         if stop - t0 < 1e-9:
-            return np.array(
-                [np.interp(stop, self.time, self.pressure_differences[:, b]) for b in range(2)]
-            )
-        return window_mean(self.time, self.pressure_differences, t0, stop)
+            rows = window_rows(self.time, stop, stop)
+            dp = self._pressure_differences_at(rows)
+            return np.array([np.interp(stop, self.time[rows], dp[:, b]) for b in range(2)])
+        return self._window_mean_dp(t0, stop)
 
     def variation(self, end_window: float | None = None) -> np.ndarray:
         """Amount of pressure difference variation per bogie, dP(end) - dP(start) [Pa]."""
@@ -513,7 +550,10 @@ class Result:
         q_start = self.wheel_loads[0]
         q_end = self.wheel_loads_end(window)
         imbalance_end = wl.axle_imbalance(q_end)
-        unloading = self.wheel_unloading.max(axis=0)
+        # the largest over the run, bogie by bogie: a column's 1-D maximum is 13 x faster
+        # than the maximum along axis 0 of the (n, 2) series; a maximum does not depend
+        # on the order it is taken in (but for the sign of a zero: +0 here, dQ = 0 at t = 0)
+        unloading = np.array([np.max(self.wheel_unloading[:, b]) for b in range(2)])
         out = {
             "wheel_load_n": {"start": _floats(q_start), "end": _floats(q_end)},
             "wheel_imbalance_start": _floats(wl.axle_imbalance(q_start)),

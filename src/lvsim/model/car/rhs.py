@@ -927,21 +927,48 @@ def _frame_loads_into(y, par, drive, out, dydt, work, valve) -> None:
             out[b, 5] = -work[wf + 1]
 
 
+@njit(cache=True, inline="always")
+def _copy_row(source: np.ndarray, k: int, row: np.ndarray) -> None:
+    """Row ``k`` of ``source`` (n, m) into ``row`` (m,).
+
+    The series functions read each row from such a scratch vector: a view
+    ``source[k]`` is a new array for numba at every row, and its reference
+    counting (in every law it is passed to) costs more than the copy.
+    """
+    for j in range(row.shape[0]):
+        row[j] = source[k, j]
+
+
 @njit(cache=True)
 def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
     """Per-spring channels exactly as :func:`rhs` computes them, at every row.
 
-    Returns (n, 4, 4): body displacement at the spring (incl. the body twist)
-    [m], total spring height H [m], air column height h1 [m] and vertical
-    spring force [N] (the emergency spring's when deflated).
+    Parameters
+    ----------
+    states : ndarray (n, N_STATE)
+        States, layout :mod:`lvsim.model.car.layout`.
+    par : ndarray (N_PAR,)
+        Flat parameters (:func:`lvsim.model.car.parameters.pack_parameters`).
+    drives : ndarray (n, N_DRIVE)
+        Inputs at the rows (the ``D_*`` constants).
+
+    Returns
+    -------
+    ndarray (n, 4, 4)
+        Per spring: body displacement at the spring (incl. the body twist) [m],
+        total spring height H [m], air column height h1 [m] and vertical spring
+        force [N] (the emergency spring's when deflated).
     """
     n = states.shape[0]
     out = np.empty((n, 4, 4))
     deflated = par[P_OPTIONS] != 0.0 and par[P_DEFLATED] != 0.0
+    y = np.empty(states.shape[1])
+    drive = np.empty(drives.shape[1])
     for k in range(n):
-        y = states[k]
+        _copy_row(states, k, y)
+        _copy_row(drives, k, drive)
         for i in range(4):
-            height = spring_height(y, par, drives[k], i)
+            height = spring_height(y, par, drive, i)
             h1 = height - y[IH2 + i]
             out[k, i, 0] = corner_height_change(y, par, i)
             out[k, i, 1] = height
@@ -953,15 +980,19 @@ def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np
 @njit(cache=True)
 def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
     """:func:`frame_loads` at every row of ``states`` (n, N_STATE) and ``drives``
-    (n, N_DRIVE); returns (n, 2, 7)."""
+    (n, N_DRIVE); returns (n, 2, 7) (units: :func:`frame_loads`)."""
     n = states.shape[0]
     out = np.empty((n, 2, 7))
     row = np.empty((2, 7))
     dydt = np.empty(N_STATE)
     work = np.empty(N_WORK)
     valve = np.zeros(4, dtype=np.int64)
+    y = np.empty(states.shape[1])
+    drive = np.empty(drives.shape[1])
     for k in range(n):
-        _frame_loads_into(states[k], par, drives[k], row, dydt, work, valve)
+        _copy_row(states, k, y)
+        _copy_row(drives, k, drive)
+        _frame_loads_into(y, par, drive, row, dydt, work, valve)
         for b in range(2):
             for c in range(7):
                 out[k, b, c] = row[b, c]

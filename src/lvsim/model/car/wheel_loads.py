@@ -226,10 +226,7 @@ def unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
 def max_unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
     """Largest unloading dQ/Q0 of the four wheels of each bogie at each sample [-] (..., 2)."""
     du = unloading(q, q0)
-    out = np.empty(du.shape[:-1] + (2,))
-    for b in range(2):  # pairwise maxima: a reduction over a 4-wide last axis is 5 x slower
-        w = 4 * b
-        out[..., b] = np.maximum(
-            np.maximum(du[..., w], du[..., w + 1]), np.maximum(du[..., w + 2], du[..., w + 3])
-        )
-    return out
+    # pairwise maxima, max(max(w0, w1), max(w2, w3)) per bogie: a reduction over a 4-wide
+    # last axis is 5 x slower; the wheel pairs first, then the pairs of pairs
+    pairs = np.maximum(du[..., 0::2], du[..., 1::2])
+    return np.maximum(pairs[..., 0::2], pairs[..., 1::2])
