@@ -20,7 +20,7 @@ import sys
 
 import numba
 
-__all__ = ["CACHE_NOTICE", "caching_disabled", "njit", "python_function"]
+__all__ = ["CACHE_NOTICE", "borrowed", "caching_disabled", "keep_alive", "njit", "python_function"]
 
 #: The one-line notice written to stderr when the cache is given up.
 CACHE_NOTICE = (
@@ -79,3 +79,50 @@ def python_function(kernel):
     compiling an array version of it.
     """
     return getattr(kernel, "py_func", kernel)
+
+
+def _borrowed_python(array):
+    """:func:`borrowed` in the interpreter (``NUMBA_DISABLE_JIT=1``): the array itself."""
+    return array
+
+
+if numba.config.DISABLE_JIT:
+    borrowed = _borrowed_python
+else:
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+    from numba.np.arrayobj import make_array
+
+    @intrinsic
+    def borrowed(typingctx, array):
+        """A view of ``array`` (same data, shape and strides) that numba does not
+        reference-count, for use inside compiled code only.
+
+        numba counts the references to every array it passes to a function that
+        it does not inline: an atomic increment and decrement per array argument
+        and call. The car's right-hand side passes its state, parameters and
+        inputs to some forty small laws, and the step loop calls it eight times a
+        step: on the default case those counts were about 6 % of the run. A
+        borrowed view has no memory owner, so those counts are skipped.
+
+        It does not keep ``array`` alive: the caller must hold ``array`` (or its
+        owner) for as long as the view is used, and must not return or store the
+        view. The integrator borrows its arguments (held by its caller) and its
+        scratch arrays (held in a tuple it reads at its end).
+        """
+
+        def codegen(context, builder, signature, args):
+            source = make_array(signature.args[0])(context, builder, args[0])
+            view = make_array(signature.return_type)(context, builder)
+            for field in ("parent", "nitems", "itemsize", "data", "shape", "strides"):
+                setattr(view, field, getattr(source, field))
+            view.meminfo = cgutils.get_null_value(view.meminfo.type)
+            return view._getvalue()
+
+        return array(array), codegen
+
+
+@njit(cache=True)
+def keep_alive(owners) -> None:
+    """Nothing. Called with a tuple of arrays where their borrowed views (:func:`borrowed`)
+    are last used, it keeps the arrays alive up to there."""

@@ -119,7 +119,7 @@ from lvsim.model.car.parameters import (
     P_TORS_K,
     P_VSUB,
 )
-from lvsim.model.jit import njit
+from lvsim.model.jit import borrowed, keep_alive, njit
 from lvsim.model.physics.air_spring import (
     air_column_rate,
     air_column_rates,
@@ -927,18 +927,6 @@ def _frame_loads_into(y, par, drive, out, dydt, work, valve) -> None:
             out[b, 5] = -work[wf + 1]
 
 
-@njit(cache=True, inline="always")
-def _copy_row(source: np.ndarray, k: int, row: np.ndarray) -> None:
-    """Row ``k`` of ``source`` (n, m) into ``row`` (m,).
-
-    The series functions read each row from such a scratch vector: a view
-    ``source[k]`` is a new array for numba at every row, and its reference
-    counting (in every law it is passed to) costs more than the copy.
-    """
-    for j in range(row.shape[0]):
-        row[j] = source[k, j]
-
-
 @njit(cache=True)
 def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np.ndarray:
     """Per-spring channels exactly as :func:`rhs` computes them, at every row.
@@ -962,11 +950,14 @@ def corner_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) -> np
     n = states.shape[0]
     out = np.empty((n, 4, 4))
     deflated = par[P_OPTIONS] != 0.0 and par[P_DEFLATED] != 0.0
-    y = np.empty(states.shape[1])
-    drive = np.empty(drives.shape[1])
+    # borrowed views (lvsim.model.jit.borrowed): no reference counts per row and law;
+    # the arguments are held by the caller
+    rows = borrowed(states)
+    drive_rows = borrowed(drives)
+    par = borrowed(par)
     for k in range(n):
-        _copy_row(states, k, y)
-        _copy_row(drives, k, drive)
+        y = rows[k]
+        drive = drive_rows[k]
         for i in range(4):
             height = spring_height(y, par, drive, i)
             h1 = height - y[IH2 + i]
@@ -983,17 +974,20 @@ def frame_loads_series(states: np.ndarray, par: np.ndarray, drives: np.ndarray) 
     (n, N_DRIVE); returns (n, 2, 7) (units: :func:`frame_loads`)."""
     n = states.shape[0]
     out = np.empty((n, 2, 7))
-    row = np.empty((2, 7))
-    dydt = np.empty(N_STATE)
-    work = np.empty(N_WORK)
-    valve = np.zeros(4, dtype=np.int64)
-    y = np.empty(states.shape[1])
-    drive = np.empty(drives.shape[1])
+    # borrowed views (lvsim.model.jit.borrowed): no reference counts per row and law;
+    # the arguments are held by the caller, the scratch by ``owners``
+    owners = (np.empty((2, 7)), np.empty(N_STATE), np.empty(N_WORK), np.zeros(4, dtype=np.int64))
+    row = borrowed(owners[0])
+    dydt = borrowed(owners[1])
+    work = borrowed(owners[2])
+    valve = borrowed(owners[3])
+    rows = borrowed(states)
+    drive_rows = borrowed(drives)
+    par = borrowed(par)
     for k in range(n):
-        _copy_row(states, k, y)
-        _copy_row(drives, k, drive)
-        _frame_loads_into(y, par, drive, row, dydt, work, valve)
+        _frame_loads_into(rows[k], par, drive_rows[k], row, dydt, work, valve)
         for b in range(2):
             for c in range(7):
                 out[k, b, c] = row[b, c]
+    keep_alive(owners)
     return out
