@@ -73,7 +73,8 @@ FRESH_AFTER_REJECT = 4
 # (the frames, the rubber, the sub tank flow) each time, which the step proposed before
 # it, sized for the quiet motion, overshoots. On the default case the proposal was
 # 2-9 x the step accepted (0.035-0.05 s); learning it takes the rejections from 103 to
-# about 45 (`default`; 88 -> 33 and 11.7 % fewer rhs a Table 3 case; `seed` 956 -> 881).
+# 36 (`default`; 88 -> 33 and 11.7 % fewer rhs a Table 3 case; `seed` 956 -> 878). The
+# car's only: the corners' step control stays that of the native FMU's C port.
 
 
 class KernelOptions(NamedTuple):
@@ -611,7 +612,8 @@ def integrate_kernel(
                 valve[i] = logic[i, 2]
         if changed:
             jac_age = -1
-            after_switch = True
+            # the car only: the corners' step control is the native FMU's too (its C port)
+            after_switch = kind == CAR
         if changed or cut:
             model_drive(kind, pt, pd, t, drv)
             flag = model_rhs(kind, t, y, par, valve, drv, f0, work)
