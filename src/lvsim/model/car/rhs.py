@@ -898,7 +898,7 @@ def frame_loads(y: np.ndarray, par: np.ndarray, drive: np.ndarray, out: np.ndarr
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _frame_loads_into(y, par, drive, out, dydt, work, valve) -> None:
     """:func:`frame_loads` with caller-supplied scratch (no allocation per sample)."""
     _rhs_parts(0.0, y, par, valve, drive, dydt, work, False)  # the forces, not the air flows
