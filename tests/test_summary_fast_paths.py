@@ -217,6 +217,15 @@ def test_max_unloading_is_the_largest_of_each_bogies_wheels(runs):
         assert np.array_equal(wl.max_unloading(q, q[0]), du.reshape(-1, 2, 4).max(axis=-1))
         assert np.array_equal(wl.max_unloading(q[7], q[0]), du[7].reshape(2, 4).max(axis=-1))
         assert res.summary()["max_unloading"] == s.wheel_unloading.max(axis=0).tolist()
+        # the compiled series path and the broadcast one agree, NaN propagated as np.maximum
+        q_nan = q.copy()
+        q_nan[3, 1] = np.nan  # bogie 1
+        q_nan[5, 6] = np.nan  # bogie 2
+        series = wl.max_unloading(q_nan, q[0])
+        broadcast = wl.max_unloading(q_nan[:, None, :], q[0])[:, 0, :]
+        assert np.array_equal(series, broadcast, equal_nan=True)
+        assert np.isnan(series[3, 0]) and np.isnan(series[5, 1])
+        assert np.isfinite(series[3, 1]) and np.isfinite(series[5, 0])
 
 
 def test_the_series_functions_are_the_laws_row_by_row(runs):

@@ -224,9 +224,41 @@ def unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
 
 
 def max_unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
-    """Largest unloading dQ/Q0 of the four wheels of each bogie at each sample [-] (..., 2)."""
+    """Largest unloading dQ/Q0 of the four wheels of each bogie at each sample [-] (..., 2).
+
+    max(max(du_1, du_2), max(du_3, du_4)) per bogie, du of :func:`unloading`; a
+    series (n, 8) with Q0 (8,) row by row in compiled code (no (n, 8) temporaries),
+    other shapes by numpy broadcasting, with the same arithmetic and the same NaN
+    propagation (``np.maximum``'s).
+    """
+    q = np.asarray(q, dtype=float)
+    q0 = np.asarray(q0, dtype=float)
+    if q.ndim == 2 and q.shape[1] == 8 and q0.shape == (8,):
+        out = np.empty((q.shape[0], 2))
+        _max_unloading_rows(np.ascontiguousarray(q), np.ascontiguousarray(q0), out)
+        return out
     du = unloading(q, q0)
-    # pairwise maxima, max(max(w0, w1), max(w2, w3)) per bogie: a reduction over a 4-wide
-    # last axis is 5 x slower; the wheel pairs first, then the pairs of pairs
+    # pairwise maxima: a reduction over a 4-wide last axis is 5 x slower
     pairs = np.maximum(du[..., 0::2], du[..., 1::2])
     return np.maximum(pairs[..., 0::2], pairs[..., 1::2])
+
+
+@njit(cache=True, inline="always")
+def _nan_maximum(a: float, b: float) -> float:
+    """``np.maximum`` of two floats: NaN if either is NaN."""
+    if a != a or b != b:
+        return np.nan
+    return a if a >= b else b
+
+
+@njit(cache=True)
+def _max_unloading_rows(q, q0, out) -> None:
+    """:func:`max_unloading` of a series q (n, 8) with Q0 (8,) into ``out`` (n, 2)."""
+    for r in range(q.shape[0]):
+        for k in range(2):
+            w = 4 * k
+            d0 = (q0[w] - q[r, w]) / q0[w]
+            d1 = (q0[w + 1] - q[r, w + 1]) / q0[w + 1]
+            d2 = (q0[w + 2] - q[r, w + 2]) / q0[w + 2]
+            d3 = (q0[w + 3] - q[r, w + 3]) / q0[w + 3]
+            out[r, k] = _nan_maximum(_nan_maximum(d0, d1), _nan_maximum(d2, d3))
