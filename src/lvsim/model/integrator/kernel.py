@@ -525,8 +525,10 @@ def integrate_kernel(
             stats[STAT_REJECTED] += 1
             continue
         last_fail = OK
+        # the controller's factor from this step's error (adjusted below)
+        fac = 5.0 if err < 1e-12 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
         if after_switch and h == h_prop:  # not shortened by a breakpoint or an opening
-            h_restart = h * (5.0 if err < 1e-12 else min(5.0, max(1.0, 0.9 * err ** (-expo))))
+            h_restart = h * max(1.0, fac)
         after_switch = False
         stats[STAT_STEPS] += 1
         jac_age += 1
@@ -624,7 +626,6 @@ def integrate_kernel(
         else:
             for r in range(ns):
                 f0[r] = f1[r]
-        fac = 5.0 if err < 1e-12 else min(5.0, max(0.2, 0.9 * err ** (-expo)))
         if just_rejected and fac > 1.0:
             fac = 1.0  # no growth right after a rejected step (Hairer and Wanner IV.8)
         just_rejected = False
