@@ -49,7 +49,7 @@ from __future__ import annotations
 import numpy as np
 
 from lvsim.model.car import parameters as car_parameters
-from lvsim.model.jit import njit
+from lvsim.model.jit import njit, python_function
 from lvsim.model.vehicle.params import Vehicle
 
 __all__ = [
@@ -217,30 +217,37 @@ def axle_imbalance(q: np.ndarray) -> np.ndarray:
     return (left - right) / (left + right)
 
 
+@njit(cache=True, inline="always", error_model="numpy")  # Q0 = 0: inf as in numpy
+def _unloading(q, q0):
+    """dQ/Q0 = (Q0 - Q)/Q0 [-] of one wheel (or, in numpy, of arrays): the law of
+    :func:`unloading` and of :func:`max_unloading`'s rows."""
+    return (q0 - q) / q0
+
+
 def unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
     """Wheel unloading dQ/Q0 = (Q0 - Q)/Q0 of each wheel [-] (..., 8); > 0 unloads."""
-    q0 = np.asarray(q0, dtype=float)
-    return (q0 - np.asarray(q, dtype=float)) / q0
+    return python_function(_unloading)(np.asarray(q, dtype=float), np.asarray(q0, dtype=float))
 
 
 def max_unloading(q: np.ndarray, q0: np.ndarray) -> np.ndarray:
     """Largest unloading dQ/Q0 of the four wheels of each bogie at each sample [-] (..., 2).
 
-    max(max(du_1, du_2), max(du_3, du_4)) per bogie, du of :func:`unloading`; a
-    series (n, 8) with Q0 (8,) row by row in compiled code (no (n, 8) temporaries),
-    other shapes by numpy broadcasting, with the same arithmetic and the same NaN
-    propagation (``np.maximum``'s).
+    max(max(du_1, du_2), max(du_3, du_4)) per bogie, du of :func:`unloading`, with
+    ``np.maximum``'s NaN propagation; row by row in compiled code (no (..., 8)
+    temporaries), Q0 broadcast against Q.
     """
     q = np.asarray(q, dtype=float)
     q0 = np.asarray(q0, dtype=float)
-    if q.ndim == 2 and q.shape[1] == 8 and q0.shape == (8,):
-        out = np.empty((q.shape[0], 2))
-        _max_unloading_rows(np.ascontiguousarray(q), np.ascontiguousarray(q0), out)
-        return out
-    du = unloading(q, q0)
-    # pairwise maxima: a reduction over a 4-wide last axis is 5 x slower
-    pairs = np.maximum(du[..., 0::2], du[..., 1::2])
-    return np.maximum(pairs[..., 0::2], pairs[..., 1::2])
+    shape = np.broadcast_shapes(q.shape, q0.shape)[:-1]
+    rows = int(np.prod(shape, dtype=np.int64))
+    q_rows = np.ascontiguousarray(np.broadcast_to(q, shape + (8,)).reshape(rows, 8))
+    if q0.shape == (8,):  # one Q0 for every row (the usual case): not copied per row
+        q0_rows = q0.reshape(1, 8)
+    else:
+        q0_rows = np.ascontiguousarray(np.broadcast_to(q0, shape + (8,)).reshape(rows, 8))
+    out = np.empty((rows, 2))
+    _max_unloading_rows(q_rows, np.ascontiguousarray(q0_rows), out)
+    return out.reshape(shape + (2,))
 
 
 @njit(cache=True, inline="always")
@@ -251,14 +258,15 @@ def _nan_maximum(a: float, b: float) -> float:
     return a if a >= b else b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _max_unloading_rows(q, q0, out) -> None:
-    """:func:`max_unloading` of a series q (n, 8) with Q0 (8,) into ``out`` (n, 2)."""
+    """:func:`max_unloading` of q (n, 8) with Q0 (n, 8) or (1, 8) into ``out`` (n, 2)."""
     for r in range(q.shape[0]):
+        r0 = r if q0.shape[0] > 1 else 0
         for k in range(2):
             w = 4 * k
-            d0 = (q0[w] - q[r, w]) / q0[w]
-            d1 = (q0[w + 1] - q[r, w + 1]) / q0[w + 1]
-            d2 = (q0[w + 2] - q[r, w + 2]) / q0[w + 2]
-            d3 = (q0[w + 3] - q[r, w + 3]) / q0[w + 3]
+            d0 = _unloading(q[r, w], q0[r0, w])
+            d1 = _unloading(q[r, w + 1], q0[r0, w + 1])
+            d2 = _unloading(q[r, w + 2], q0[r0, w + 2])
+            d3 = _unloading(q[r, w + 3], q0[r0, w + 3])
             out[r, k] = _nan_maximum(_nan_maximum(d0, d1), _nan_maximum(d2, d3))
